@@ -1,0 +1,97 @@
+//! The command line: a thin shell that parses arguments and calls the library.
+
+use std::fs::File;
+use std::io::{self, BufReader, BufWriter, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::geometry::{FopOptions, Method};
+use crate::jsonl;
+
+/// iom-viz: Incomplete Orientation Mapping visualiser, tools and mapping node.
+#[derive(Debug, Parser)]
+#[command(name = "iom-viz", version, about)]
+pub struct Cli {
+    /// What to run.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Map JSON Lines cases (one per line) with a mapping method, streaming.
+    Map(MapArgs),
+}
+
+/// Arguments of `iom-viz map`.
+#[derive(Debug, clap::Args)]
+pub struct MapArgs {
+    /// Mapping method: iom, iom-paper, dmm, epdm-x, epdm-y, epdm-z.
+    #[arg(long, value_parser = parse_method)]
+    pub method: Method,
+    /// Input file, or - for standard input.
+    #[arg(long, default_value = "-")]
+    pub input: PathBuf,
+    /// Output file, or - for standard output.
+    #[arg(long, default_value = "-")]
+    pub output: PathBuf,
+}
+
+/// clap value parser for [`Method`].
+pub fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse::<Method>().map_err(|e| e.to_string())
+}
+
+fn is_dash(p: &PathBuf) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// Run `iom-viz map`.
+pub fn run_map(args: &MapArgs) -> anyhow::Result<ExitCode> {
+    let input: Box<dyn io::BufRead> = if is_dash(&args.input) {
+        Box::new(io::stdin().lock())
+    } else {
+        Box::new(BufReader::new(File::open(&args.input).map_err(|e| {
+            anyhow::anyhow!("cannot open input {}: {e}", args.input.display())
+        })?))
+    };
+    let output: Box<dyn Write> = if is_dash(&args.output) {
+        Box::new(BufWriter::new(io::stdout().lock()))
+    } else {
+        Box::new(BufWriter::new(File::create(&args.output).map_err(|e| {
+            anyhow::anyhow!("cannot create output {}: {e}", args.output.display())
+        })?))
+    };
+    let s = jsonl::map_stream(args.method, &FopOptions::default(), input, output)?;
+    if s.failed > 0 {
+        eprintln!(
+            "iom-viz map: {} of {} lines failed (see their error lines)",
+            s.failed, s.lines
+        );
+        Ok(ExitCode::FAILURE)
+    } else {
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// Entry point of the binary.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Map(a)) => run_map(&a),
+        None => {
+            eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
+            Ok(ExitCode::from(2))
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("iom-viz: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

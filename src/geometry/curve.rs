@@ -1,0 +1,91 @@
+//! One-parameter families of rotations: the geodesic (eq 7), the curve of the missing DoF
+//! (eq 8) and the perpendicular curve (eq 12 / 26), plus their images in the angle-axis
+//! ball for drawing.
+
+use super::so3::{self, Axis, Rot, RotVec};
+
+/// The geodesic from R1 to R2 (Proposition 3, eq 7): γ(ζ) = R1 exp(ζ log(R1ᵀR2)), ζ ∈ [0, 1].
+pub fn geodesic(r1: &Rot, r2: &Rot, zeta: f64) -> Rot {
+    r1 * so3::exp(&(zeta * so3::log(&so3::between(r1, r2))))
+}
+
+/// The curve of the missing DoF γ_{R_m,κ}(θ) = R_m exp(θκ) (eq 8), θ ∈ (−π, π].
+///
+/// κ is expressed in the frame of R_m (right multiplication), as in eq 8 and eq 27.
+pub fn missing_dof_curve(r_m: &Rot, kappa: &Axis, theta: f64) -> Rot {
+    super::fop::on_curve(r_m, kappa, theta)
+}
+
+/// The perpendicular curve γ⊥(ζ) = R_s exp(ζ log(R_sᵀR⊥)) (Definition 5, eq 12; the
+/// paper's eq 26 omits the log), the shortest path from R_s to the curve (Corollary 1.2).
+pub fn perpendicular_curve(r_s: &Rot, r_perp: &Rot, zeta: f64) -> Rot {
+    geodesic(r_s, r_perp, zeta)
+}
+
+/// Sample a family of rotations as points in the angle-axis ball, split into polylines
+/// wherever consecutive logs jump (the curve crossed the boundary sphere ‖ω‖ = π and came
+/// back in at the antipode, which is the same rotation).
+///
+/// Returns the pieces; a jump is detected as a step longer than π between samples, which
+/// a curve sampled finer than π/2 rad per step can only make at the boundary.
+pub fn ball_polylines(
+    n: usize,
+    mut f: impl FnMut(f64) -> Rot,
+    t0: f64,
+    t1: f64,
+) -> Vec<Vec<RotVec>> {
+    let n = n.max(2);
+    let mut pieces: Vec<Vec<RotVec>> = vec![Vec::with_capacity(n)];
+    let mut prev: Option<RotVec> = None;
+    for i in 0..n {
+        let t = t0 + (t1 - t0) * i as f64 / (n - 1) as f64;
+        let w = so3::log(&f(t));
+        if let Some(p) = prev {
+            if (w - p).norm() > std::f64::consts::PI {
+                pieces.push(Vec::with_capacity(n - i));
+            }
+        }
+        if let Some(last) = pieces.last_mut() {
+            last.push(w);
+        }
+        prev = Some(w);
+    }
+    pieces.retain(|p| !p.is_empty());
+    pieces
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn geodesic_ends() {
+        let a = so3::exp(&Vector3::new(0.1, 0.2, 0.3));
+        let b = so3::exp(&Vector3::new(-1.0, 0.5, 2.0));
+        assert!(so3::distance(&geodesic(&a, &b, 0.0), &a) < 1e-15);
+        assert!(so3::distance(&geodesic(&a, &b, 1.0), &b) < 1e-14);
+        let mid = geodesic(&a, &b, 0.5);
+        let d = so3::distance(&a, &b);
+        assert!((so3::distance(&a, &mid) - d / 2.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn curve_through_boundary_splits() {
+        let k = so3::axis_from("k", [1.0, 0.0, 0.0]).unwrap();
+        let pieces = ball_polylines(101, |t| missing_dof_curve(&Rot::identity(), &k, t), -PI, PI);
+        // θκ from −π to π passes straight through the centre: one piece, except that the
+        // endpoint −π maps to +πx by the half-sphere rule.
+        assert!(pieces.len() <= 2);
+        // w(θ) = cos 1 cos(θ/2) − 0.6 sin 1 sin(θ/2) vanishes once inside (−π, π), so the
+        // curve leaves the ball there and comes back in at the antipode.
+        let r_m = so3::exp(&Vector3::new(1.2, 1.6, 0.0));
+        let pieces = ball_polylines(400, |t| missing_dof_curve(&r_m, &k, t), -PI, PI);
+        assert_eq!(pieces.len(), 2);
+        let end = pieces[0].last().unwrap();
+        let start = pieces[1][0];
+        assert!((end.norm() - PI).abs() < 0.05 && (start.norm() - PI).abs() < 0.05);
+        assert!((end + start).norm() < 0.1, "the jump joins antipodes");
+    }
+}
