@@ -9,3 +9,6 @@
 pub mod cli;
 pub mod geometry;
 pub mod jsonl;
+// --- net (issue 6) ---
+pub mod net;
+// --- end net ---

@@ -10,6 +10,13 @@ use clap::{Parser, Subcommand};
 use crate::geometry::{FopOptions, Method};
 use crate::jsonl;
 
+// --- net (issue 6) ---
+#[cfg(feature = "net")]
+pub mod master_sim;
+#[cfg(feature = "net")]
+pub mod serve;
+// --- end net ---
+
 /// iom-viz: Incomplete Orientation Mapping visualiser, tools and mapping node.
 #[derive(Debug, Parser)]
 #[command(name = "iom-viz", version, about)]
@@ -24,6 +31,14 @@ pub struct Cli {
 pub enum Command {
     /// Map JSON Lines cases (one per line) with a mapping method, streaming.
     Map(MapArgs),
+    // --- net (issue 6) ---
+    /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
+    #[cfg(feature = "net")]
+    Serve(serve::ServeArgs),
+    /// Publish an operator motion as master poses to a rosbridge server.
+    #[cfg(feature = "net")]
+    MasterSim(master_sim::MasterSimArgs),
+    // --- end net ---
 }
 
 /// Arguments of `iom-viz map`.
@@ -82,6 +97,12 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
+        // --- net (issue 6) ---
+        #[cfg(feature = "net")]
+        Some(Command::Serve(a)) => serve::run_serve(&a),
+        #[cfg(feature = "net")]
+        Some(Command::MasterSim(a)) => master_sim::run_master_sim(&a),
+        // --- end net ---
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
             Ok(ExitCode::from(2))

@@ -1,0 +1,155 @@
+//! `iom-viz master-sim`: publishes an operator motion as master poses to a rosbridge server.
+
+use std::io::ErrorKind;
+use std::net::TcpStream;
+use std::process::ExitCode;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use tokio_tungstenite::tungstenite::stream::MaybeTlsStream;
+use tokio_tungstenite::tungstenite::{self, Message, WebSocket};
+
+use crate::net::motion::Script;
+use crate::net::pace::Pacer;
+use crate::net::protocol::{
+    Flavour, Header, MsgKind, ServerFrame, Stamp, advertise_frame, parse_server_frame,
+    pose_stamped_frame,
+};
+
+/// Arguments of `iom-viz master-sim`.
+#[derive(Debug, clap::Args)]
+pub struct MasterSimArgs {
+    /// rosbridge URL (a ?token=T query parameter is allowed).
+    #[arg(long, default_value = "ws://127.0.0.1:9090")]
+    pub url: String,
+    /// Samples per second.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Motion: smooth, kappa-spin, perp-spin, still (see `net::motion`).
+    #[arg(long, default_value = "smooth")]
+    pub script: Script,
+    /// Seconds to run (0: until killed).
+    #[arg(long, default_value_t = 10.0)]
+    pub duration: f64,
+    /// Stop after this many samples.
+    #[arg(long)]
+    pub count: Option<u64>,
+    /// Topic to publish on.
+    #[arg(long, default_value = "/iom/master_pose")]
+    pub topic: String,
+    /// Publish ROS 2 shapes (geometry_msgs/msg/PoseStamped, sec/nanosec).
+    #[arg(long)]
+    pub ros2: bool,
+    /// Send {"op":"auth","token":T} first (also read from IOM_VIZ_TOKEN).
+    #[arg(long)]
+    pub token: Option<String>,
+    /// frame_id of the poses.
+    #[arg(long, default_value = "master_base")]
+    pub frame_id: String,
+}
+
+type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+
+/// Print what the server said (status errors) without blocking.
+fn drain(ws: &mut Ws, quiet_after: &mut u32) -> anyhow::Result<()> {
+    let set_nb = |ws: &mut Ws, nb: bool| {
+        if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+            let _ = s.set_nonblocking(nb);
+        }
+    };
+    set_nb(ws, true);
+    let r = loop {
+        match ws.read() {
+            Ok(Message::Text(t)) => {
+                if *quiet_after > 0 {
+                    *quiet_after -= 1;
+                    if let Ok(ServerFrame::Status { level, msg, .. }) = parse_server_frame(&t) {
+                        eprintln!("iom-viz master-sim: server {}: {msg}", level.as_str());
+                    }
+                }
+            }
+            Ok(Message::Close(c)) => break Err(anyhow::anyhow!("server closed: {c:?}")),
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => break Ok(()),
+            Err(e) => break Err(anyhow::anyhow!("read: {e}")),
+        }
+    };
+    set_nb(ws, false);
+    r
+}
+
+/// Run `iom-viz master-sim`.
+pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 100_000.0) {
+        anyhow::bail!("--rate must be in (0, 100000]");
+    }
+    let (mut ws, _) =
+        tungstenite::connect(a.url.as_str()).map_err(|e| anyhow::anyhow!("{}: {e}", a.url))?;
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_nodelay(true)?;
+    }
+    let flavour = if a.ros2 { Flavour::Ros2 } else { Flavour::Ros1 };
+    let token = a
+        .token
+        .clone()
+        .or_else(|| std::env::var("IOM_VIZ_TOKEN").ok().filter(|t| !t.is_empty()));
+    if let Some(t) = token {
+        ws.send(Message::text(
+            serde_json::json!({"op":"auth","token":t}).to_string(),
+        ))?;
+    }
+    ws.send(Message::text(advertise_frame(
+        &a.topic,
+        MsgKind::PoseStamped.type_name(flavour),
+    )))?;
+    eprintln!(
+        "iom-viz master-sim: {} at {} Hz on {} ({})",
+        a.script, a.rate, a.topic, a.url
+    );
+    let mut pacer = Pacer::new(a.rate);
+    let start = Instant::now();
+    let mut last_drain = start;
+    let mut quiet_after = 20u32;
+    let mut late = 0u64;
+    let mut sent = 0u64;
+    loop {
+        if a.count.is_some_and(|n| sent >= n)
+            || (a.duration > 0.0 && start.elapsed().as_secs_f64() >= a.duration)
+        {
+            break;
+        }
+        let (k, deadline) = pacer.wait();
+        if deadline.elapsed() > pacer.period() {
+            late += 1;
+        }
+        let t = k as f64 / a.rate;
+        let (p, r) = a.script.pose_at(t);
+        let stamp = Stamp::from_nanos(
+            SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map(|d| d.as_nanos())
+                .unwrap_or(0),
+        );
+        let header = Header {
+            seq: Some(k as u32),
+            stamp,
+            frame_id: a.frame_id.clone(),
+        };
+        ws.send(Message::text(pose_stamped_frame(
+            &a.topic, &header, &p, &r, flavour,
+        )))?;
+        sent += 1;
+        if last_drain.elapsed() > Duration::from_millis(100) {
+            last_drain = Instant::now();
+            drain(&mut ws, &mut quiet_after)?;
+        }
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let _ = drain(&mut ws, &mut quiet_after);
+    let _ = ws.close(None);
+    let _ = ws.flush();
+    eprintln!(
+        "iom-viz master-sim: sent {sent} samples in {secs:.3} s ({:.1} Hz), {late} more than one period late",
+        sent as f64 / secs.max(1e-9)
+    );
+    Ok(ExitCode::SUCCESS)
+}

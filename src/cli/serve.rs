@@ -1,0 +1,210 @@
+//! `iom-viz serve`: the headless rosbridge-v2 mapping node.
+
+use std::net::SocketAddr;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use crate::geometry::Method;
+use crate::geometry::so3::axis_from;
+use crate::net::engine::{KappaSource, SimEngine, SimEngineConfig};
+use crate::net::node::{NodeConfig, Topics};
+use crate::net::protocol::Flavour;
+use crate::net::server::{Server, ServerConfig};
+use crate::net::stats::Rates;
+
+/// Arguments of `iom-viz serve`.
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    /// Address to listen on. Anything but loopback needs --token or --insecure.
+    #[arg(long, default_value = "127.0.0.1:9090")]
+    pub bind: SocketAddr,
+    /// Mapping method: iom, iom-paper, dmm, epdm-x, epdm-y, epdm-z.
+    #[arg(long, value_parser = super::parse_method, default_value = "iom")]
+    pub method: Method,
+    /// Map the latest master sample at this fixed rate (Hz) instead of on arrival.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Shared token (also read from IOM_VIZ_TOKEN). Clients send {"op":"auth","token":T}
+    /// or connect with ws://HOST:PORT/?token=T.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Allow a non-loopback --bind without a token.
+    #[arg(long)]
+    pub insecure: bool,
+    /// A browser Origin to accept besides loopback ones (repeatable; "*" for any).
+    #[arg(long = "allow-origin")]
+    pub allow_origin: Vec<String>,
+    /// No master sample for this long (ms): hold the last R_sd and report stale.
+    #[arg(long, default_value_t = 100.0)]
+    pub stale_ms: f64,
+    /// Largest accepted incoming frame, bytes.
+    #[arg(long, default_value_t = 1 << 20)]
+    pub max_frame_bytes: usize,
+    /// Outgoing queue per client, frames (a slow client loses its oldest).
+    #[arg(long, default_value_t = 256)]
+    pub client_queue: usize,
+    /// Most clients at once.
+    #[arg(long, default_value_t = 256)]
+    pub max_clients: usize,
+    /// A fixed missing DoF κ "x,y,z" (default: eq 27 from the slave's q5, 0 until a joint
+    /// state arrives, i.e. κ = x).
+    #[arg(long)]
+    pub kappa: Option<String>,
+    /// Name of the 5th joint in /iom/slave_joint_states (κ of eq 27).
+    #[arg(long, default_value = "q5")]
+    pub q5_joint: String,
+    /// Do not apply the initial bias compensation of eq 30.
+    #[arg(long)]
+    pub no_bias: bool,
+    /// Answer subscriptions that name no type in ROS 2 shapes (sec/nanosec).
+    #[arg(long)]
+    pub ros2: bool,
+    /// Print a stats line every this many seconds (0: never).
+    #[arg(long, default_value_t = 5.0)]
+    pub stats_every: f64,
+    /// Runtime worker threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Topic of the master pose (in).
+    #[arg(long, default_value = "/iom/master_pose")]
+    pub master_topic: String,
+    /// Topic of the slave's joint states (in).
+    #[arg(long, default_value = "/iom/slave_joint_states")]
+    pub joint_states_topic: String,
+    /// Topic of the re-clutch request (in).
+    #[arg(long, default_value = "/iom/reclutch")]
+    pub reclutch_topic: String,
+    /// Topic of the desired slave pose (out).
+    #[arg(long, default_value = "/iom/slave_pose_desired")]
+    pub desired_topic: String,
+    /// Topic of the slave's pose (out).
+    #[arg(long, default_value = "/iom/slave_pose")]
+    pub slave_topic: String,
+    /// Topic of the mapping report (out).
+    #[arg(long, default_value = "/iom/mapping")]
+    pub mapping_topic: String,
+}
+
+fn parse_kappa(s: &str) -> anyhow::Result<crate::geometry::Axis> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--kappa {s:?}: {e}"))?;
+    let a: [f64; 3] = v
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--kappa needs three numbers x,y,z"))?;
+    Ok(axis_from("kappa", a)?)
+}
+
+impl ServeArgs {
+    /// The server configuration and engine these arguments describe.
+    pub fn config(&self) -> anyhow::Result<(ServerConfig, SimEngine)> {
+        if !(self.stale_ms.is_finite() && self.stale_ms > 0.0) {
+            anyhow::bail!("--stale-ms must be > 0");
+        }
+        let token = self
+            .token
+            .clone()
+            .or_else(|| std::env::var("IOM_VIZ_TOKEN").ok().filter(|t| !t.is_empty()));
+        let kappa = match &self.kappa {
+            Some(k) => KappaSource::Fixed(parse_kappa(k)?),
+            None => KappaSource::FromQ5 {
+                joint: self.q5_joint.clone(),
+                q5: 0.0,
+            },
+        };
+        let engine = SimEngine::new(SimEngineConfig {
+            method: self.method,
+            kappa,
+            bias_compensation: !self.no_bias,
+            ..Default::default()
+        });
+        let cfg = ServerConfig {
+            bind: self.bind,
+            token,
+            insecure: self.insecure,
+            allowed_origins: self.allow_origin.clone(),
+            max_frame_bytes: self.max_frame_bytes,
+            client_queue: self.client_queue,
+            max_clients: self.max_clients,
+            rate_hz: self.rate,
+            default_flavour: if self.ros2 {
+                Flavour::Ros2
+            } else {
+                Flavour::Ros1
+            },
+            node: NodeConfig {
+                topics: Topics {
+                    master_pose: self.master_topic.clone(),
+                    slave_joint_states: self.joint_states_topic.clone(),
+                    reclutch: self.reclutch_topic.clone(),
+                    slave_pose_desired: self.desired_topic.clone(),
+                    slave_pose: self.slave_topic.clone(),
+                    mapping: self.mapping_topic.clone(),
+                },
+                stale_timeout_ns: (self.stale_ms * 1e6) as u64,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        Ok((cfg, engine))
+    }
+}
+
+/// Run `iom-viz serve` until Ctrl-C.
+pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
+    let (cfg, engine) = args.config()?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(args.threads.max(1))
+        .enable_all()
+        .build()?;
+    let stats_every = args.stats_every;
+    rt.block_on(async move {
+        let server = Server::bind(cfg, Box::new(engine)).await?;
+        let handle = server.handle();
+        // The address line goes to stdout (flushed) so scripts and tests can read the port.
+        println!("iom-viz serve: listening on ws://{}", server.local_addr());
+        use std::io::Write;
+        std::io::stdout().flush().ok();
+        eprintln!("iom-viz serve: {}", handle.stats().engine);
+        if stats_every > 0.0 {
+            let h = handle.clone();
+            tokio::spawn(async move {
+                let mut iv = tokio::time::interval(Duration::from_secs_f64(stats_every));
+                iv.tick().await;
+                let mut prev = h.stats();
+                loop {
+                    iv.tick().await;
+                    let s = h.stats();
+                    let r = Rates::between(&prev, &s);
+                    eprintln!(
+                        "iom-viz serve: {} clients, master {:.0} Hz, in {:.0}/s, out {:.0}/s, \
+                         dropped {} ({:.0}/s), errors {}, input {}",
+                        s.clients,
+                        r.master_hz,
+                        r.msgs_in_hz,
+                        r.msgs_out_hz,
+                        s.dropped,
+                        r.dropped_hz,
+                        s.errors,
+                        s.input
+                    );
+                    prev = s;
+                }
+            });
+        }
+        server
+            .run(async {
+                let _ = tokio::signal::ctrl_c().await;
+            })
+            .await;
+        let s = handle.stats();
+        eprintln!(
+            "iom-viz serve: stopped; {} clients served, {} master samples, {} outputs, {} dropped, {} errors",
+            s.clients_total, s.master_samples, s.outputs, s.dropped, s.errors
+        );
+        anyhow::Ok(())
+    })?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,107 @@
+//! Built-in operator motions for `iom-viz master-sim`: the master's raw pose as a smooth,
+//! deterministic function of time. Pure (no clock: the caller passes t).
+
+use std::f64::consts::TAU;
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector3;
+
+use crate::geometry::{Rot, so3};
+
+/// A built-in motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Script {
+    /// Free motion in all 6 DoF (the Section VI-B "move freely" task, smooth): the rotation
+    /// vector is a sum of sines on each axis with incommensurate periods (7 s, 11 s, 13 s),
+    /// amplitudes 0.9, 0.6, 0.7 rad; the position a Lissajous figure of ±0.1 m.
+    Smooth,
+    /// A rotation about the master's x axis only (κ = x when q5 = 0): IOM discards all
+    /// of it, so R_sd stays at the initial slave orientation. Period 4 s, ±1.2 rad.
+    KappaSpin,
+    /// A rotation about the master's y axis only (⊥ κ): IOM passes all of it through.
+    PerpSpin,
+    /// The identity pose, for stale-input and load tests.
+    Still,
+}
+
+impl Script {
+    /// All built-in scripts.
+    pub const ALL: [Script; 4] = [
+        Script::Smooth,
+        Script::KappaSpin,
+        Script::PerpSpin,
+        Script::Still,
+    ];
+
+    /// The `--script` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Script::Smooth => "smooth",
+            Script::KappaSpin => "kappa-spin",
+            Script::PerpSpin => "perp-spin",
+            Script::Still => "still",
+        }
+    }
+
+    /// The master's raw pose (p_m(t), R_m(t)) at time `t` seconds.
+    pub fn pose_at(self, t: f64) -> (Vector3<f64>, Rot) {
+        let s = |period: f64, phase: f64| (TAU * t / period + phase).sin();
+        match self {
+            Script::Smooth => {
+                let w = Vector3::new(0.9 * s(7.0, 0.0), 0.6 * s(11.0, 1.0), 0.7 * s(13.0, 2.0));
+                let p = Vector3::new(0.1 * s(5.0, 0.0), 0.1 * s(3.0, 0.5), 0.05 * s(8.0, 0.0));
+                (p, so3::exp(&w))
+            }
+            Script::KappaSpin => (
+                Vector3::zeros(),
+                so3::exp(&Vector3::new(1.2 * s(4.0, 0.0), 0.0, 0.0)),
+            ),
+            Script::PerpSpin => (
+                Vector3::zeros(),
+                so3::exp(&Vector3::new(0.0, 1.2 * s(4.0, 0.0), 0.0)),
+            ),
+            Script::Still => (Vector3::zeros(), Rot::identity()),
+        }
+    }
+}
+
+impl fmt::Display for Script {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Script {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Script::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Script::ALL.iter().map(|x| x.name()).collect();
+                format!("unknown script {s:?}; built-in: {}", names.join(", "))
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scripts_are_smooth_and_named() {
+        for sc in Script::ALL {
+            assert_eq!(sc.name().parse::<Script>().unwrap(), sc);
+            let mut prev = sc.pose_at(0.0);
+            for k in 1..2000 {
+                let cur = sc.pose_at(k as f64 * 1e-3);
+                // ≤ 1 mrad and 1 mm per ms: nothing jumps.
+                assert!(so3::distance(&prev.1, &cur.1) < 1e-2, "{sc} at {k}");
+                assert!((prev.0 - cur.0).norm() < 1e-3);
+                prev = cur;
+            }
+        }
+        assert!("fig6".parse::<Script>().is_err());
+    }
+}
