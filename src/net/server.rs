@@ -1191,6 +1191,10 @@ fn publish(
             let relay_copy = shared.has_subscribers(topic).then(|| msg.clone());
             let pose = protocol::decode_pose_stamped(msg, wall_stamp())?;
             shared.counters.master_samples.fetch_add(1, Relaxed);
+            // Watchers see the input before the outputs computed from it.
+            if let Some(m) = relay_copy {
+                relay(shared, topic, &m);
+            }
             let sample = MasterSample {
                 header: pose.header,
                 p_m: pose.position,
@@ -1206,9 +1210,6 @@ fn publish(
                     // Inside the lock: outputs leave in mapping order.
                     shared.publish_outputs(&out);
                 }
-            }
-            if let Some(m) = relay_copy {
-                relay(shared, topic, &m);
             }
             Ok(())
         }
