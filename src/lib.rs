@@ -9,3 +9,5 @@
 pub mod cli;
 pub mod geometry;
 pub mod jsonl;
+pub mod robot;
+pub mod session;

@@ -1,0 +1,268 @@
+//! The slave controller: the paper's "two-layer optimisation" (Section VI-A) as a
+//! task-priority resolved-rate controller at a fixed step.
+//!
+//! Each step, with v = K_p (p_sd − p) and ω = K_o log(R_sd R_sᵀ) (base frame):
+//!
+//! ```text
+//! layer 1 (position, primary):   q̇₁ = J_p^#  v
+//! layer 2 (orientation, in the remaining freedom, least squares):
+//!                                q̇ = q̇₁ + (J_ω N)^# (ω − J_ω q̇₁),   N = I − J_p^# J_p
+//! ```
+//!
+//! where `^#` is the damped pseudo-inverse Aᵀ(AAᵀ + λ²I)⁻¹. Layer 2 minimises
+//! ‖J_ω q̇ − ω‖ over the motions that leave layer 1 untouched. For a 5-DoF arm J_ω N has
+//! rank 2: its left null vector is the missing DoF κ, and the damped inverse gives
+//! exactly zero response to the part of ω along κ — an unreachable orientation (DMM)
+//! leaves a bounded residual error instead of a blow-up. λ for layer 1 grows smoothly as
+//! the manipulability √det(J_p J_pᵀ) falls below a threshold (Nakamura & Hanafusa's
+//! scheme); layer 2 always carries a small constant damping because it is rank-deficient
+//! by construction.
+//!
+//! Limits: the joint speed vector is scaled down uniformly (keeping its direction) so no
+//! joint exceeds its speed limit, then integrated (explicit Euler) and clamped into the
+//! position limits. All matrices are fixed-size: a step does not allocate.
+
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+use super::{Jacobian, Joints, N_JOINTS, TeleopMan};
+use crate::geometry::{Rot, so3};
+
+/// Controller parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ControllerConfig {
+    /// Control period, s (1 kHz by default, as the paper's loops).
+    pub dt: f64,
+    /// Position gain K_p, 1/s.
+    pub k_position: f64,
+    /// Orientation gain K_o, 1/s.
+    pub k_orientation: f64,
+    /// Manipulability √det(J_p J_pᵀ) (m³) below which layer 1 is damped.
+    pub manipulability_threshold: f64,
+    /// Largest damping λ of layer 1 (reached at zero manipulability), m.
+    pub damping_max: f64,
+    /// Constant damping λ of layer 2 (dimensionless: its columns are unit axes).
+    pub damping_orientation: f64,
+}
+
+impl Default for ControllerConfig {
+    /// dt = 1 ms; K_p = K_o = 50 s⁻¹ (20 ms time constant, well inside the stability
+    /// bound K·dt < 2); damping from manipulability 0.01 m³, up to λ = 0.05 m; layer-2
+    /// damping 1e-3 (attenuates reachable rotations by ~1e-6 relative).
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            k_position: 50.0,
+            k_orientation: 50.0,
+            manipulability_threshold: 0.01,
+            damping_max: 0.05,
+            damping_orientation: 1e-3,
+        }
+    }
+}
+
+/// What a controller step did, for display and logging.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct ControllerStatus {
+    /// Damping λ used by layer 1 this step (0 away from singularities).
+    pub damping: f64,
+    /// Manipulability √det(J_p J_pᵀ), m³.
+    pub manipulability: f64,
+    /// Factor (≤ 1) the joint speeds were scaled by to respect the speed limits.
+    pub speed_scale: f64,
+    /// Bit i set: joint i was clamped at a position limit this step.
+    pub at_limit: u8,
+}
+
+/// The controller (stateless apart from its configuration; the state is the joint
+/// vector the caller owns).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Controller {
+    /// Parameters.
+    pub config: ControllerConfig,
+}
+
+type Mat35 = SMatrix<f64, 3, N_JOINTS>;
+type Mat53 = SMatrix<f64, N_JOINTS, 3>;
+type Mat55 = SMatrix<f64, N_JOINTS, N_JOINTS>;
+
+/// Damped pseudo-inverse Aᵀ(AAᵀ + λ²I)⁻¹ of a 3×5 matrix. Falls back to zero (no motion)
+/// if the 3×3 system is not invertible, which can only happen with λ = 0 at an exact
+/// singularity.
+fn damped_pinv(a: &Mat35, lambda: f64) -> Mat53 {
+    let m: Matrix3<f64> = a * a.transpose() + Matrix3::identity() * (lambda * lambda);
+    match m.try_inverse() {
+        Some(inv) => a.transpose() * inv,
+        None => Mat53::zeros(),
+    }
+}
+
+impl Controller {
+    /// A controller with the given parameters.
+    pub fn new(config: ControllerConfig) -> Self {
+        Self { config }
+    }
+
+    /// Joint speeds towards (p_sd, R_sd) from q, before limits.
+    pub fn joint_velocity(
+        &self,
+        model: &TeleopMan,
+        q: &Joints,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+    ) -> (Joints, ControllerStatus) {
+        let c = &self.config;
+        let pose = model.fk(q);
+        let j: Jacobian = model.jacobian(q);
+        let jp: Mat35 = j.fixed_rows::<3>(0).into_owned();
+        let jw: Mat35 = j.fixed_rows::<3>(3).into_owned();
+
+        let v = (p_sd - pose.p) * c.k_position;
+        // Base-frame orientation error: R_sd = exp(e) R_s.
+        let e = so3::log(&(r_sd * pose.r.inverse()));
+        let w = e * c.k_orientation;
+
+        let det = (jp * jp.transpose()).determinant().max(0.0);
+        let manip = det.sqrt();
+        let lambda = if manip < c.manipulability_threshold {
+            let r = manip / c.manipulability_threshold;
+            c.damping_max * (1.0 - r * r).sqrt()
+        } else {
+            0.0
+        };
+        let jp_pinv = damped_pinv(&jp, lambda);
+        let qd1: Joints = jp_pinv * v;
+        let n: Mat55 = Mat55::identity() - jp_pinv * jp;
+        let a: Mat35 = jw * n;
+        let qd: Joints = qd1 + damped_pinv(&a, c.damping_orientation) * (w - jw * qd1);
+        (
+            qd,
+            ControllerStatus {
+                damping: lambda,
+                manipulability: manip,
+                speed_scale: 1.0,
+                at_limit: 0,
+            },
+        )
+    }
+
+    /// One control period: move `q` towards (p_sd, R_sd) under the speed and position
+    /// limits. Non-finite targets leave `q` unchanged (speed scale 0), so a bad sample
+    /// can never poison the state.
+    pub fn step(
+        &self,
+        model: &TeleopMan,
+        q: &mut Joints,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+    ) -> ControllerStatus {
+        let (mut qd, mut status) = self.joint_velocity(model, q, p_sd, r_sd);
+        if !qd.iter().all(|x| x.is_finite()) {
+            status.speed_scale = 0.0;
+            return status;
+        }
+        let mut ratio: f64 = 1.0;
+        for i in 0..N_JOINTS {
+            let r = qd[i].abs() / model.qd_max[i];
+            if r > ratio {
+                ratio = r;
+            }
+        }
+        if ratio > 1.0 {
+            qd /= ratio;
+        }
+        status.speed_scale = 1.0 / ratio;
+        let mut next = *q + qd * self.config.dt;
+        for i in 0..N_JOINTS {
+            if next[i] < model.q_min[i] {
+                next[i] = model.q_min[i];
+                status.at_limit |= 1 << i;
+            } else if next[i] > model.q_max[i] {
+                next[i] = model.q_max[i];
+                status.at_limit |= 1 << i;
+            }
+        }
+        *q = next;
+        status
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::so3;
+    use crate::robot::Configuration;
+
+    fn run(q0: Joints, p_sd: Vector3<f64>, r_sd: Rot, steps: usize) -> Joints {
+        let m = TeleopMan::default();
+        let c = Controller::default();
+        let mut q = q0;
+        for _ in 0..steps {
+            c.step(&m, &mut q, &p_sd, &r_sd);
+        }
+        q
+    }
+
+    #[test]
+    fn reaches_a_reachable_pose() {
+        let m = TeleopMan::default();
+        let target_q = Joints::new(0.4, 0.3, -1.0, -0.2, 0.5);
+        let t = m.fk(&target_q);
+        let q = run(TeleopMan::HOME, t.p, t.r, 2000);
+        let s = m.fk(&q);
+        assert!((s.p - t.p).norm() < 1e-9, "{}", (s.p - t.p).norm());
+        assert!(so3::distance(&s.r, &t.r) < 1e-9);
+    }
+
+    #[test]
+    fn unreachable_orientation_gives_bounded_error_and_keeps_position() {
+        let m = TeleopMan::default();
+        // Rotation about the missing DoF κ = x at configuration 1: unreachable.
+        let home = m.fk(&TeleopMan::HOME);
+        let r_sd = home.r * so3::exp(&Vector3::new(0.6, 0.0, 0.0));
+        let q = run(TeleopMan::HOME, home.p, r_sd, 2000);
+        assert!(q.iter().all(|x| x.is_finite()));
+        let s = m.fk(&q);
+        assert!((s.p - home.p).norm() < 1e-9);
+        let err = so3::distance(&s.r, &r_sd);
+        assert!((err - 0.6).abs() < 1e-6, "{err}");
+        // Rotation by π about κ: the log flips sign at the cut; still finite and bounded.
+        let r_sd = home.r * so3::exp(&Vector3::new(std::f64::consts::PI, 0.0, 0.0));
+        let q = run(Configuration::Three.joints(), home.p, r_sd, 500);
+        assert!(q.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn singular_arm_is_finite_and_respects_limits() {
+        let m = TeleopMan::default();
+        // Target far out of reach: the arm stretches into the q3 = 0 singularity.
+        let q = run(
+            TeleopMan::HOME,
+            Vector3::new(2.0, 0.0, 0.3),
+            Rot::identity(),
+            3000,
+        );
+        assert!(q.iter().all(|x| x.is_finite()));
+        for i in 0..N_JOINTS {
+            assert!(q[i] >= m.q_min[i] && q[i] <= m.q_max[i]);
+        }
+        let s = m.fk(&q);
+        assert!(s.p.x > 0.69, "{:?}", s.p);
+    }
+
+    #[test]
+    fn speed_limits_hold() {
+        let m = TeleopMan::default();
+        let c = Controller::default();
+        let mut q = TeleopMan::HOME;
+        let r_sd = so3::exp(&Vector3::new(0.0, 2.0, 2.0));
+        for _ in 0..100 {
+            let q0 = q;
+            let st = c.step(&m, &mut q, &Vector3::new(0.3, 0.3, 0.5), &r_sd);
+            let qd = (q - q0) / c.config.dt;
+            for i in 0..N_JOINTS {
+                assert!(qd[i].abs() <= m.qd_max[i] * (1.0 + 1e-12));
+            }
+            assert!(st.speed_scale <= 1.0);
+        }
+    }
+}

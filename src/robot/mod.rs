@@ -1,0 +1,347 @@
+//! The simulated 5-DoF slave, "Teleop-Man" (paper Section V, Fig. 3), and its
+//! controller (Section VI-A).
+//!
+//! # Kinematic structure (our choice; the paper gives only eq 27)
+//! A palletiser-style arm, all lengths in metres, angles in radians, base frame z up:
+//!
+//! | joint | type | axis | what it does |
+//! |---|---|---|---|
+//! | q1 | revolute | base z | base yaw |
+//! | q2 | revolute | horizontal, ⊥ arm plane | shoulder pitch, 0 = upper arm horizontal, + up |
+//! | q3 | revolute | parallel to q2 | elbow, relative to the upper arm, + up |
+//! | q4 | revolute | wrist z (vertical) | wrist yaw |
+//! | q5 | revolute | wrist **−y** (after q4) | wrist pitch |
+//!
+//! The shoulder and elbow drive the wrist through a parallelogram linkage (as palletising
+//! robots do), so they move the wrist but do not tilt it: the wrist position depends on
+//! q1..q3 only (eq 28 needs a purely rotational missing DoF) and
+//!
+//! ```text
+//! p(q) = (ρ cos q1, ρ sin q1, h + L2 sin q2 + L3 sin(q2+q3)),  ρ = L2 cos q2 + L3 cos(q2+q3)
+//! R(q) = Rz(q1 + q4) · Ry(−q5)
+//! ```
+//!
+//! The controlled frame is the wrist (as in the paper). Its body angular velocity is
+//! ω_b = (sin q5, 0, cos q5)(q̇1 + q̇4) + (0, −1, 0) q̇5, so with the position held
+//! (q̇1 = q̇2 = q̇3 = 0) the wrist can turn about span{(sin q5, 0, cos q5), y} and the one
+//! direction it cannot turn about is their normal, κ = [cos q5, 0, −sin q5] — exactly
+//! eq 27, which the tests check against [`kappa_from_jacobian`]. Joint 5 turns about −y
+//! (rather than +y) precisely to get eq 27's sign of the z component.
+//!
+//! At q1 = q4 = q5 = 0 the wrist frame is the base frame, so at Fig. 8's configuration 1
+//! (q5 = 0) κ = x in both frames. Configurations 2 and 3 are q5 = π/4 and π/2 (see
+//! [`Configuration`]); at 3 the wrist-frame κ = −z is ⊥ x.
+//!
+//! Like eq 27, κ is a wrist-frame (body-frame) axis: the curve of the missing DoF is
+//! γ(θ) = R_m exp(θκ), κ right-multiplied.
+
+pub mod controller;
+
+use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
+
+use crate::geometry::mapping::kappa_from_q5;
+use crate::geometry::{Axis, Rot};
+
+pub use controller::{Controller, ControllerConfig, ControllerStatus};
+
+/// Number of joints.
+pub const N_JOINTS: usize = 5;
+
+/// A joint vector q = (q1, ..., q5), radians.
+pub type Joints = SVector<f64, N_JOINTS>;
+
+/// The geometric Jacobian, 6×5: rows 0..3 the wrist's linear velocity, rows 3..6 its
+/// angular velocity, both in the base frame.
+pub type Jacobian = SMatrix<f64, 6, N_JOINTS>;
+
+/// A pose of the wrist in the base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Position, metres.
+    pub p: Vector3<f64>,
+    /// Orientation (wrist frame relative to base frame).
+    pub r: Rot,
+}
+
+/// The Teleop-Man model: link lengths and joint limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeleopMan {
+    /// Height of the shoulder axis above the base, m.
+    pub shoulder_height: f64,
+    /// Upper arm length L2, m.
+    pub upper_arm: f64,
+    /// Forearm length L3 (elbow to wrist centre), m.
+    pub forearm: f64,
+    /// Lower joint position limits, rad.
+    pub q_min: Joints,
+    /// Upper joint position limits, rad.
+    pub q_max: Joints,
+    /// Joint speed limits (symmetric), rad/s.
+    pub qd_max: Joints,
+}
+
+impl Default for TeleopMan {
+    /// h = 0.30 m, L2 = L3 = 0.35 m; limits
+    /// q1 ∈ [−2.9, 2.9], q2 ∈ [−0.8, 1.6], q3 ∈ [−2.8, 0.0], q4 ∈ [−2.9, 2.9],
+    /// q5 ∈ [−2.0, 2.0] (room for ±0.4 rad of pitch around configuration 3, q5 = π/2);
+    /// speeds 2 rad/s for q1..q3 and 3 rad/s for the wrist.
+    fn default() -> Self {
+        Self {
+            shoulder_height: 0.30,
+            upper_arm: 0.35,
+            forearm: 0.35,
+            q_min: Joints::from([-2.9, -0.8, -2.8, -2.9, -2.0]),
+            q_max: Joints::from([2.9, 1.6, 0.0, 2.9, 2.0]),
+            qd_max: Joints::from([2.0, 2.0, 2.0, 3.0, 3.0]),
+        }
+    }
+}
+
+/// Fig. 8's three test configurations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Configuration {
+    /// q5 = 0: κ = x (the wrist frame is the base frame).
+    One,
+    /// q5 = π/4: κ = (1, 0, −1)/√2.
+    Two,
+    /// q5 = π/2: κ = −z, ⊥ x.
+    Three,
+}
+
+impl Configuration {
+    /// All three, in order.
+    pub const ALL: [Configuration; 3] =
+        [Configuration::One, Configuration::Two, Configuration::Three];
+
+    /// 1, 2 or 3.
+    pub fn number(self) -> u8 {
+        match self {
+            Configuration::One => 1,
+            Configuration::Two => 2,
+            Configuration::Three => 3,
+        }
+    }
+
+    /// The joint vector: the home arm pose with q5 = 0, π/4 or π/2.
+    pub fn joints(self) -> Joints {
+        let mut q = TeleopMan::HOME;
+        q[4] = match self {
+            Configuration::One => 0.0,
+            Configuration::Two => std::f64::consts::FRAC_PI_4,
+            Configuration::Three => std::f64::consts::FRAC_PI_2,
+        };
+        q
+    }
+}
+
+impl TeleopMan {
+    /// Home configuration (Fig. 8 configuration 1): wrist at (2·0.35·cos 0.6, 0, 0.30) ≈
+    /// (0.578, 0, 0.30) m, elbow bent by 1.2 rad (well away from the stretched-arm
+    /// singularity q3 = 0 and the base-axis singularity ρ = 0), wrist frame = base frame.
+    pub const HOME: Joints = Joints::new(0.0, 0.6, -1.2, 0.0, 0.0);
+
+    /// Forward kinematics: the wrist pose.
+    pub fn fk(&self, q: &Joints) -> Pose {
+        let (rho, z) = self.arm_plane(q);
+        let (s1, c1) = q[0].sin_cos();
+        Pose {
+            p: Vector3::new(rho * c1, rho * s1, z),
+            r: wrist_rotation(q),
+        }
+    }
+
+    /// Radial distance ρ from the base axis and height z of the wrist centre.
+    fn arm_plane(&self, q: &Joints) -> (f64, f64) {
+        let (s2, c2) = q[1].sin_cos();
+        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        (
+            self.upper_arm * c2 + self.forearm * c23,
+            self.shoulder_height + self.upper_arm * s2 + self.forearm * s23,
+        )
+    }
+
+    /// The geometric Jacobian (base frame): ṗ = J[0..3] q̇, ω = J[3..6] q̇.
+    pub fn jacobian(&self, q: &Joints) -> Jacobian {
+        let (rho, _) = self.arm_plane(q);
+        let (s1, c1) = q[0].sin_cos();
+        let (s2, c2) = q[1].sin_cos();
+        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let (l2, l3) = (self.upper_arm, self.forearm);
+        let drho2 = -l2 * s2 - l3 * s23;
+        let dz2 = l2 * c2 + l3 * c23;
+        let drho3 = -l3 * s23;
+        let dz3 = l3 * c23;
+        let (sp, cp) = (q[0] + q[3]).sin_cos();
+        let mut j = Jacobian::zeros();
+        // Linear part: q4, q5 do not move the wrist centre.
+        j[(0, 0)] = -rho * s1;
+        j[(1, 0)] = rho * c1;
+        j[(0, 1)] = drho2 * c1;
+        j[(1, 1)] = drho2 * s1;
+        j[(2, 1)] = dz2;
+        j[(0, 2)] = drho3 * c1;
+        j[(1, 2)] = drho3 * s1;
+        j[(2, 2)] = dz3;
+        // Angular part: the parallelogram keeps q2, q3 from tilting the wrist.
+        j[(5, 0)] = 1.0;
+        j[(5, 3)] = 1.0;
+        // Joint 5 axis −y after Rz(q1 + q4).
+        j[(3, 4)] = sp;
+        j[(4, 4)] = -cp;
+        j
+    }
+
+    /// κ from eq 27 (the closed form for this chain; the tests check it against
+    /// [`kappa_from_jacobian`]).
+    pub fn kappa(&self, q: &Joints) -> Axis {
+        kappa_from_q5(q[4])
+    }
+
+    /// Clamp a joint vector into the position limits.
+    pub fn clamp(&self, q: &Joints) -> Joints {
+        q.zip_zip_map(&self.q_min, &self.q_max, |x, lo, hi| x.clamp(lo, hi))
+    }
+}
+
+/// R(q) = Rz(q1 + q4) · Ry(−q5).
+fn wrist_rotation(q: &Joints) -> Rot {
+    let z = Rot::from_axis_angle(&Vector3::z_axis(), q[0] + q[3]);
+    let y = Rot::from_axis_angle(&Vector3::y_axis(), -q[4]);
+    z * y
+}
+
+/// The missing rotational DoF of a 5-DoF chain, in the wrist (body) frame, computed from
+/// its geometric Jacobian alone — so that any 5-DoF chain gets its κ the same way.
+///
+/// The motions that keep the wrist position fixed are the null space of the linear rows
+/// J_p, with projector N = I − J_p⁺J_p. The angular velocities they can produce are the
+/// column space of J_ω N (rank 2 for a 5-DoF chain away from singularities); the
+/// direction they cannot produce is its left null vector: the eigenvector of
+/// (J_ω N)(J_ω N)ᵀ with the smallest eigenvalue. It is a base-frame direction, turned
+/// into the wrist frame by R_sᵀ (κ is right-multiplied: γ(θ) = R_m exp(θκ)).
+///
+/// The sign of an axis is arbitrary; it is chosen so that the largest-magnitude component
+/// is positive. Returns `None` if J_p has not full row rank (a position singularity: the
+/// null space is not 2-D) or if the angular part loses rank too (no unique missing
+/// direction).
+pub fn kappa_from_jacobian(j: &Jacobian, r_s: &Rot) -> Option<Axis> {
+    let jp: SMatrix<f64, 3, N_JOINTS> = j.fixed_rows::<3>(0).into_owned();
+    let jw: SMatrix<f64, 3, N_JOINTS> = j.fixed_rows::<3>(3).into_owned();
+    let jjt: Matrix3<f64> = jp * jp.transpose();
+    let scale = jjt.norm();
+    if scale == 0.0 || jjt.determinant().abs() < 1e-12 * scale * scale * scale {
+        return None;
+    }
+    let inv = jjt.try_inverse()?;
+    let n = SMatrix::<f64, N_JOINTS, N_JOINTS>::identity() - jp.transpose() * inv * jp;
+    let a = jw * n;
+    let m = a * a.transpose();
+    let eig = SymmetricEigen::new(m);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
+    let (e0, e1) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
+    // A unique missing direction needs the other two singular values well away from it.
+    if !(e1 > 1e-9 * m.norm().max(f64::MIN_POSITIVE)) || e0 > 1e-6 * e1 {
+        return None;
+    }
+    let k_base: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();
+    let mut k = r_s.inverse() * k_base;
+    if k[k.iamax()] < 0.0 {
+        k = -k;
+    }
+    Some(Axis::new_normalize(k))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::so3;
+
+    fn configs() -> impl Iterator<Item = Joints> {
+        // A deterministic spread of configurations inside the limits (a tiny LCG).
+        let m = TeleopMan::default();
+        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+        (0..500).map(move |_| {
+            let mut q = Joints::zeros();
+            for i in 0..N_JOINTS {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+                q[i] = m.q_min[i] + u * (m.q_max[i] - m.q_min[i]);
+            }
+            // Keep away from the elbow singularity, where J_p loses rank.
+            if q[2] > -0.2 {
+                q[2] = -0.2 - q[2];
+            }
+            q
+        })
+    }
+
+    #[test]
+    fn kappa_from_the_jacobian_is_eq_27() {
+        let m = TeleopMan::default();
+        let mut n = 0;
+        for q in configs() {
+            let pose = m.fk(&q);
+            let Some(k) = kappa_from_jacobian(&m.jacobian(&q), &pose.r) else {
+                continue;
+            };
+            let k27 = m.kappa(&q).into_inner();
+            let err = (k.into_inner() - k27)
+                .norm()
+                .min((k.into_inner() + k27).norm());
+            assert!(
+                err < 1e-12,
+                "q = {q:?}: κ(J) = {k:?}, eq 27 = {k27:?}, err {err:e}"
+            );
+            n += 1;
+        }
+        assert!(n > 450, "only {n} configurations were regular");
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let m = TeleopMan::default();
+        let h = 1e-6;
+        for q in configs().take(50) {
+            let j = m.jacobian(&q);
+            let p0 = m.fk(&q);
+            for i in 0..N_JOINTS {
+                let mut qp = q;
+                let mut qm = q;
+                qp[i] += h;
+                qm[i] -= h;
+                let (a, b) = (m.fk(&qp), m.fk(&qm));
+                let v = (a.p - b.p) / (2.0 * h);
+                // Base-frame angular velocity: log(R(q+h) R(q−h)ᵀ)/2h.
+                let w = so3::log(&(a.r * b.r.inverse())) / (2.0 * h);
+                for r in 0..3 {
+                    assert!((j[(r, i)] - v[r]).abs() < 1e-8, "{q:?} col {i}");
+                    assert!((j[(r + 3, i)] - w[r]).abs() < 1e-8, "{q:?} col {i}");
+                }
+                let _ = p0;
+            }
+        }
+    }
+
+    #[test]
+    fn home_is_aligned_and_configurations_give_their_kappa() {
+        let m = TeleopMan::default();
+        let home = m.fk(&TeleopMan::HOME);
+        assert!(so3::angle(&home.r) < 1e-15);
+        assert!((home.p - Vector3::new(0.7 * 0.6f64.cos(), 0.0, 0.30)).norm() < 1e-15);
+        let k3 = m.kappa(&Configuration::Three.joints());
+        assert!(k3.x.abs() < 1e-15 && (k3.z + 1.0).abs() < 1e-15);
+        let k1 = m.kappa(&Configuration::One.joints());
+        assert_eq!(k1.into_inner(), Vector3::x());
+    }
+
+    #[test]
+    fn singular_position_jacobian_gives_none() {
+        let m = TeleopMan::default();
+        // Stretched arm: q3 = 0.
+        let q = Joints::new(0.3, 0.2, 0.0, 0.1, 0.4);
+        assert!(kappa_from_jacobian(&m.jacobian(&q), &m.fk(&q).r).is_none());
+    }
+}
