@@ -12,3 +12,5 @@ pub mod jsonl;
 // --- net (issue 6) ---
 pub mod net;
 // --- end net ---
+pub mod robot;
+pub mod session;
