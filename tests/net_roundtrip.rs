@@ -85,7 +85,9 @@ async fn published_poses_map_like_the_core() {
     });
     let mut master = TestClient::connect(&srv.url()).await;
     master
-        .send_json(json!({"op":"advertise","topic":"/iom/master_pose","type":"geometry_msgs/PoseStamped"}))
+        .send_json(
+            json!({"op":"advertise","topic":"/iom/master_pose","type":"geometry_msgs/PoseStamped"}),
+        )
         .await;
     for k in 0..N {
         let (p, r) = sample(k);
@@ -100,7 +102,11 @@ async fn published_poses_map_like_the_core() {
         assert_eq!(v["op"], "publish", "{v}");
         let msg = &v["msg"];
         let k = msg["header"]["seq"].as_u64().unwrap() as u32;
-        assert_eq!(msg["header"]["stamp"]["secs"], 1000 + k as i64, "stamp of the sample");
+        assert_eq!(
+            msg["header"]["stamp"]["secs"],
+            1000 + k as i64,
+            "stamp of the sample"
+        );
         assert_eq!(msg["header"]["stamp"]["nsecs"], k * 7);
         let (p, r, theta) = exp[k as usize];
         if v["topic"] == "/iom/slave_pose_desired" {
@@ -217,24 +223,39 @@ async fn relay_and_reclutch() {
     assert_eq!(relayed["header"]["seq"], 1);
     let d1 = watcher.next_on("/iom/slave_pose_desired").await;
     // Unadvertised non-node topic: refused; advertised: relayed as-is.
-    master.send_json(json!({"op":"publish","topic":"/app/note","msg":{"data":"x"},"id":"n1"})).await;
+    master
+        .send_json(json!({"op":"publish","topic":"/app/note","msg":{"data":"x"},"id":"n1"}))
+        .await;
     let st = master.next_status().await;
     assert_eq!(st["id"], "n1");
-    master.send_json(json!({"op":"advertise","topic":"/app/note","type":"std_msgs/String"})).await;
-    master.send_json(json!({"op":"publish","topic":"/app/note","msg":{"data":"x"}})).await;
+    master
+        .send_json(json!({"op":"advertise","topic":"/app/note","type":"std_msgs/String"}))
+        .await;
+    master
+        .send_json(json!({"op":"publish","topic":"/app/note","msg":{"data":"x"}}))
+        .await;
     assert_eq!(watcher.next_on("/app/note").await, json!({"data":"x"}));
     // Move the master, then re-clutch: the next sample maps back to where the slave is.
     let q1 = xyzw(&so3::exp(&Vector3::new(0.0, 1.0, 0.3)));
-    master.send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q1))).await;
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q1)))
+        .await;
     let d2 = watcher.next_on("/iom/slave_pose_desired").await;
     assert_ne!(wxyz(&d1), wxyz(&d2));
     // The acknowledgement is at level info: ask for it.
-    master.send_json(json!({"op":"set_level","level":"info"})).await;
+    master
+        .send_json(json!({"op":"set_level","level":"info"}))
+        .await;
     master.send_json(publish("/iom/reclutch", json!({}))).await;
     let info = master.next_status().await;
-    assert!(info["msg"].as_str().unwrap().contains("re-clutch"), "{info}");
+    assert!(
+        info["msg"].as_str().unwrap().contains("re-clutch"),
+        "{info}"
+    );
     let q2 = xyzw(&so3::exp(&Vector3::new(-0.7, 0.0, 0.0)));
-    master.send_json(publish("/iom/master_pose", pose_msg(3, [0.0; 3], q2))).await;
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(3, [0.0; 3], q2)))
+        .await;
     let d3 = watcher.next_on("/iom/slave_pose_desired").await;
     let r2 = rot_from_wxyz("d2", wxyz(&d2)).unwrap();
     let r3 = rot_from_wxyz("d3", wxyz(&d3)).unwrap();
@@ -249,8 +270,13 @@ async fn relay_and_reclutch() {
     let mut m = TestClient::connect(&srv.url()).await;
     m.subscribe("/iom/mapping", None).await;
     m.sync().await;
-    master.send_json(publish("/iom/master_pose", pose_msg(4, [0.0; 3], q2))).await;
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(4, [0.0; 3], q2)))
+        .await;
     let rep = m.next_on("/iom/mapping").await;
-    assert!((rep["kappa"]["z"].as_f64().unwrap() + 1.0).abs() < 1e-15, "{rep}");
+    assert!(
+        (rep["kappa"]["z"].as_f64().unwrap() + 1.0).abs() < 1e-15,
+        "{rep}"
+    );
     srv.stop().await;
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use tokio_tungstenite::tungstenite::stream::MaybeTlsStream;
 use tokio_tungstenite::tungstenite::{self, Message, WebSocket};
 
-use crate::net::motion::Script;
+use crate::net::motion::Motion;
 use crate::net::pace::Pacer;
 use crate::net::protocol::{
     Flavour, Header, MsgKind, ServerFrame, Stamp, advertise_frame, parse_server_frame,
@@ -24,12 +24,13 @@ pub struct MasterSimArgs {
     /// Samples per second.
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
-    /// Motion: smooth, kappa-spin, perp-spin, still (see `net::motion`).
+    /// Motion: fig6, fig7, fig9 (= fig9-1), fig9-2, fig9-3 (the session engine's
+    /// experiment scripts), or built-in smooth, kappa-spin, perp-spin, still.
     #[arg(long, default_value = "smooth")]
-    pub script: Script,
-    /// Seconds to run (0: until killed).
-    #[arg(long, default_value_t = 10.0)]
-    pub duration: f64,
+    pub script: Motion,
+    /// Seconds to run (0: until killed). Default: the script's length, 10 s for built-ins.
+    #[arg(long)]
+    pub duration: Option<f64>,
     /// Stop after this many samples.
     #[arg(long)]
     pub count: Option<u64>,
@@ -88,10 +89,11 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
         s.set_nodelay(true)?;
     }
     let flavour = if a.ros2 { Flavour::Ros2 } else { Flavour::Ros1 };
-    let token = a
-        .token
-        .clone()
-        .or_else(|| std::env::var("IOM_VIZ_TOKEN").ok().filter(|t| !t.is_empty()));
+    let token = a.token.clone().or_else(|| {
+        std::env::var("IOM_VIZ_TOKEN")
+            .ok()
+            .filter(|t| !t.is_empty())
+    });
     if let Some(t) = token {
         ws.send(Message::text(
             serde_json::json!({"op":"auth","token":t}).to_string(),
@@ -105,6 +107,9 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
         "iom-viz master-sim: {} at {} Hz on {} ({})",
         a.script, a.rate, a.topic, a.url
     );
+    let duration = a
+        .duration
+        .unwrap_or_else(|| a.script.duration().unwrap_or(10.0));
     let mut pacer = Pacer::new(a.rate);
     let start = Instant::now();
     let mut last_drain = start;
@@ -113,7 +118,7 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
     let mut sent = 0u64;
     loop {
         if a.count.is_some_and(|n| sent >= n)
-            || (a.duration > 0.0 && start.elapsed().as_secs_f64() >= a.duration)
+            || (duration > 0.0 && start.elapsed().as_secs_f64() >= duration)
         {
             break;
         }

@@ -6,11 +6,13 @@ use std::time::Duration;
 
 use crate::geometry::Method;
 use crate::geometry::so3::axis_from;
-use crate::net::engine::{KappaSource, SimEngine, SimEngineConfig};
+use crate::net::engine::{KappaSource, NodeEngine, SessionEngine, SimEngine, SimEngineConfig};
 use crate::net::node::{NodeConfig, Topics};
 use crate::net::protocol::Flavour;
 use crate::net::server::{Server, ServerConfig};
 use crate::net::stats::Rates;
+use crate::robot::{Configuration, TeleopMan};
+use crate::session::{KappaMode, SessionConfig};
 
 /// Arguments of `iom-viz serve`.
 #[derive(Debug, clap::Args)]
@@ -18,6 +20,16 @@ pub struct ServeArgs {
     /// Address to listen on. Anything but loopback needs --token or --insecure.
     #[arg(long, default_value = "127.0.0.1:9090")]
     pub bind: SocketAddr,
+    /// What maps the samples: `session` (the session engine: Teleop-Man with its two-layer
+    /// controller) or `ideal` (a slave that reaches R_sd at once).
+    #[arg(long, default_value = "session", value_parser = ["session", "ideal"])]
+    pub engine: String,
+    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8).
+    #[arg(long, default_value = "home", value_parser = ["home", "config1", "config2", "config3"])]
+    pub start: String,
+    /// Names of the slave's five joints in /iom/slave_joint_states (session engine).
+    #[arg(long, value_delimiter = ',', default_value = "q1,q2,q3,q4,q5")]
+    pub joint_names: Vec<String>,
     /// Mapping method: iom, iom-paper, dmm, epdm-x, epdm-y, epdm-z.
     #[arg(long, value_parser = super::parse_method, default_value = "iom")]
     pub method: Method,
@@ -50,10 +62,10 @@ pub struct ServeArgs {
     /// state arrives, i.e. κ = x).
     #[arg(long)]
     pub kappa: Option<String>,
-    /// Name of the 5th joint in /iom/slave_joint_states (κ of eq 27).
+    /// Name of the 5th joint in /iom/slave_joint_states (κ of eq 27; ideal engine).
     #[arg(long, default_value = "q5")]
     pub q5_joint: String,
-    /// Do not apply the initial bias compensation of eq 30.
+    /// Do not apply the initial bias compensation of eq 30 (ideal engine only).
     #[arg(long)]
     pub no_bias: bool,
     /// Answer subscriptions that name no type in ROS 2 shapes (sec/nanosec).
@@ -99,27 +111,52 @@ fn parse_kappa(s: &str) -> anyhow::Result<crate::geometry::Axis> {
 
 impl ServeArgs {
     /// The server configuration and engine these arguments describe.
-    pub fn config(&self) -> anyhow::Result<(ServerConfig, SimEngine)> {
+    pub fn config(&self) -> anyhow::Result<(ServerConfig, Box<dyn NodeEngine>)> {
         if !(self.stale_ms.is_finite() && self.stale_ms > 0.0) {
             anyhow::bail!("--stale-ms must be > 0");
         }
-        let token = self
-            .token
-            .clone()
-            .or_else(|| std::env::var("IOM_VIZ_TOKEN").ok().filter(|t| !t.is_empty()));
-        let kappa = match &self.kappa {
-            Some(k) => KappaSource::Fixed(parse_kappa(k)?),
-            None => KappaSource::FromQ5 {
-                joint: self.q5_joint.clone(),
-                q5: 0.0,
-            },
-        };
-        let engine = SimEngine::new(SimEngineConfig {
-            method: self.method,
-            kappa,
-            bias_compensation: !self.no_bias,
-            ..Default::default()
+        let token = self.token.clone().or_else(|| {
+            std::env::var("IOM_VIZ_TOKEN")
+                .ok()
+                .filter(|t| !t.is_empty())
         });
+        let fixed = self.kappa.as_deref().map(parse_kappa).transpose()?;
+        let engine: Box<dyn NodeEngine> = if self.engine == "ideal" {
+            Box::new(SimEngine::new(SimEngineConfig {
+                method: self.method,
+                kappa: match fixed {
+                    Some(k) => KappaSource::Fixed(k),
+                    None => KappaSource::FromQ5 {
+                        joint: self.q5_joint.clone(),
+                        q5: 0.0,
+                    },
+                },
+                bias_compensation: !self.no_bias,
+                ..Default::default()
+            }))
+        } else {
+            if self.no_bias {
+                anyhow::bail!("--no-bias is only for --engine ideal (the session applies eq 30)");
+            }
+            let names: [String; 5] =
+                self.joint_names
+                    .clone()
+                    .try_into()
+                    .map_err(|v: Vec<String>| {
+                        anyhow::anyhow!("--joint-names needs five names, got {}", v.len())
+                    })?;
+            let q0 = match self.start.as_str() {
+                "config1" => Configuration::One.joints(),
+                "config2" => Configuration::Two.joints(),
+                "config3" => Configuration::Three.joints(),
+                _ => TeleopMan::HOME,
+            };
+            let cfg = SessionConfig {
+                kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
+                ..Default::default()
+            };
+            Box::new(SessionEngine::new(cfg, self.method, q0, names)?)
+        };
         let cfg = ServerConfig {
             bind: self.bind,
             token,
@@ -161,7 +198,7 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         .build()?;
     let stats_every = args.stats_every;
     rt.block_on(async move {
-        let server = Server::bind(cfg, Box::new(engine)).await?;
+        let server = Server::bind(cfg, engine).await?;
         let handle = server.handle();
         // The address line goes to stdout (flushed) so scripts and tests can read the port.
         println!("iom-viz serve: listening on ws://{}", server.local_addr());

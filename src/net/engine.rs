@@ -12,7 +12,13 @@ use nalgebra::Vector3;
 
 use super::protocol::{Header, JointState};
 use crate::geometry::mapping::kappa_from_q5;
+use crate::geometry::so3;
 use crate::geometry::{Axis, BiasCompensation, MapInput, MapOutput, Mapper, Method, Rot};
+use crate::robot::Joints;
+use crate::session::{
+    KappaMode, MasterSample as SessionSample, Session, SessionConfig, SessionError, SlaveMode,
+    StepRecord,
+};
 
 /// One raw master reading, as it arrived.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,8 +49,8 @@ pub struct EngineOutput {
 pub trait NodeEngine: Send {
     /// The mapping method in use.
     fn method(&self) -> Method;
-    /// Map one master sample and advance the slave.
-    fn step(&mut self, sample: &MasterSample) -> EngineOutput;
+    /// Map one master sample and advance the slave; an error leaves the engine as it was.
+    fn step(&mut self, sample: &MasterSample) -> Result<EngineOutput, String>;
     /// A joint state from a real slave. Returns what was used, or why it was refused.
     fn joint_states(&mut self, js: &JointState) -> Result<String, String>;
     /// Re-capture the bias offsets of eq 30 at the next master sample.
@@ -139,7 +145,7 @@ impl NodeEngine for SimEngine {
         self.cfg.method
     }
 
-    fn step(&mut self, s: &MasterSample) -> EngineOutput {
+    fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
         let (p_m, r_m) = if self.cfg.bias_compensation {
             let (p_s, r_s, o) = (self.p_s, self.r_s, self.cfg.o_r_m);
             let b = self
@@ -158,12 +164,12 @@ impl NodeEngine for SimEngine {
         });
         self.r_s = map.r_sd;
         self.p_s = map.p_sd;
-        EngineOutput {
+        Ok(EngineOutput {
             map,
             kappa,
             p_s: self.p_s,
             r_s: self.r_s,
-        }
+        })
     }
 
     fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
@@ -204,12 +210,134 @@ impl NodeEngine for SimEngine {
     }
 }
 
+/// The session engine (issue 4) behind the node's seam: one lane of a
+/// [`Session`] — eq 30, the mapping, the Teleop-Man two-layer controller and FK. A joint
+/// state naming all five joints switches the lane to measured mode: the real slave's
+/// joints then replace the simulated ones.
+#[derive(Debug, Clone)]
+pub struct SessionEngine {
+    session: Session,
+    joint_names: [String; 5],
+    measured: bool,
+}
+
+impl SessionEngine {
+    /// A one-lane session for `method`, the slave starting at `q0`.
+    pub fn new(
+        cfg: SessionConfig,
+        method: Method,
+        q0: Joints,
+        joint_names: [String; 5],
+    ) -> Result<Self, SessionError> {
+        Ok(Self {
+            session: Session::new(cfg, &[method], q0)?,
+            joint_names,
+            measured: false,
+        })
+    }
+
+    /// The default joint names `q1` … `q5`.
+    pub fn default_joint_names() -> [String; 5] {
+        ["q1", "q2", "q3", "q4", "q5"].map(String::from)
+    }
+
+    /// The session (read-only), e.g. to replay a stream offline in a test.
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+}
+
+impl NodeEngine for SessionEngine {
+    fn method(&self) -> Method {
+        self.session
+            .lanes()
+            .first()
+            .map_or(Method::Iom, |l| l.method())
+    }
+
+    fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
+        let before = self.session.slave_pose(0).map_err(|e| e.to_string())?;
+        let t = s.header.stamp.sec as f64 + f64::from(s.header.stamp.nanosec) * 1e-9;
+        let sample = SessionSample {
+            t,
+            p: s.p_m,
+            r: s.r_m,
+        };
+        let mut rec: Option<StepRecord> = None;
+        self.session
+            .step_with(&sample, &mut |_lane: usize, r: &StepRecord| rec = Some(*r))
+            .map_err(|e| e.to_string())?;
+        let rec = rec.ok_or("the session produced no record")?;
+        // d∠(R_s, R_sd) with the R_s the mapping saw (before the controller moved).
+        let distance = so3::distance(&before.r, &rec.r_sd);
+        let iom = matches!(self.method(), Method::Iom | Method::IomPaper);
+        Ok(EngineOutput {
+            map: MapOutput {
+                r_sd: rec.r_sd,
+                p_sd: rec.p_sd,
+                theta_min: rec.theta_min,
+                distance,
+                degenerate_margin: iom.then(|| std::f64::consts::PI - distance),
+                status: rec.status,
+            },
+            kappa: rec.kappa,
+            p_s: rec.p_s,
+            r_s: rec.r_s,
+        })
+    }
+
+    fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
+        let mut q = Joints::zeros();
+        let mut missing = Vec::new();
+        for (i, n) in self.joint_names.iter().enumerate() {
+            match js.position_of(n) {
+                Some(v) => q[i] = v,
+                None => missing.push(n.as_str()),
+            }
+        }
+        if !missing.is_empty() {
+            return Err(format!(
+                "the slave's joint state must name all of {:?}; missing {missing:?}",
+                self.joint_names
+            ));
+        }
+        self.session.set_joints(0, q).map_err(|e| e.to_string())?;
+        if !self.measured {
+            self.session
+                .set_mode(0, SlaveMode::Measured)
+                .map_err(|e| e.to_string())?;
+            self.measured = true;
+        }
+        Ok("measured joints replace the simulated slave".into())
+    }
+
+    fn reclutch(&mut self) {
+        self.session.reclutch();
+    }
+
+    fn describe(&self) -> String {
+        let k = match self.session.config().kappa {
+            KappaMode::FromJoints => "κ from q5 (eq 27)".to_string(),
+            KappaMode::Fixed(k) => format!("fixed κ {:?}", k.into_inner().as_slice()),
+        };
+        format!(
+            "session engine (Teleop-Man, two-layer controller), method {}, {k}, slave {}",
+            self.method(),
+            if self.measured {
+                "measured"
+            } else {
+                "simulated"
+            }
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::mapping::map;
-    use crate::geometry::so3;
     use crate::geometry::{FopOptions, MapInput};
+    use crate::robot::TeleopMan;
 
     fn sample(w: [f64; 3], p: [f64; 3]) -> MasterSample {
         MasterSample {
@@ -227,7 +355,7 @@ mod tests {
             p_s0: Vector3::new(1.0, 0.0, 0.0),
             ..Default::default()
         });
-        let out = e.step(&sample([0.5, -0.4, 1.0], [3.0, 2.0, 1.0]));
+        let out = e.step(&sample([0.5, -0.4, 1.0], [3.0, 2.0, 1.0])).unwrap();
         assert!(so3::distance(&out.map.r_sd, &r_s0) < 1e-12);
         assert!((out.map.p_sd - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
     }
@@ -243,7 +371,7 @@ mod tests {
         for k in 0..50 {
             let t = k as f64 * 0.05;
             let s = sample([t.sin(), 0.5 * t.cos(), 0.2 * t], [t, 0.0, 0.0]);
-            let out = e.step(&s);
+            let out = e.step(&s).unwrap();
             let kappa = kappa_from_q5(0.0);
             let exp = map(
                 Method::Iom,
@@ -280,14 +408,65 @@ mod tests {
         };
         assert!(e.joint_states(&other).is_err());
 
-        let first = e.step(&sample([0.3, 0.0, 0.0], [0.0; 3]));
-        let moved = e.step(&sample([0.3, 0.9, 0.0], [0.5, 0.0, 0.0]));
+        let first = e.step(&sample([0.3, 0.0, 0.0], [0.0; 3])).unwrap();
+        let moved = e.step(&sample([0.3, 0.9, 0.0], [0.5, 0.0, 0.0])).unwrap();
         assert!(so3::distance(&moved.r_s, &first.r_s) > 0.1);
         // After a re-clutch the next sample maps to where the slave is now.
         e.reclutch();
         let r_now = moved.r_s;
-        let again = e.step(&sample([-1.0, 0.2, 0.4], [9.0, 9.0, 9.0]));
+        let again = e.step(&sample([-1.0, 0.2, 0.4], [9.0, 9.0, 9.0])).unwrap();
         assert!(so3::distance(&again.map.r_sd, &r_now) < 1e-12);
         assert!((again.map.p_sd - moved.p_s).norm() < 1e-12);
+    }
+
+    #[test]
+    fn session_engine_matches_an_offline_session() {
+        let names = SessionEngine::default_joint_names();
+        let mut e = SessionEngine::new(
+            SessionConfig::default(),
+            Method::Iom,
+            TeleopMan::HOME,
+            names,
+        )
+        .unwrap();
+        let mut offline =
+            Session::new(SessionConfig::default(), &[Method::Iom], TeleopMan::HOME).unwrap();
+        let script = crate::session::script::free_motion();
+        for k in 0..200 {
+            let t = k as f64 * 1e-3;
+            let m = script.sample(t);
+            let s = MasterSample {
+                header: Header {
+                    seq: Some(k),
+                    stamp: crate::net::protocol::Stamp::from_nanos(k as u128 * 1_000_000),
+                    frame_id: String::new(),
+                },
+                p_m: m.p,
+                r_m: m.r,
+            };
+            let out = e.step(&s).unwrap();
+            let mut rec = None;
+            offline
+                .step_with(&m, &mut |_: usize, r: &StepRecord| rec = Some(*r))
+                .unwrap();
+            let rec = rec.unwrap();
+            assert!(so3::distance(&out.map.r_sd, &rec.r_sd) < 1e-12);
+            assert!((out.map.p_sd - rec.p_sd).norm() < 1e-12);
+            assert!(so3::distance(&out.r_s, &rec.r_s) < 1e-12);
+        }
+        // Measured joints switch the lane to the real slave.
+        let js = JointState {
+            name: SessionEngine::default_joint_names().to_vec(),
+            position: TeleopMan::HOME.iter().copied().collect(),
+            ..Default::default()
+        };
+        assert!(e.joint_states(&js).is_ok());
+        assert!(e.describe().contains("measured"));
+        let partial = JointState {
+            name: vec!["q5".into()],
+            position: vec![0.1],
+            ..Default::default()
+        };
+        assert!(e.joint_states(&partial).unwrap_err().contains("missing"));
     }
 }

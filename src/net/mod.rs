@@ -13,6 +13,7 @@
 #[cfg(feature = "ws-client")]
 pub mod client;
 pub mod engine;
+pub mod motion;
 pub mod node;
 #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
 pub mod pace;
@@ -20,4 +21,3 @@ pub mod protocol;
 #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
 pub mod server;
 pub mod stats;
-pub mod motion;

@@ -8,6 +8,8 @@ use std::str::FromStr;
 use nalgebra::Vector3;
 
 use crate::geometry::{Rot, so3};
+use crate::robot::Configuration;
+use crate::session::script::{self as session_script, Script as SessionScript};
 
 /// A built-in motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,9 +87,87 @@ impl FromStr for Script {
     }
 }
 
+/// What `master-sim --script` plays: a built-in motion or one of the session engine's
+/// experiment scripts (`fig6`/`fig7`: free motion from home; `fig9-1`/`-2`/`-3`: the
+/// rotation tests in Fig. 8's configurations; `fig9` is `fig9-1`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Motion {
+    /// A built-in motion (endless).
+    Builtin(Script),
+    /// An experiment script (finite; holds its last pose after the end).
+    Session(SessionScript),
+}
+
+impl Motion {
+    /// Every accepted name.
+    pub fn names() -> Vec<&'static str> {
+        let mut v: Vec<&str> = Script::ALL.iter().map(|s| s.name()).collect();
+        v.extend(["fig6", "fig7", "fig9", "fig9-1", "fig9-2", "fig9-3"]);
+        v
+    }
+
+    /// The master's raw pose at t seconds.
+    pub fn pose_at(&self, t: f64) -> (Vector3<f64>, Rot) {
+        match self {
+            Motion::Builtin(s) => s.pose_at(t),
+            Motion::Session(s) => {
+                let m = s.sample(t);
+                (m.p, m.r)
+            }
+        }
+    }
+
+    /// Length in seconds, `None` for an endless motion.
+    pub fn duration(&self) -> Option<f64> {
+        match self {
+            Motion::Builtin(_) => None,
+            Motion::Session(s) => Some(s.duration()),
+        }
+    }
+}
+
+impl fmt::Display for Motion {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Motion::Builtin(s) => write!(f, "{s}"),
+            Motion::Session(s) => f.write_str(s.name),
+        }
+    }
+}
+
+impl FromStr for Motion {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "fig6" | "fig7" | "free-motion" => Motion::Session(session_script::free_motion()),
+            "fig9" | "fig9-1" => Motion::Session(session_script::rotations(Configuration::One)),
+            "fig9-2" => Motion::Session(session_script::rotations(Configuration::Two)),
+            "fig9-3" => Motion::Session(session_script::rotations(Configuration::Three)),
+            other => Motion::Builtin(other.parse().map_err(|_| {
+                format!(
+                    "unknown script {other:?}; one of {}",
+                    Motion::names().join(", ")
+                )
+            })?),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn motions_parse() {
+        for n in Motion::names() {
+            let m: Motion = n.parse().unwrap();
+            let (p, r) = m.pose_at(0.5);
+            assert!(p.iter().all(|x| x.is_finite()));
+            assert!(r.coords.iter().all(|x| x.is_finite()));
+        }
+        assert!("fig9-3".parse::<Motion>().unwrap().duration().unwrap() > 1.0);
+        assert!("nope".parse::<Motion>().unwrap_err().contains("fig6"));
+    }
 
     #[test]
     fn scripts_are_smooth_and_named() {

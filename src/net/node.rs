@@ -233,11 +233,11 @@ impl Node {
         }
     }
 
-    fn map_now(&mut self, s: &MasterSample) -> OutputSet {
-        let e = self.engine.step(s);
+    fn map_now(&mut self, s: &MasterSample) -> Result<OutputSet, String> {
+        let e = self.engine.step(s)?;
         let out = self.output(&s.header, &e, false);
         self.last = Some(out.clone());
-        out
+        Ok(out)
     }
 
     fn mark_fresh(&mut self, now_ns: u64) {
@@ -245,10 +245,12 @@ impl Node {
         self.state = InputState::Live;
     }
 
-    /// Arrival mode: map a master sample now.
-    pub fn on_master(&mut self, s: &MasterSample, now_ns: u64) -> OutputSet {
+    /// Arrival mode: map a master sample now. A sample the engine refuses does not count
+    /// as fresh input.
+    pub fn on_master(&mut self, s: &MasterSample, now_ns: u64) -> Result<OutputSet, String> {
+        let out = self.map_now(s)?;
         self.mark_fresh(now_ns);
-        self.map_now(s)
+        Ok(out)
     }
 
     /// Fixed-rate mode: keep the latest sample for the next [`Node::tick`].
@@ -295,9 +297,10 @@ impl Node {
         match self.state {
             InputState::Waiting => None,
             InputState::Stale => self.held(),
+            // A sample the engine refuses is skipped; the stale rule then takes over.
             InputState::Live => {
                 let s = self.latest.clone()?;
-                Some(self.map_now(&s))
+                self.map_now(&s).ok()
             }
         }
     }
@@ -355,23 +358,31 @@ mod tests {
     #[test]
     fn outputs_carry_the_master_stamp() {
         let mut n = node();
-        let o = n.on_master(&sample(3), 0);
+        let o = n.on_master(&sample(3), 0).unwrap();
         assert_eq!(o.header.stamp, sample(3).header.stamp);
         assert_eq!(o.header.seq, Some(3));
         assert_eq!(o.header.frame_id, "iom_slave_base");
         assert_eq!(o.mapping.header.stamp, o.header.stamp);
         assert_eq!(o.mapping.seq, 1);
         assert!(!o.mapping.stale);
-        let f = o.frame(&n.config().topics.clone(), "/iom/mapping", Flavour::Ros2).unwrap();
-        assert!(f.contains("\"nanosec\":3") && f.contains("\"sec\":103"), "{f}");
-        assert!(o.frame(&Topics::default(), "/other", Flavour::Ros1).is_none());
+        let f = o
+            .frame(&n.config().topics.clone(), "/iom/mapping", Flavour::Ros2)
+            .unwrap();
+        assert!(
+            f.contains("\"nanosec\":3") && f.contains("\"sec\":103"),
+            "{f}"
+        );
+        assert!(
+            o.frame(&Topics::default(), "/other", Flavour::Ros1)
+                .is_none()
+        );
     }
 
     #[test]
     fn stale_after_timeout_holds_last_r_sd_once() {
         let mut n = node();
         assert_eq!(n.check_stale(10 * MS), None); // nothing to hold yet
-        let live = n.on_master(&sample(1), 0);
+        let live = n.on_master(&sample(1), 0).unwrap();
         assert_eq!(n.check_stale(100 * MS), None); // exactly the timeout: still live
         let held = n.check_stale(101 * MS).expect("goes stale");
         assert!(held.mapping.stale);
@@ -380,7 +391,7 @@ mod tests {
         assert_eq!(held.mapping.seq, 2);
         assert_eq!(n.input_state(), InputState::Stale);
         assert_eq!(n.check_stale(500 * MS), None); // reported once
-        let again = n.on_master(&sample(2), 600 * MS);
+        let again = n.on_master(&sample(2), 600 * MS).unwrap();
         assert!(!again.mapping.stale);
         assert_eq!(n.input_state(), InputState::Live);
         assert_eq!(n.stale_events(), 1);

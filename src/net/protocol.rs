@@ -1048,8 +1048,9 @@ pub fn parse_server_frame(text: &str) -> Result<ServerFrame, ProtocolError> {
         #[serde(default)]
         id: Option<Value>,
     }
-    let v: Value = serde_json::from_str(text)
-        .map_err(|e| ProtocolError::new(ErrorKind::MalformedJson, format!("malformed JSON: {e}")))?;
+    let v: Value = serde_json::from_str(text).map_err(|e| {
+        ProtocolError::new(ErrorKind::MalformedJson, format!("malformed JSON: {e}"))
+    })?;
     let f: F = from_value(v, "frame")?;
     match f.op.as_str() {
         "publish" => match (f.topic, f.msg) {
@@ -1080,10 +1081,7 @@ mod tests {
     use super::*;
     use crate::geometry::so3;
 
-    const NOW: Stamp = Stamp {
-        sec: 7,
-        nanosec: 5,
-    };
+    const NOW: Stamp = Stamp { sec: 7, nanosec: 5 };
 
     fn ros1_pose(q: [f64; 4]) -> String {
         format!(
@@ -1134,13 +1132,16 @@ mod tests {
         let zero = decode_pose_stamped(publish_msg(&ros1_pose([0.0; 4])), NOW).unwrap_err();
         assert_eq!(zero.kind, ErrorKind::BadValue);
         assert!(zero.msg.contains("zero quaternion"), "{zero}");
-        let big = decode_pose_stamped(publish_msg(&ros1_pose([0.0, 0.0, 0.0, 2.0])), NOW)
-            .unwrap_err();
+        let big =
+            decode_pose_stamped(publish_msg(&ros1_pose([0.0, 0.0, 0.0, 2.0])), NOW).unwrap_err();
         assert!(big.msg.contains("norm"), "{big}");
         let t = r#"{"op":"publish","topic":"/a","msg":{"pose":{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"w":1}}}}"#;
         let e = decode_pose_stamped(publish_msg(t), NOW).unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadField);
-        assert!(e.msg.contains("msg.pose.orientation") && e.msg.contains("`z`"), "{e}");
+        assert!(
+            e.msg.contains("msg.pose.orientation") && e.msg.contains("`z`"),
+            "{e}"
+        );
         let t = r#"{"op":"publish","topic":"/a","msg":{"pose":{"position":{"x":"1","y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}}}"#;
         let e = decode_pose_stamped(publish_msg(t), NOW).unwrap_err();
         assert!(e.msg.contains("msg.pose.position.x"), "{e}");
@@ -1171,8 +1172,7 @@ mod tests {
         let e = parse_request(r#"{"op":"subscribe","topic":5}"#).unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadField);
         assert!(e.msg.contains("subscribe.topic"), "{e}");
-        let e = parse_request(r#"{"op":"subscribe","topic":"/a","throttle_rate":-1}"#)
-            .unwrap_err();
+        let e = parse_request(r#"{"op":"subscribe","topic":"/a","throttle_rate":-1}"#).unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadField);
         let e =
             parse_request(r#"{"op":"subscribe","topic":"/a","compression":"png"}"#).unwrap_err();
@@ -1216,10 +1216,7 @@ mod tests {
         let r = so3::exp(&Vector3::new(0.3, -1.2, 2.9));
         let h = Header {
             seq: Some(9),
-            stamp: Stamp {
-                sec: 1,
-                nanosec: 2,
-            },
+            stamp: Stamp { sec: 1, nanosec: 2 },
             frame_id: "f".into(),
         };
         let p = Vector3::new(0.1, 0.2, 1e-300);
@@ -1232,7 +1229,10 @@ mod tests {
             let back = decode_pose_stamped(msg, NOW).unwrap();
             assert_eq!(back.position, p);
             assert_eq!(back.header.stamp, h.stamp);
-            assert_eq!(back.header.seq, if fl == Flavour::Ros1 { Some(9) } else { None });
+            assert_eq!(
+                back.header.seq,
+                if fl == Flavour::Ros1 { Some(9) } else { None }
+            );
             // ryu writes the shortest round-trip text, so the quaternion survives exactly
             // (up to the renormalisation in rot_from_wxyz, a few ulp).
             assert!(so3::distance(&back.orientation, &r) < 1e-15);

@@ -352,7 +352,11 @@ impl Client {
         }
         Take {
             next_due,
-            close: if out.is_empty() { q.close.clone() } else { None },
+            close: if out.is_empty() {
+                q.close.clone()
+            } else {
+                None
+            },
         }
     }
 
@@ -469,8 +473,14 @@ impl Shared {
     fn publish_outputs(&self, out: &OutputSet) {
         self.counters.outputs.fetch_add(1, Relaxed);
         let topics = &self.cfg.node.topics;
-        for topic in [&topics.slave_pose_desired, &topics.slave_pose, &topics.mapping] {
-            self.fan_out(topic, &|fl| out.frame(topics, topic, fl).unwrap_or_default());
+        for topic in [
+            &topics.slave_pose_desired,
+            &topics.slave_pose,
+            &topics.mapping,
+        ] {
+            self.fan_out(topic, &|fl| {
+                out.frame(topics, topic, fl).unwrap_or_default()
+            });
         }
     }
 
@@ -563,7 +573,10 @@ fn query_token(uri: &Uri) -> Option<String> {
 /// Whether a browser `Origin` may connect.
 pub fn origin_allowed(origin: &str, allowed: &[String]) -> bool {
     let o = origin.trim().to_ascii_lowercase();
-    if allowed.iter().any(|a| a == "*" || a.to_ascii_lowercase() == o) {
+    if allowed
+        .iter()
+        .any(|a| a == "*" || a.to_ascii_lowercase() == o)
+    {
         return true;
     }
     let Some(rest) = o
@@ -702,7 +715,10 @@ impl Server {
         shared.shutdown.send_replace(true);
         drop(self.listener);
         let all = async { while conns.join_next().await.is_some() {} };
-        if tokio::time::timeout(Duration::from_secs(2), all).await.is_err() {
+        if tokio::time::timeout(Duration::from_secs(2), all)
+            .await
+            .is_err()
+        {
             conns.abort_all();
         }
         timers.abort();
@@ -768,9 +784,8 @@ impl Drop for RunningServer {
 async fn timer_task(shared: Arc<Shared>) {
     let period = match shared.cfg.rate_hz {
         Some(hz) => Duration::from_secs_f64(1.0 / hz),
-        None => {
-            Duration::from_nanos(shared.cfg.node.stale_timeout_ns / 10).max(Duration::from_millis(1))
-        }
+        None => Duration::from_nanos(shared.cfg.node.stale_timeout_ns / 10)
+            .max(Duration::from_millis(1)),
     };
     let mut iv = tokio::time::interval(period);
     iv.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -837,7 +852,12 @@ async fn connection(shared: Arc<Shared>, stream: TcpStream, addr: SocketAddr) {
 
     let (sink, stream) = ws.split();
     let mut writer = pin!(writer_loop(shared.clone(), client.clone(), sink));
-    let mut reader = pin!(reader_loop(shared.clone(), client.clone(), stream, token_ok));
+    let mut reader = pin!(reader_loop(
+        shared.clone(),
+        client.clone(),
+        stream,
+        token_ok
+    ));
     tokio::select! {
         _ = &mut reader => {
             client.request_close(CloseFrame { code: CloseCode::Normal, reason: "".into() });
@@ -854,7 +874,8 @@ async fn connection(shared: Arc<Shared>, stream: TcpStream, addr: SocketAddr) {
     hub.retain(|_, v| !v.is_empty());
 }
 
-type WsSink = futures_util::stream::SplitSink<tokio_tungstenite::WebSocketStream<TcpStream>, Message>;
+type WsSink =
+    futures_util::stream::SplitSink<tokio_tungstenite::WebSocketStream<TcpStream>, Message>;
 type WsStream = futures_util::stream::SplitStream<tokio_tungstenite::WebSocketStream<TcpStream>>;
 
 async fn writer_loop(shared: Arc<Shared>, client: Arc<Client>, mut sink: WsSink) {
@@ -1002,7 +1023,12 @@ fn handle_text(
                 let expected = shared.cfg.token.as_deref().unwrap_or("");
                 if ct_eq(&token, expected) {
                     conn.authed = true;
-                    client.status(Level::Info, "authenticated", id.as_deref(), &shared.counters.dropped);
+                    client.status(
+                        Level::Info,
+                        "authenticated",
+                        id.as_deref(),
+                        &shared.counters.dropped,
+                    );
                     Ok(())
                 } else {
                     conn.failed_auth = true;
@@ -1018,7 +1044,10 @@ fn handle_text(
 }
 
 fn valid_topic(topic: &str) -> Result<(), ProtocolError> {
-    if topic.is_empty() || topic.len() > 256 || topic.chars().any(|c| c.is_whitespace() || c.is_control()) {
+    if topic.is_empty()
+        || topic.len() > 256
+        || topic.chars().any(|c| c.is_whitespace() || c.is_control())
+    {
         return Err(refused(format!("invalid topic name {topic:?}")));
     }
     Ok(())
@@ -1033,14 +1062,21 @@ fn handle_request(
     let topics = &shared.cfg.node.topics;
     match req {
         RbRequest::Auth { id, .. } => {
-            client.status(Level::Info, "already authenticated", id.as_deref(), &shared.counters.dropped);
+            client.status(
+                Level::Info,
+                "already authenticated",
+                id.as_deref(),
+                &shared.counters.dropped,
+            );
             Ok(())
         }
         RbRequest::SetLevel { level, .. } => {
             client.level.store(level_to_u8(level), Relaxed);
             Ok(())
         }
-        RbRequest::Advertise { topic, msg_type, .. } => {
+        RbRequest::Advertise {
+            topic, msg_type, ..
+        } => {
             valid_topic(&topic)?;
             match topics.role(&topic) {
                 Some(TopicRole::Output(_)) => Err(refused(format!(
@@ -1068,7 +1104,9 @@ fn handle_request(
         }
         RbRequest::Unadvertise { topic, .. } => match conn.advertised.remove(&topic) {
             Some(_) => Ok(()),
-            None => Err(refused(format!("{topic} was not advertised by this client"))),
+            None => Err(refused(format!(
+                "{topic} was not advertised by this client"
+            ))),
         },
         RbRequest::Publish { topic, msg, .. } => publish(shared, client, conn, &topic, msg),
         RbRequest::Subscribe {
@@ -1206,7 +1244,9 @@ fn publish(
                 if shared.cfg.rate_hz.is_some() {
                     node.store_master(sample, now);
                 } else {
-                    let out = node.on_master(&sample, now);
+                    let out = node
+                        .on_master(&sample, now)
+                        .map_err(|e| refused(format!("the engine refused the sample: {e}")))?;
                     // Inside the lock: outputs leave in mapping order.
                     shared.publish_outputs(&out);
                 }
@@ -1220,7 +1260,8 @@ fn publish(
             if let Some(m) = relay_copy {
                 relay(shared, topic, &m);
             }
-            r.map(|_| ()).map_err(|e| refused(format!("joint state not used: {e}")))
+            r.map(|_| ())
+                .map_err(|e| refused(format!("joint state not used: {e}")))
         }
         Some(TopicRole::Input(_)) => {
             protocol::decode_empty(&msg)?;

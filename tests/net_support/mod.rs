@@ -81,9 +81,13 @@ impl TestClient {
     pub async fn recv_within(&mut self, d: Duration) -> Option<Value> {
         let deadline = tokio::time::Instant::now() + d;
         loop {
-            let m = tokio::time::timeout_at(deadline, self.ws.next()).await.ok()??;
+            let m = tokio::time::timeout_at(deadline, self.ws.next())
+                .await
+                .ok()??;
             match m {
-                Ok(Message::Text(t)) => return Some(serde_json::from_str(&t).expect("server JSON")),
+                Ok(Message::Text(t)) => {
+                    return Some(serde_json::from_str(&t).expect("server JSON"));
+                }
                 Ok(Message::Close(_)) | Err(_) => return None,
                 Ok(_) => continue,
             }
