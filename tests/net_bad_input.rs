@@ -14,7 +14,10 @@ use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::protocol::frame::coding::CloseCode;
 
 fn good_pose(seq: u32) -> serde_json::Value {
-    publish("/iom/master_pose", pose_msg(seq, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]))
+    publish(
+        "/iom/master_pose",
+        pose_msg(seq, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]),
+    )
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -80,7 +83,11 @@ async fn bad_input_gets_a_status_error_and_the_connection_stays_open() {
         if let Ok(v) = serde_json::from_str::<serde_json::Value>(frame)
             && let Some(id) = v.get("id")
         {
-            assert_eq!(st["id"], id.as_str().map_or(id.to_string(), str::to_string), "case {i}");
+            assert_eq!(
+                st["id"],
+                id.as_str().map_or(id.to_string(), str::to_string),
+                "case {i}"
+            );
         }
         // Still open, and still serving: a valid sample maps and reaches the bystander.
         bad.send_json(good_pose(i as u32)).await;
@@ -88,10 +95,7 @@ async fn bad_input_gets_a_status_error_and_the_connection_stays_open() {
         assert_eq!(m["header"]["seq"], i as u64, "case {i}");
     }
     // A binary frame: refused, connection open.
-    bad.ws
-        .send(Message::binary(vec![1u8, 2, 3]))
-        .await
-        .unwrap();
+    bad.ws.send(Message::binary(vec![1u8, 2, 3])).await.unwrap();
     let st = bad.next_status().await;
     assert!(st["msg"].as_str().unwrap().contains("binary"));
     bad.sync().await;
@@ -122,13 +126,19 @@ async fn oversized_frames_are_refused() {
     let mut ok = good_pose(1);
     ok["pad"] = json!(pad);
     big.send_json(ok).await;
-    assert_eq!(other.next_on("/iom/slave_pose_desired").await["header"]["seq"], 1);
+    assert_eq!(
+        other.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        1
+    );
     // Over it: a status error, then the connection closes with 1009.
     let mut huge = good_pose(2);
     huge["pad"] = json!("y".repeat(70 * 1024));
     big.send_json(huge).await;
     let st = big.next_status().await;
-    assert!(st["msg"].as_str().unwrap().contains("frame refused"), "{st}");
+    assert!(
+        st["msg"].as_str().unwrap().contains("frame refused"),
+        "{st}"
+    );
     let mut code = None;
     for _ in 0..100 {
         match tokio::time::timeout(WAIT, big.ws.next()).await {
@@ -144,7 +154,10 @@ async fn oversized_frames_are_refused() {
     // The others never noticed.
     let mut again = TestClient::connect(&srv.url()).await;
     again.send_json(good_pose(3)).await;
-    assert_eq!(other.next_on("/iom/slave_pose_desired").await["header"]["seq"], 3);
+    assert_eq!(
+        other.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        3
+    );
     let _ = Duration::ZERO;
     srv.stop().await;
 }
