@@ -1,0 +1,249 @@
+//! Security: loopback by default, a token for anything else, the auth op and the query
+//! parameter, the Origin allow-list, the client limit; and the stale-input rule.
+#![cfg(feature = "net")]
+
+#[path = "net_support/mod.rs"]
+mod support;
+
+use std::time::{Duration, Instant};
+
+use futures_util::StreamExt;
+use iom_viz::net::node::NodeConfig;
+use iom_viz::net::server::{Server, ServerConfig, ServerError};
+use serde_json::json;
+use support::*;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+use tokio_tungstenite::tungstenite::protocol::frame::coding::CloseCode;
+use tokio_tungstenite::tungstenite::{Error as WsError, Message};
+
+fn good_pose(seq: u32) -> serde_json::Value {
+    publish(
+        "/iom/master_pose",
+        pose_msg(seq, [0.0; 3], [0.0, 0.0, 0.0, 1.0]),
+    )
+}
+
+fn with_token() -> ServerConfig {
+    ServerConfig {
+        token: Some("s3cret token".into()),
+        ..loopback_config()
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn non_loopback_needs_a_token_or_insecure() {
+    // Refused before anything is bound.
+    let cfg = ServerConfig {
+        bind: "0.0.0.0:0".parse().unwrap(),
+        ..Default::default()
+    };
+    let err = Server::bind(cfg, default_engine())
+        .await
+        .err()
+        .expect("refused");
+    assert!(matches!(err, ServerError::Insecure(_)), "{err}");
+    assert!(err.to_string().contains("--token"));
+    let cfg = ServerConfig {
+        bind: "0.0.0.0:0".parse().unwrap(),
+        token: Some("t".into()),
+        ..Default::default()
+    };
+    assert!(cfg.validate().is_ok());
+    let cfg = ServerConfig {
+        bind: "[::]:0".parse().unwrap(),
+        insecure: true,
+        ..Default::default()
+    };
+    assert!(cfg.validate().is_ok());
+    assert!(ServerConfig::default().bind.ip().is_loopback());
+    assert_eq!(ServerConfig::default().bind.port(), 9090);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn token_by_auth_op() {
+    let srv = start(with_token(), default_engine()).await;
+    let mut c = TestClient::connect(&srv.url()).await;
+    // Before auth: everything is refused, nothing is subscribed or mapped.
+    c.send_json(json!({"op":"subscribe","topic":"/iom/slave_pose_desired","id":"s"}))
+        .await;
+    let st = c.next_status().await;
+    assert_eq!(st["id"], "s");
+    assert!(st["msg"].as_str().unwrap().contains("not authenticated"));
+    c.send_json(good_pose(1)).await;
+    c.next_status().await;
+    assert_eq!(srv.handle.stats().master_samples, 0);
+    c.send_json(json!({"op":"auth","token":"s3cret token"}))
+        .await;
+    c.subscribe("/iom/slave_pose_desired", None).await;
+    c.send_json(good_pose(2)).await;
+    assert_eq!(
+        c.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        2
+    );
+    // A wrong token: error, then the connection is closed (1008).
+    let mut bad = TestClient::connect(&srv.url()).await;
+    bad.send_json(json!({"op":"auth","token":"guess","id":"a"}))
+        .await;
+    let st = bad.next_status().await;
+    assert!(st["msg"].as_str().unwrap().contains("wrong token"));
+    let mut code = None;
+    for _ in 0..10 {
+        match tokio::time::timeout(WAIT, bad.ws.next()).await {
+            Ok(Some(Ok(Message::Close(Some(f))))) => {
+                code = Some(f.code);
+                break;
+            }
+            Ok(Some(Ok(_))) => {}
+            _ => break,
+        }
+    }
+    assert_eq!(code, Some(CloseCode::Policy));
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn token_by_query_parameter() {
+    let srv = start(with_token(), default_engine()).await;
+    let mut c = TestClient::connect(&format!("{}/?token=s3cret%20token", srv.url())).await;
+    c.subscribe("/iom/slave_pose_desired", None).await;
+    c.send_json(good_pose(5)).await;
+    assert_eq!(
+        c.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        5
+    );
+    let wrong = tokio_tungstenite::connect_async(format!("{}/?token=nope", srv.url())).await;
+    match wrong {
+        Err(WsError::Http(r)) => assert_eq!(r.status(), 401),
+        other => panic!("expected 401, got {:?}", other.map(|_| ())),
+    }
+    assert!(srv.handle.stats().rejected >= 1);
+    srv.stop().await;
+}
+
+async fn connect_with_origin(url: &str, origin: &str) -> Result<(), u16> {
+    let mut req = url.into_client_request().unwrap();
+    req.headers_mut().insert("Origin", origin.parse().unwrap());
+    match tokio_tungstenite::connect_async(req).await {
+        Ok(_) => Ok(()),
+        Err(WsError::Http(r)) => Err(r.status().as_u16()),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn origin_allow_list() {
+    let cfg = ServerConfig {
+        allowed_origins: vec!["https://iom.example.org".into()],
+        ..loopback_config()
+    };
+    let srv = start(cfg, default_engine()).await;
+    let url = srv.url();
+    assert_eq!(
+        connect_with_origin(&url, "http://localhost:8080").await,
+        Ok(())
+    );
+    assert_eq!(
+        connect_with_origin(&url, "http://127.0.0.1:3000").await,
+        Ok(())
+    );
+    assert_eq!(
+        connect_with_origin(&url, "https://iom.example.org").await,
+        Ok(())
+    );
+    assert_eq!(
+        connect_with_origin(&url, "https://evil.example.com").await,
+        Err(403)
+    );
+    assert_eq!(
+        connect_with_origin(&url, "http://localhost.evil.com").await,
+        Err(403)
+    );
+    assert_eq!(connect_with_origin(&url, "null").await, Err(403));
+    // No Origin header (not a browser): allowed.
+    TestClient::connect(&url).await;
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn client_limit() {
+    let cfg = ServerConfig {
+        max_clients: 2,
+        ..loopback_config()
+    };
+    let srv = start(cfg, default_engine()).await;
+    let mut a = TestClient::connect(&srv.url()).await;
+    let mut b = TestClient::connect(&srv.url()).await;
+    a.sync().await;
+    b.sync().await;
+    match tokio_tungstenite::connect_async(srv.url()).await {
+        Err(WsError::Http(r)) => assert_eq!(r.status(), 503),
+        other => panic!("expected 503, got {:?}", other.map(|_| ())),
+    }
+    drop(a);
+    // A place frees up (bounded wait).
+    let mut ok = false;
+    for _ in 0..100 {
+        if srv.handle.stats().clients < 2 {
+            ok = tokio_tungstenite::connect_async(srv.url()).await.is_ok();
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert!(ok);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stale_input_holds_the_last_r_sd() {
+    let cfg = ServerConfig {
+        node: NodeConfig {
+            stale_timeout_ns: 300_000_000,
+            ..Default::default()
+        },
+        ..loopback_config()
+    };
+    let srv = start(cfg, default_engine()).await;
+    let mut sub = TestClient::connect(&srv.url()).await;
+    sub.subscribe("/iom/mapping", None).await;
+    sub.subscribe("/iom/slave_pose_desired", None).await;
+    sub.sync().await;
+    assert_eq!(srv.handle.stats().input, "waiting");
+    let mut master = TestClient::connect(&srv.url()).await;
+    let q = [0.0, 0.3f64.sin(), 0.0, 0.3f64.cos()];
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(1, [0.0; 3], q)))
+        .await;
+    let t_sent = Instant::now();
+    let live = sub.next_on("/iom/slave_pose_desired").await;
+    let m = sub.next_on("/iom/mapping").await;
+    assert_eq!(m["stale"], false);
+    assert_eq!(srv.handle.stats().input, "live");
+    // Then nothing: after the timeout (never before), the held R_sd, flagged stale.
+    let held = sub.next_on("/iom/slave_pose_desired").await;
+    let waited = t_sent.elapsed();
+    assert!(waited >= Duration::from_millis(300), "{waited:?}");
+    assert_eq!(held, live, "the last R_sd, with the stamp of its sample");
+    let m = sub.next_on("/iom/mapping").await;
+    assert_eq!(m["stale"], true);
+    assert_eq!(m["header"]["seq"], 1);
+    assert_eq!(srv.handle.stats().input, "stale");
+    assert_eq!(srv.handle.stats().stale_events, 1);
+    // Reported once, not at every watchdog tick.
+    assert!(sub.recv_within(Duration::from_millis(400)).await.is_none());
+    // Bad samples do not count as input: still stale.
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], [0.0; 4])))
+        .await;
+    master.next_status().await;
+    assert_eq!(srv.handle.stats().input, "stale");
+    // A good sample resumes.
+    master
+        .send_json(publish("/iom/master_pose", pose_msg(3, [0.0; 3], q)))
+        .await;
+    let m = sub.next_on("/iom/mapping").await;
+    assert_eq!(
+        (m["stale"].clone(), m["header"]["seq"].clone()),
+        (json!(false), json!(3))
+    );
+    srv.stop().await;
+}
