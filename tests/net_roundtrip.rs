@@ -280,3 +280,83 @@ async fn relay_and_reclutch() {
     );
     srv.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn session_engine_over_the_wire_matches_an_offline_session() {
+    use iom_viz::net::engine::SessionEngine;
+    use iom_viz::robot::TeleopMan;
+    use iom_viz::session::{MasterSample, Session, SessionConfig, StepRecord};
+    const K: u32 = 200;
+    let engine = SessionEngine::new(
+        SessionConfig::default(),
+        Method::Iom,
+        TeleopMan::HOME,
+        SessionEngine::default_joint_names(),
+    )
+    .unwrap();
+    let cfg = ServerConfig {
+        client_queue: 4 * K as usize,
+        ..loopback_config()
+    };
+    let srv = start(cfg, Box::new(engine)).await;
+    let mut sub = TestClient::connect(&srv.url()).await;
+    sub.subscribe("/iom/slave_pose_desired", None).await;
+    sub.subscribe("/iom/slave_pose", None).await;
+    sub.sync().await;
+    let reader = tokio::spawn(async move {
+        let mut v = Vec::new();
+        while v.len() < 2 * K as usize {
+            v.push(sub.recv().await);
+        }
+        v
+    });
+    let script = iom_viz::session::script::free_motion();
+    let mut master = TestClient::connect(&srv.url()).await;
+    let mut offline =
+        Session::new(SessionConfig::default(), &[Method::Iom], TeleopMan::HOME).unwrap();
+    let mut exp = Vec::new();
+    for k in 0..K {
+        // 1 kHz stamps: t = k ms, exactly representable in the stamp.
+        let t = f64::from(k) * 1e-3;
+        let m = script.sample(t);
+        let q = xyzw(&m.r);
+        let msg = json!({
+            "header": {"seq": k, "stamp": {"secs": 0, "nsecs": k * 1_000_000}, "frame_id": ""},
+            "pose": {"position": {"x": m.p.x, "y": m.p.y, "z": m.p.z},
+                     "orientation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]}}
+        });
+        master.send_json(publish("/iom/master_pose", msg)).await;
+        // The core's own result from the same bits the server parsed.
+        let r = rot_from_wxyz("r", [q[3], q[0], q[1], q[2]]).unwrap();
+        let s = MasterSample {
+            t: f64::from(k * 1_000_000) * 1e-9,
+            p: m.p,
+            r,
+        };
+        let mut rec = None;
+        offline
+            .step_with(&s, &mut |_: usize, r: &StepRecord| rec = Some(*r))
+            .unwrap();
+        exp.push(rec.unwrap());
+    }
+    let frames = reader.await.unwrap();
+    let mut n = 0;
+    for v in frames {
+        let msg = &v["msg"];
+        let k = msg["header"]["seq"].as_u64().unwrap() as usize;
+        let got = rot_from_wxyz("got", wxyz(msg)).unwrap();
+        let want = if v["topic"] == "/iom/slave_pose_desired" {
+            exp[k].r_sd
+        } else {
+            exp[k].r_s
+        };
+        assert!(
+            so3::distance(&got, &want) < 1e-12,
+            "{} sample {k}",
+            v["topic"]
+        );
+        n += 1;
+    }
+    assert_eq!(n, 2 * K);
+    srv.stop().await;
+}
