@@ -1,1 +1,293 @@
-fn main() {}
+//! Latency of the node over loopback: from a master sample's send to the matching
+//! `/iom/slave_pose_desired` at a subscriber, p50 / p99 / max at 1 kHz and 10 kHz, and the
+//! highest sustained rate with no drops. Baseline in the same run: the same server relaying
+//! the same frame on a plain topic (no decoding into a pose, no mapping), so the ratio is
+//! the node's own cost.
+//!
+//! `cargo bench --bench latency` (`IOM_BENCH_QUICK=1` for a short run). Publisher and
+//! subscriber are blocking tungstenite clients on their own threads; the server runs on
+//! its own 2-thread tokio runtime, as `iom-viz serve` does.
+
+use std::net::TcpStream;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use iom_viz::geometry::Method;
+use iom_viz::net::engine::SessionEngine;
+use iom_viz::net::motion::Script;
+use iom_viz::net::pace::Pacer;
+use iom_viz::net::protocol::{Flavour, Header, Stamp, pose_stamped_frame};
+use iom_viz::net::server::{RunningServer, ServerConfig};
+use iom_viz::robot::TeleopMan;
+use iom_viz::session::SessionConfig;
+use serde::Deserialize;
+use tokio_tungstenite::tungstenite::stream::MaybeTlsStream;
+use tokio_tungstenite::tungstenite::{self, Message, WebSocket};
+
+type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+
+fn connect(url: &str) -> Ws {
+    let (mut ws, _) = tungstenite::connect(url).expect("connect");
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_nodelay(true).expect("nodelay");
+    }
+    ws
+}
+
+#[derive(Deserialize)]
+struct Frame {
+    topic: String,
+    msg: Msg,
+}
+#[derive(Deserialize)]
+struct Msg {
+    header: Hdr,
+}
+#[derive(Deserialize)]
+struct Hdr {
+    seq: u32,
+}
+
+struct Run {
+    rate: f64,
+    sent: usize,
+    received: usize,
+    dropped: u64,
+    achieved_hz: f64,
+    lat_us: Vec<f64>,
+}
+
+impl Run {
+    fn pct(&self, p: f64) -> f64 {
+        if self.lat_us.is_empty() {
+            return f64::NAN;
+        }
+        let i = ((self.lat_us.len() - 1) as f64 * p).round() as usize;
+        self.lat_us[i]
+    }
+    fn clean(&self) -> bool {
+        self.received == self.sent && self.dropped == 0
+    }
+}
+
+fn one_run(
+    url: &str,
+    (topic, sub_topic): (&'static str, &'static str),
+    server: &RunningServer,
+    rate: f64,
+    n: usize,
+) -> Run {
+    let dropped0 = server.handle().stats().dropped;
+    // Subscriber.
+    let mut sub = connect(url);
+    sub.send(Message::text(format!(
+        r#"{{"op":"subscribe","topic":"{sub_topic}"}}"#
+    )))
+    .expect("subscribe");
+    let ready = Arc::new(AtomicBool::new(false));
+    let url_s = url.to_string();
+    // A publisher connection that advertises the relay topic (harmless for the node topic).
+    let mut publ = connect(&url_s);
+    publ.send(Message::text(format!(
+        r#"{{"op":"advertise","topic":"{topic}","type":"geometry_msgs/PoseStamped"}}"#
+    )))
+    .expect("advertise");
+    // Wait until the subscription is in place: publish probes until one comes back.
+    let sub_thread = {
+        let ready = ready.clone();
+        thread::spawn(move || {
+            let mut recv: Vec<Option<Instant>> = vec![None; n];
+            let mut got = 0usize;
+            if let MaybeTlsStream::Plain(s) = sub.get_mut() {
+                s.set_read_timeout(Some(Duration::from_millis(500))).ok();
+            }
+            let mut idle_since: Option<Instant> = None;
+            loop {
+                match sub.read() {
+                    Ok(Message::Text(t)) => {
+                        let now = Instant::now();
+                        idle_since = None;
+                        if let Ok(f) = serde_json::from_str::<Frame>(&t) {
+                            if f.topic != sub_topic {
+                                continue;
+                            }
+                            let k = f.msg.header.seq as usize;
+                            if k == u32::MAX as usize {
+                                ready.store(true, Ordering::Release);
+                                continue;
+                            }
+                            if k < n && recv[k].is_none() {
+                                recv[k] = Some(now);
+                                got += 1;
+                                if got == n {
+                                    break;
+                                }
+                            }
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(tungstenite::Error::Io(e))
+                        if e.kind() == std::io::ErrorKind::WouldBlock
+                            || e.kind() == std::io::ErrorKind::TimedOut =>
+                    {
+                        let t = *idle_since.get_or_insert_with(Instant::now);
+                        if ready.load(Ordering::Acquire) && t.elapsed() > Duration::from_secs(2) {
+                            break;
+                        }
+                        if t.elapsed() > Duration::from_secs(20) {
+                            break;
+                        }
+                    }
+                    Err(_) => break,
+                }
+            }
+            let _ = sub.close(None);
+            recv
+        })
+    };
+    let (p, r) = Script::Smooth.pose_at(0.0);
+    let probe = |ws: &mut Ws| {
+        let h = Header {
+            seq: Some(u32::MAX),
+            stamp: Stamp::default(),
+            frame_id: String::new(),
+        };
+        ws.send(Message::text(pose_stamped_frame(
+            topic,
+            &h,
+            &p,
+            &r,
+            Flavour::Ros1,
+        )))
+        .expect("probe");
+    };
+    let t0 = Instant::now();
+    while !ready.load(Ordering::Acquire) && t0.elapsed() < Duration::from_secs(5) {
+        probe(&mut publ);
+        thread::sleep(Duration::from_millis(20));
+    }
+    // Pre-build the frames: the measured path starts at the send.
+    let frames: Vec<String> = (0..n)
+        .map(|k| {
+            let (p, r) = Script::Smooth.pose_at(k as f64 / rate);
+            let h = Header {
+                seq: Some(k as u32),
+                stamp: Stamp::from_nanos(k as u128),
+                frame_id: "master".into(),
+            };
+            pose_stamped_frame(topic, &h, &p, &r, Flavour::Ros1)
+        })
+        .collect();
+    let mut sent_at = Vec::with_capacity(n);
+    let mut pacer = Pacer::new(rate);
+    let start = Instant::now();
+    for f in frames {
+        pacer.wait();
+        sent_at.push(Instant::now());
+        publ.send(Message::text(f)).expect("send");
+    }
+    let achieved_hz = n as f64 / start.elapsed().as_secs_f64();
+    let recv = sub_thread.join().expect("subscriber");
+    let _ = publ.close(None);
+    let mut lat_us: Vec<f64> = recv
+        .iter()
+        .zip(&sent_at)
+        .filter_map(|(r, s)| r.map(|r| r.duration_since(*s).as_secs_f64() * 1e6))
+        .collect();
+    lat_us.sort_by(f64::total_cmp);
+    Run {
+        rate,
+        sent: n,
+        received: lat_us.len(),
+        dropped: server.handle().stats().dropped - dropped0,
+        achieved_hz,
+        lat_us,
+    }
+}
+
+const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
+const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
+
+fn main() {
+    let quick = std::env::var("IOM_BENCH_QUICK").is_ok_and(|v| v == "1");
+    let secs = if quick { 0.5 } else { 3.0 };
+    let engine = SessionEngine::new(
+        SessionConfig::default(),
+        Method::Iom,
+        TeleopMan::HOME,
+        SessionEngine::default_joint_names(),
+    )
+    .expect("engine");
+    let cfg = ServerConfig {
+        bind: "127.0.0.1:0".parse().expect("addr"),
+        // Runs follow each other closely: a held (stale) R_sd from the previous run must
+        // not land in the next one.
+        node: iom_viz::net::node::NodeConfig {
+            stale_timeout_ns: 600_000_000_000,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let server = RunningServer::spawn(cfg, Box::new(engine), 2).expect("server");
+    let url = format!("ws://{}", server.handle().local_addr());
+    println!("latency: send of a master sample -> its frame at a subscriber, loopback");
+    println!("node = /iom/master_pose -> session engine (IOM) -> /iom/slave_pose_desired");
+    println!("relay = same frame published on a plain topic and relayed (baseline)\n");
+    println!(
+        "| path | rate (Hz) | achieved (Hz) | samples | received | dropped | p50 (µs) | p99 (µs) | max (µs) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let show = |name: &str, r: &Run| {
+        println!(
+            "| {name} | {} | {:.0} | {} | {} | {} | {:.1} | {:.1} | {:.1} |",
+            r.rate,
+            r.achieved_hz,
+            r.sent,
+            r.received,
+            r.dropped,
+            r.pct(0.5),
+            r.pct(0.99),
+            r.lat_us.last().copied().unwrap_or(f64::NAN)
+        );
+    };
+    let mut results = Vec::new();
+    for rate in [1000.0, 10_000.0] {
+        let n = (rate * secs) as usize;
+        let relay = one_run(&url, RELAY, &server, rate, n);
+        show("relay", &relay);
+        let node = one_run(&url, NODE, &server, rate, n);
+        show("node", &node);
+        results.push((rate, relay, node));
+    }
+    println!();
+    for (rate, relay, node) in &results {
+        println!(
+            "ratio node/relay at {rate} Hz: p50 {:.2}, p99 {:.2}",
+            node.pct(0.5) / relay.pct(0.5),
+            node.pct(0.99) / relay.pct(0.99)
+        );
+    }
+    // Highest sustained rate with no drops: double until a run loses something.
+    println!("\nsustained-rate sweep (node path, {secs} s each):");
+    let mut best = None;
+    let mut rate = 10_000.0;
+    while rate <= 100_000.0 {
+        let n = (rate * secs) as usize;
+        let r = one_run(&url, NODE, &server, rate, n);
+        show("node", &r);
+        // "Sustained" also means the publisher really reached the rate.
+        if r.clean() && r.achieved_hz >= 0.95 * rate {
+            best = Some(rate);
+            rate *= 2.0;
+        } else {
+            break;
+        }
+    }
+    match best {
+        Some(b) => println!("highest sustained rate with no drops: {b} Hz"),
+        None => println!("highest sustained rate with no drops: below 10000 Hz"),
+    }
+    server.stop();
+}
