@@ -181,7 +181,7 @@ fn one_run(
         })
         .collect();
     let mut sent_at = Vec::with_capacity(n);
-    let mut pacer = Pacer::new(rate);
+    let mut pacer = Pacer::new(rate, Duration::ZERO);
     let start = Instant::now();
     for f in frames {
         pacer.wait();
@@ -207,6 +207,64 @@ fn one_run(
     }
 }
 
+/// The node's work per sample without sockets or scheduling: parse the frame, decode the
+/// pose, one session step, serialise the R_sd frame — what the server does under its lock.
+fn processing_cost() {
+    use iom_viz::net::engine::{MasterSample, NodeEngine};
+    use iom_viz::net::protocol::{Request, decode_pose_stamped, parse_request};
+    let mut engine = SessionEngine::new(
+        SessionConfig::default(),
+        Method::Iom,
+        TeleopMan::HOME,
+        SessionEngine::default_joint_names(),
+    )
+    .expect("engine");
+    let n = 20_000usize;
+    let frames: Vec<String> = (0..n)
+        .map(|k| {
+            let (p, r) = Script::Smooth.pose_at(k as f64 * 1e-3);
+            let h = Header {
+                seq: Some(k as u32),
+                stamp: Stamp::from_nanos(k as u128 * 1_000_000),
+                frame_id: "master".into(),
+            };
+            pose_stamped_frame("/iom/master_pose", &h, &p, &r, Flavour::Ros1)
+        })
+        .collect();
+    let mut per = Vec::with_capacity(n);
+    let mut bytes = 0usize;
+    for f in &frames {
+        let t = Instant::now();
+        let Ok(Request::Publish { msg, .. }) = parse_request(f) else {
+            panic!("bench frame")
+        };
+        let pose = decode_pose_stamped(msg, Stamp::default()).expect("pose");
+        let s = MasterSample {
+            header: pose.header,
+            p_m: pose.position,
+            r_m: pose.orientation,
+        };
+        let out = engine.step(&s).expect("step");
+        let text = pose_stamped_frame(
+            "/iom/slave_pose_desired",
+            &s.header,
+            &out.map.p_sd,
+            &out.map.r_sd,
+            Flavour::Ros1,
+        );
+        bytes += text.len();
+        per.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    per.sort_by(f64::total_cmp);
+    println!(
+        "processing per sample (parse + decode + session step + serialise, no sockets): \
+         p50 {:.1} µs, p99 {:.1} µs ({} B/frame)",
+        per[n / 2],
+        per[n * 99 / 100],
+        bytes / n
+    );
+}
+
 const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
 const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
 
@@ -230,7 +288,13 @@ fn main() {
         },
         ..Default::default()
     };
-    let server = RunningServer::spawn(cfg, Box::new(engine), 2).expect("server");
+    let threads: usize = std::env::var("IOM_BENCH_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
+    processing_cost();
+    let server = RunningServer::spawn(cfg, Box::new(engine), threads).expect("server");
+    println!("server runtime: {threads} worker thread(s)");
     let url = format!("ws://{}", server.handle().local_addr());
     println!("latency: send of a master sample -> its frame at a subscriber, loopback");
     println!("node = /iom/master_pose -> session engine (IOM) -> /iom/slave_pose_desired");

@@ -43,6 +43,10 @@ pub struct MasterSimArgs {
     /// Send {"op":"auth","token":T} first (also read from IOM_VIZ_TOKEN).
     #[arg(long)]
     pub token: Option<String>,
+    /// Spin this many µs before each send for precise timing (costs CPU; 0: sleep only,
+    /// sends jitter by up to ~100 µs but the mean rate holds).
+    #[arg(long, default_value_t = 0)]
+    pub spin_us: u64,
     /// frame_id of the poses.
     #[arg(long, default_value = "master_base")]
     pub frame_id: String,
@@ -110,7 +114,7 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
     let duration = a
         .duration
         .unwrap_or_else(|| a.script.duration().unwrap_or(10.0));
-    let mut pacer = Pacer::new(a.rate);
+    let mut pacer = Pacer::new(a.rate, Duration::from_micros(a.spin_us));
     let start = Instant::now();
     let mut last_drain = start;
     let mut quiet_after = 20u32;
