@@ -277,7 +277,7 @@ impl NodeEngine for SessionEngine {
                 p_sd: rec.p_sd,
                 theta_min: rec.theta_min,
                 distance,
-                degenerate_margin: iom.then(|| std::f64::consts::PI - distance),
+                degenerate_margin: iom.then_some(std::f64::consts::PI - distance),
                 status: rec.status,
             },
             kappa: rec.kappa,

@@ -339,11 +339,11 @@ impl Client {
                 continue;
             }
             let due_at = sub.last_sent.map_or(now, |t| t + sub.throttle);
-            if due_at <= now {
-                if let Some(f) = sub.pending.pop_front() {
-                    out.push(f);
-                    sub.last_sent = Some(now);
-                }
+            if due_at <= now
+                && let Some(f) = sub.pending.pop_front()
+            {
+                out.push(f);
+                sub.last_sent = Some(now);
             }
             if !sub.pending.is_empty() {
                 let t = sub.last_sent.map_or(now, |t| t + sub.throttle);
