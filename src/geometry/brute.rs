@@ -3,9 +3,14 @@
 //! It shares nothing with the closed forms but the problem statement (eq 11): rotations
 //! are 3×3 matrices built with Rodrigues' formula, the objective is the trace
 //! tr(R_sᵀR_m exp(θκ)) = 1 + 2 cos d∠ (eq 6), maximised by dense sampling and then refined
-//! by bisection on the sign of a central-difference derivative. Minimising the distance
-//! itself would only pin θ to ~√ε ≈ 1e-8 because the minimum is flat; the root of the
-//! derivative is pinned to ~1e-11 away from the degenerate set.
+//! by bisection on the sign of a central difference f(θ+h) − f(θ−h). Minimising the
+//! distance itself would only pin θ to ~√ε ≈ 1e-8 because the minimum is flat; the sign
+//! change of the difference is pinned to ~1e-13 away from the degenerate set.
+//!
+//! The objective is a constant plus a sinusoid in θ (Rodrigues: sin θ and cos θ terms
+//! only), so the central difference vanishes exactly at its maximum for any h; a wide
+//! h = 0.25 makes the difference large compared with rounding, which is what limits the
+//! precision.
 
 use nalgebra::Matrix3;
 use std::f64::consts::PI;
@@ -50,13 +55,13 @@ pub fn fop_brute(r_m: &Rot, r_s: &Rot, kappa: &Axis, samples: usize) -> BruteFop
             best = (f, t);
         }
     }
-    let h = 1e-5;
+    let h = 0.25;
     let slope = |t: f64| objective(t + h) - objective(t - h);
     let (mut lo, mut hi) = (best.1 - step, best.1 + step);
     // A maximum: slope > 0 on the left, < 0 on the right. If the sampling grid put the
     // bracket off (it cannot for a sinusoid sampled this finely), keep the sample.
     if slope(lo) > 0.0 && slope(hi) < 0.0 {
-        for _ in 0..80 {
+        for _ in 0..100 {
             let mid = 0.5 * (lo + hi);
             if slope(mid) > 0.0 {
                 lo = mid;

@@ -40,10 +40,8 @@ pub fn ball_polylines(
     for i in 0..n {
         let t = t0 + (t1 - t0) * i as f64 / (n - 1) as f64;
         let w = so3::log(&f(t));
-        if let Some(p) = prev {
-            if (w - p).norm() > std::f64::consts::PI {
-                pieces.push(Vec::with_capacity(n - i));
-            }
+        if prev.is_some_and(|p| (w - p).norm() > std::f64::consts::PI) {
+            pieces.push(Vec::with_capacity(n - i));
         }
         if let Some(last) = pieces.last_mut() {
             last.push(w);

@@ -14,8 +14,11 @@
 //! θ_min moves by about 2/margin rad per rad of input, so below a documented threshold
 //! ([`FopOptions::degenerate_below`]) the answer is reported [`Degeneracy::Degenerate`]
 //! and θ is taken from the caller's previous result when there is one, which keeps the
-//! mapping continuous in a stream; without one the closed form's own answer is used
-//! (θ = 0 when s is exactly 0), so the result is always deterministic and finite.
+//! mapping continuous in a stream; without one θ = 0 (R⊥ = R_m, nothing discarded), not
+//! the closed form's answer, which there is decided by rounding noise and would jump
+//! under perturbations of 1e-16. Every θ is then within the threshold of optimal
+//! (d(θ) ∈ [π − threshold, π]), so either choice costs at most the threshold in distance,
+//! and the result is always deterministic and finite.
 
 use std::f64::consts::PI;
 
@@ -146,13 +149,16 @@ pub fn fop_twist(
     let k: &Vector3<f64> = kappa;
     let b = v.dot(k);
     let c = v.cross(k).norm();
-    let s = w.hypot(b);
-    let margin = 2.0 * s.atan2(c);
+    // |w|, |b| ≤ 1, so the plain root cannot overflow and is ~5× cheaper than hypot.
+    let s = (w * w + b * b).sqrt();
+    let distance = 2.0 * c.atan2(s);
+    // π − d is exact to ulp(π) ≈ 4e-16 absolute, all the classification needs, and saves
+    // the second atan2 (margin = 2·atan2(s, c)).
+    let margin = PI - distance;
     let status = opts.classify(margin);
     if status == Degeneracy::Degenerate || s == 0.0 {
         let theta = match previous_theta {
             Some(t) if t.is_finite() => so3::wrap_angle(t),
-            _ if s > 0.0 => so3::wrap_angle(2.0 * b.atan2(w)),
             _ => 0.0,
         };
         let r_perp = on_curve(r_m, kappa, theta);
@@ -171,7 +177,7 @@ pub fn fop_twist(
     Fop {
         theta_min: theta,
         r_perp: r_m * Rot::new_unchecked(t),
-        distance: 2.0 * c.atan2(s),
+        distance,
         degenerate_margin: margin,
         status,
     }
@@ -250,8 +256,7 @@ pub fn fop_paper(
     if status == Degeneracy::Degenerate {
         theta = match previous_theta {
             Some(t) if t.is_finite() => so3::wrap_angle(t),
-            _ if degenerate_case => 0.0,
-            _ => theta,
+            _ => 0.0,
         };
         r_perp = on_curve(r_m, kappa, theta);
         distance = so3::distance(r_s, &r_perp);

@@ -47,7 +47,7 @@ pub fn exp(w: &RotVec) -> Rot {
     if m == 0.0 {
         return Rot::identity();
     }
-    let theta = if m < 1e-150 || m > 1e150 {
+    let theta = if !(1e-150..=1e150).contains(&m) {
         m * (w / m).norm()
     } else {
         w.norm()
@@ -212,10 +212,15 @@ pub fn rot_from_wxyz(what: &'static str, c: [f64; 4]) -> Result<Rot, GeometryErr
 }
 
 /// Hamilton components `[w, x, y, z]` of a rotation, with the sign chosen so that w ≥ 0.
+///
+/// At w = 0 (a rotation by π) the sign is chosen by the half-sphere rule of eq 2–3 on the
+/// vector part, so that equal rotations always print equal components.
 pub fn rot_to_wxyz(q: &Rot) -> [f64; 4] {
     let q = q.quaternion();
-    let s = if q.w < 0.0 { -1.0 } else { 1.0 };
-    [s * q.w, s * q.i, s * q.j, s * q.k]
+    let flip = q.w < 0.0 || (q.w == 0.0 && on_excluded_half_sphere(&q.imag()));
+    let s = if flip { -1.0 } else { 1.0 };
+    // `+ 0.0` turns a −0 into +0 so the output is canonical to the bit.
+    [s * q.w + 0.0, s * q.i + 0.0, s * q.j + 0.0, s * q.k + 0.0]
 }
 
 /// A unit axis from any finite non-zero vector (eq 19: κ is a unit vector).
@@ -317,7 +322,8 @@ mod tests {
             rot_from_wxyz("q", [2.0, 0.0, 0.0, 0.0]),
             Err(GeometryError::NotUnit { .. })
         ));
-        assert!(rot_from_wxyz("q", [0.70710, 0.70710, 0.0, 0.0]).is_ok());
+        // A sloppy unit quaternion (norm off 1 by ~3e-5) is accepted and normalised.
+        assert!(rot_from_wxyz("q", [0.6, 0.80004, 0.0, 0.0]).is_ok());
         assert!(matches!(
             axis_from("k", [0.0; 3]),
             Err(GeometryError::ZeroAxis { .. })
