@@ -7,6 +7,7 @@
 
 #[cfg(feature = "cli")]
 pub mod cli;
+pub mod experiment;
 pub mod geometry;
 pub mod jsonl;
 pub mod robot;

@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 use crate::geometry::{FopOptions, Method};
 use crate::jsonl;
 
+pub mod experiment;
+
 /// iom-viz: Incomplete Orientation Mapping visualiser, tools and mapping node.
 #[derive(Debug, Parser)]
 #[command(name = "iom-viz", version, about)]
@@ -24,6 +26,8 @@ pub struct Cli {
 pub enum Command {
     /// Map JSON Lines cases (one per line) with a mapping method, streaming.
     Map(MapArgs),
+    /// Reproduce the paper's Section VI experiments headless (CSV, PNG/SVG, summary).
+    Experiment(experiment::ExperimentArgs),
 }
 
 /// Arguments of `iom-viz map`.
@@ -82,6 +86,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
+        Some(Command::Experiment(a)) => experiment::run_experiment(&a),
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
             Ok(ExitCode::from(2))

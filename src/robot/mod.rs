@@ -29,8 +29,18 @@
 //! (rather than +y) precisely to get eq 27's sign of the z component.
 //!
 //! At q1 = q4 = q5 = 0 the wrist frame is the base frame, so at Fig. 8's configuration 1
-//! (q5 = 0) κ = x in both frames. Configurations 2 and 3 are q5 = π/4 and π/2 (see
-//! [`Configuration`]); at 3 the wrist-frame κ = −z is ⊥ x.
+//! κ = x in both frames.
+//!
+//! # Which frame κ turns in (why the configurations also turn q4)
+//! κ is normal to the axes of joints 4 and 5, and both axes are fixed in link 4, so the
+//! *base-frame* missing direction R_s κ = Rz(q1 + q4) x depends on q1 + q4 only, never on
+//! q5 — in any chain of this kind, not only ours. The *wrist-frame* κ of eq 27 depends on
+//! q5 only. EPDM (eq 32) drops a component of base-frame rotation vectors, so the paper's
+//! premise for its failure at configuration 3 — "κ is perpendicular to the predefined
+//! DoF" — has to hold in the base frame. With q5 alone (q5 = π/2, q4 = 0) the base-frame
+//! κ stays x and EPDM-x keeps working (we measured it: tracking error only ~1.4× IOM's).
+//! So [`Configuration`] turns the wrist yaw with the pitch, (q4, q5) = (0, 0), (π/4, π/4),
+//! (π/2, π/2): at configuration 3 κ ⊥ x in both frames (wrist −z, base y).
 //!
 //! Like eq 27, κ is a wrist-frame (body-frame) axis: the curve of the missing DoF is
 //! γ(θ) = R_m exp(θκ), κ right-multiplied.
@@ -97,14 +107,15 @@ impl Default for TeleopMan {
     }
 }
 
-/// Fig. 8's three test configurations.
+/// Fig. 8's three test configurations: the home arm with (q4, q5) = (0, 0), (π/4, π/4)
+/// and (π/2, π/2) (see the module docs for why q4 turns too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Configuration {
-    /// q5 = 0: κ = x (the wrist frame is the base frame).
+    /// κ = x in the wrist and the base frame (the wrist frame is the base frame).
     One,
-    /// q5 = π/4: κ = (1, 0, −1)/√2.
+    /// Wrist κ = (1, 0, −1)/√2, base κ = (1, 1, 0)/√2.
     Two,
-    /// q5 = π/2: κ = −z, ⊥ x.
+    /// Wrist κ = −z, base κ = y: ⊥ x in both.
     Three,
 }
 
@@ -122,14 +133,16 @@ impl Configuration {
         }
     }
 
-    /// The joint vector: the home arm pose with q5 = 0, π/4 or π/2.
+    /// The joint vector: the home arm pose with q4 = q5 = 0, π/4 or π/2.
     pub fn joints(self) -> Joints {
         let mut q = TeleopMan::HOME;
-        q[4] = match self {
+        let a = match self {
             Configuration::One => 0.0,
             Configuration::Two => std::f64::consts::FRAC_PI_4,
             Configuration::Three => std::f64::consts::FRAC_PI_2,
         };
+        q[3] = a;
+        q[4] = a;
         q
     }
 }
@@ -335,6 +348,16 @@ mod tests {
         assert!(k3.x.abs() < 1e-15 && (k3.z + 1.0).abs() < 1e-15);
         let k1 = m.kappa(&Configuration::One.joints());
         assert_eq!(k1.into_inner(), Vector3::x());
+        // Base-frame κ: x, (1, 1, 0)/√2, y.
+        for (c, want) in [
+            (Configuration::One, Vector3::x()),
+            (Configuration::Two, Vector3::new(1.0, 1.0, 0.0).normalize()),
+            (Configuration::Three, Vector3::y()),
+        ] {
+            let q = c.joints();
+            let kb = m.fk(&q).r * m.kappa(&q).into_inner();
+            assert!((kb - want).norm() < 1e-15, "{c:?}: {kb:?}");
+        }
     }
 
     #[test]

@@ -1,0 +1,66 @@
+//! A session step does not allocate: counted with a global allocator (this test binary
+//! only), over every method and both κ modes.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use iom_viz::geometry::{Axis, EpdmAxis, Method};
+use iom_viz::robot::Configuration;
+use iom_viz::session::script::rotations;
+use iom_viz::session::{KappaMode, Recording, Session, SessionConfig};
+use nalgebra::Vector3;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn stepping_does_not_allocate() {
+    let methods = Method::ALL;
+    let script = rotations(Configuration::Three);
+    let samples: Vec<_> = (0..2000).map(|k| script.sample(k as f64 * 1e-3)).collect();
+    for kappa in [
+        KappaMode::FromJoints,
+        KappaMode::Fixed(Axis::new_unchecked(Vector3::x())),
+    ] {
+        let config = SessionConfig {
+            kappa,
+            ..SessionConfig::default()
+        };
+        let mut s = Session::new(config, &methods, script.q0).unwrap();
+        let mut rec = Recording::new(methods.len(), 1000);
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for (k, m) in samples.iter().enumerate() {
+            if k == 700 {
+                s.reclutch();
+                s.set_method(1, Method::Epdm(EpdmAxis::Z)).unwrap();
+            }
+            // Past 1000 steps the recording is full: records are counted as dropped.
+            s.step_with(m, &mut rec).unwrap();
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(
+            after - before,
+            0,
+            "{kappa:?}: {} allocations",
+            after - before
+        );
+        assert_eq!(rec.dropped, 1000 * methods.len());
+    }
+}
