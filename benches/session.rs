@@ -1,1 +1,86 @@
-fn main() {}
+//! The session step (mapping + controller + record) against the bare IOM mapping, in
+//! the same run. Goal: ≤ 1 µs per step and lane.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use iom_viz::geometry::mapping::kappa_from_q5;
+use iom_viz::geometry::{EpdmAxis, MapInput, Mapper, Method};
+use iom_viz::robot::{Configuration, Controller, TeleopMan};
+use iom_viz::session::script::rotations;
+use iom_viz::session::{Session, SessionConfig};
+
+fn bench(c: &mut Criterion) {
+    let script = rotations(Configuration::Two);
+    let samples: Vec<_> = (0..1000)
+        .map(|k| script.sample(k as f64 * 1e-3 + 1.0))
+        .collect();
+    let model = TeleopMan::default();
+    let q = Configuration::Two.joints();
+    let pose = model.fk(&q);
+    let inputs: Vec<_> = samples
+        .iter()
+        .map(|s| MapInput {
+            r_m: s.r,
+            r_s: pose.r,
+            kappa: kappa_from_q5(q[4]),
+            p_m: s.p,
+        })
+        .collect();
+
+    let mut g = c.benchmark_group("session");
+    // Baseline: the bare IOM mapping (swing-twist FOP) of one case.
+    g.bench_function("iom_mapping_only", |b| {
+        let mut m = Mapper::new(Method::Iom);
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % inputs.len();
+            black_box(m.map(black_box(&inputs[i])))
+        })
+    });
+    // The controller alone (FK, Jacobian, two damped pseudo-inverses, limits).
+    g.bench_function("controller_step_only", |b| {
+        let ctl = Controller::default();
+        let mut qq = q;
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % inputs.len();
+            let mut qn = qq;
+            black_box(ctl.step(&model, &mut qn, &inputs[i].p_m, &inputs[i].r_m));
+            qq = if i == 0 { q } else { qn };
+        })
+    });
+    for method in [Method::Iom, Method::Dmm, Method::Epdm(EpdmAxis::X)] {
+        g.bench_function(format!("session_step_1_lane_{method}"), |b| {
+            let mut s = Session::new(SessionConfig::default(), &[method], q).unwrap();
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % samples.len();
+                if i == 0 {
+                    s.reset(q).unwrap();
+                }
+                s.step(black_box(&samples[i])).unwrap();
+            })
+        });
+    }
+    g.bench_function("session_step_3_lanes_dmm_epdm_iom", |b| {
+        let mut s = Session::new(
+            SessionConfig::default(),
+            &[Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom],
+            q,
+        )
+        .unwrap();
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % samples.len();
+            if i == 0 {
+                s.reset(q).unwrap();
+            }
+            s.step(black_box(&samples[i])).unwrap();
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -7,7 +7,6 @@ use iom_viz::session::script::{free_motion, rotations};
 use iom_viz::session::{
     MasterSample, Recording, Session, SessionConfig, SessionError, SlaveMode, StepRecord,
 };
-use nalgebra::Vector3;
 
 const ALL: [Method; 4] = [
     Method::Iom,
@@ -173,5 +172,4 @@ fn reset_gives_the_state_of_a_new_session() {
     }
     s.reset(script.q0).unwrap();
     assert_eq!(s, fresh);
-    let _ = Vector3::<f64>::zeros();
 }

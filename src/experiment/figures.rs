@@ -305,6 +305,19 @@ where
 {
     let (x0, x1) = x_range(p);
     let (y0, y1) = y_range(p);
+    // Enough decimals for ~10 ticks over the span, and no "-0.0" label.
+    let decimals = ((-((y1 - y0) / 10.0).log10()).ceil().max(0.0) as usize + 1).min(8);
+    let y_fmt = move |v: &f64| {
+        let s = format!("{v:.decimals$}");
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            "0".to_string()
+        } else {
+            s
+        }
+    };
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, ("sans-serif", 22))
         .margin(8)
@@ -316,6 +329,7 @@ where
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc("rad")
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .light_line_style(RGBColor(235, 235, 235))

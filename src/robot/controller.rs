@@ -1,7 +1,9 @@
 //! The slave controller: the paper's "two-layer optimisation" (Section VI-A) as a
 //! task-priority resolved-rate controller at a fixed step.
 //!
-//! Each step, with v = K_p (p_sd − p) and ω = K_o log(R_sd R_sᵀ) (base frame):
+//! Each step, with v = v_ff + K_p (p_sd − p) and ω = ω_ff + K_o log(R_sd R_sᵀ) (base
+//! frame; v_ff, ω_ff the optional feed-forward velocity of the target, see
+//! [`Feedforward`]):
 //!
 //! ```text
 //! layer 1 (position, primary):   q̇₁ = J_p^#  v
@@ -24,7 +26,7 @@
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
-use super::{Jacobian, Joints, N_JOINTS, TeleopMan};
+use super::{Jacobian, Joints, N_JOINTS, Pose, TeleopMan};
 use crate::geometry::{Rot, so3};
 
 /// Controller parameters.
@@ -60,6 +62,27 @@ impl Default for ControllerConfig {
     }
 }
 
+/// The target's own velocity (base frame), added to the feedback so that a moving target
+/// is tracked without the lag v/K of pure feedback. The session estimates it from two
+/// consecutive targets.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Feedforward {
+    /// Linear velocity, m/s.
+    pub v: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub w: Vector3<f64>,
+}
+
+impl Feedforward {
+    /// The velocity that takes (p0, R0) to (p1, R1) in `dt`: ((p1 − p0)/dt, log(R1R0ᵀ)/dt).
+    pub fn between(p0: &Vector3<f64>, r0: &Rot, p1: &Vector3<f64>, r1: &Rot, dt: f64) -> Self {
+        Self {
+            v: (p1 - p0) / dt,
+            w: so3::log(&(r1 * r0.inverse())) / dt,
+        }
+    }
+}
+
 /// What a controller step did, for display and logging.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ControllerStatus {
@@ -89,7 +112,12 @@ type Mat55 = SMatrix<f64, N_JOINTS, N_JOINTS>;
 /// if the 3×3 system is not invertible, which can only happen with λ = 0 at an exact
 /// singularity.
 fn damped_pinv(a: &Mat35, lambda: f64) -> Mat53 {
-    let m: Matrix3<f64> = a * a.transpose() + Matrix3::identity() * (lambda * lambda);
+    damped_pinv_with(a, &(a * a.transpose()), lambda)
+}
+
+/// [`damped_pinv`] with AAᵀ already computed.
+fn damped_pinv_with(a: &Mat35, aat: &Matrix3<f64>, lambda: f64) -> Mat53 {
+    let m: Matrix3<f64> = aat + Matrix3::identity() * (lambda * lambda);
     match m.try_inverse() {
         Some(inv) => a.transpose() * inv,
         None => Mat53::zeros(),
@@ -102,26 +130,29 @@ impl Controller {
         Self { config }
     }
 
-    /// Joint speeds towards (p_sd, R_sd) from q, before limits.
+    /// Joint speeds towards (p_sd, R_sd) from q, before limits. `pose` must be
+    /// `model.fk(q)` (passed in because the caller usually has it already).
     pub fn joint_velocity(
         &self,
         model: &TeleopMan,
         q: &Joints,
+        pose: &Pose,
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
+        ff: &Feedforward,
     ) -> (Joints, ControllerStatus) {
         let c = &self.config;
-        let pose = model.fk(q);
         let j: Jacobian = model.jacobian(q);
         let jp: Mat35 = j.fixed_rows::<3>(0).into_owned();
         let jw: Mat35 = j.fixed_rows::<3>(3).into_owned();
 
-        let v = (p_sd - pose.p) * c.k_position;
+        let v = ff.v + (p_sd - pose.p) * c.k_position;
         // Base-frame orientation error: R_sd = exp(e) R_s.
         let e = so3::log(&(r_sd * pose.r.inverse()));
-        let w = e * c.k_orientation;
+        let w = ff.w + e * c.k_orientation;
 
-        let det = (jp * jp.transpose()).determinant().max(0.0);
+        let jjt: Matrix3<f64> = jp * jp.transpose();
+        let det = jjt.determinant().max(0.0);
         let manip = det.sqrt();
         let lambda = if manip < c.manipulability_threshold {
             let r = manip / c.manipulability_threshold;
@@ -129,7 +160,7 @@ impl Controller {
         } else {
             0.0
         };
-        let jp_pinv = damped_pinv(&jp, lambda);
+        let jp_pinv = damped_pinv_with(&jp, &jjt, lambda);
         let qd1: Joints = jp_pinv * v;
         let n: Mat55 = Mat55::identity() - jp_pinv * jp;
         let a: Mat35 = jw * n;
@@ -155,7 +186,22 @@ impl Controller {
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
     ) -> ControllerStatus {
-        let (mut qd, mut status) = self.joint_velocity(model, q, p_sd, r_sd);
+        let pose = model.fk(q);
+        self.step_ff(model, q, &pose, p_sd, r_sd, &Feedforward::default())
+    }
+
+    /// [`Controller::step`] with a feed-forward velocity of the target, from a known
+    /// `pose = model.fk(q)`.
+    pub fn step_ff(
+        &self,
+        model: &TeleopMan,
+        q: &mut Joints,
+        pose: &Pose,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+        ff: &Feedforward,
+    ) -> ControllerStatus {
+        let (mut qd, mut status) = self.joint_velocity(model, q, pose, p_sd, r_sd, ff);
         if !qd.iter().all(|x| x.is_finite()) {
             status.speed_scale = 0.0;
             return status;

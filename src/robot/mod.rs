@@ -38,7 +38,8 @@
 //! q5 only. EPDM (eq 32) drops a component of base-frame rotation vectors, so the paper's
 //! premise for its failure at configuration 3 — "κ is perpendicular to the predefined
 //! DoF" — has to hold in the base frame. With q5 alone (q5 = π/2, q4 = 0) the base-frame
-//! κ stays x and EPDM-x keeps working (we measured it: tracking error only ~1.4× IOM's).
+//! κ stays x and EPDM-x keeps working (`tests/paper_findings.rs` measures it: tracking error
+//! ~1.2× IOM's).
 //! So [`Configuration`] turns the wrist yaw with the pitch, (q4, q5) = (0, 0), (π/4, π/4),
 //! (π/2, π/2): at configuration 3 κ ⊥ x in both frames (wrist −z, base y).
 //!
@@ -52,7 +53,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
 use crate::geometry::mapping::kappa_from_q5;
 use crate::geometry::{Axis, Rot};
 
-pub use controller::{Controller, ControllerConfig, ControllerStatus};
+pub use controller::{Controller, ControllerConfig, ControllerStatus, Feedforward};
 
 /// Number of joints.
 pub const N_JOINTS: usize = 5;

@@ -35,7 +35,9 @@ use crate::geometry::so3::{self, RotVec};
 use crate::geometry::{
     Axis, BiasCompensation, Degeneracy, FopOptions, MapInput, Mapper, Method, Rot,
 };
-use crate::robot::{Controller, ControllerConfig, ControllerStatus, Joints, Pose, TeleopMan};
+use crate::robot::{
+    Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Pose, TeleopMan,
+};
 
 /// Errors of the session API (bad input never panics).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -135,6 +137,11 @@ pub struct SessionConfig {
     pub kappa: KappaMode,
     /// ᵒR_m of eq 30: the master's base frame relative to the operator's.
     pub o_r_m: Rot,
+    /// Feed the target's velocity (estimated from the previous step's target) forward to
+    /// the controller, so tracking is not dominated by the feedback lag. The estimate is
+    /// dropped (zero) on the step after a clutch, [`Session::set_joints`] or a method
+    /// change, where the target jumps.
+    pub feedforward: bool,
 }
 
 impl Default for SessionConfig {
@@ -145,6 +152,7 @@ impl Default for SessionConfig {
             fop: FopOptions::default(),
             kappa: KappaMode::FromJoints,
             o_r_m: Rot::identity(),
+            feedforward: true,
         }
     }
 }
@@ -282,9 +290,13 @@ impl StepSink for Recording {
 pub struct Lane {
     mapper: Mapper,
     q: Joints,
+    /// FK of `q`, kept in step with it (saves two FK evaluations per step).
+    pose: Pose,
     mode: SlaveMode,
     bias: BiasCompensation,
     last: Option<StepRecord>,
+    /// The previous step's target, for the feed-forward estimate.
+    prev_target: Option<(Vector3<f64>, Rot)>,
 }
 
 impl Lane {
@@ -296,6 +308,11 @@ impl Lane {
     /// The slave's current joints.
     pub fn joints(&self) -> Joints {
         self.q
+    }
+
+    /// The slave's current wrist pose (FK of [`Lane::joints`]).
+    pub fn pose(&self) -> Pose {
+        self.pose
     }
 
     /// Simulated or measured joints.
@@ -351,6 +368,7 @@ impl Session {
         }
         check_joints(&q0)?;
         let q0 = config.model.clamp(&q0);
+        let pose0 = config.model.fk(&q0);
         let lanes = methods
             .iter()
             .map(|&m| {
@@ -359,9 +377,11 @@ impl Session {
                 Lane {
                     mapper,
                     q: q0,
+                    pose: pose0,
                     mode: SlaveMode::Simulated,
                     bias: BiasCompensation::default(),
                     last: None,
+                    prev_target: None,
                 }
             })
             .collect();
@@ -391,8 +411,7 @@ impl Session {
 
     /// The slave pose of a lane (FK of its current joints).
     pub fn slave_pose(&self, lane: usize) -> Result<Pose, SessionError> {
-        let l = self.lane(lane)?;
-        Ok(self.config.model.fk(&l.q))
+        Ok(self.lane(lane)?.pose)
     }
 
     fn lane(&self, index: usize) -> Result<&Lane, SessionError> {
@@ -420,7 +439,14 @@ impl Session {
     pub fn set_joints(&mut self, lane: usize, q: Joints) -> Result<(), SessionError> {
         check_joints(&q)?;
         let q = self.config.model.clamp(&q);
-        self.lane_mut(lane)?.q = q;
+        let pose = self.config.model.fk(&q);
+        let l = self.lane_mut(lane)?;
+        if l.mode == SlaveMode::Simulated {
+            // Placing a simulated slave is a jump: no velocity to feed forward across it.
+            l.prev_target = None;
+        }
+        l.q = q;
+        l.pose = pose;
         Ok(())
     }
 
@@ -436,6 +462,7 @@ impl Session {
         let l = self.lane_mut(lane)?;
         l.mapper = Mapper::new(method);
         l.mapper.opts = opts;
+        l.prev_target = None;
         Ok(())
     }
 
@@ -449,11 +476,14 @@ impl Session {
     pub fn reset(&mut self, q0: Joints) -> Result<(), SessionError> {
         check_joints(&q0)?;
         let q0 = self.config.model.clamp(&q0);
+        let pose0 = self.config.model.fk(&q0);
         for l in &mut self.lanes {
             l.q = q0;
+            l.pose = pose0;
             l.mapper.reset();
             l.bias = BiasCompensation::default();
             l.last = None;
+            l.prev_target = None;
         }
         self.clutch_pending = true;
         self.steps = 0;
@@ -479,7 +509,7 @@ impl Session {
         self.clutch_pending = false;
         let model = &self.config.model;
         for (i, lane) in self.lanes.iter_mut().enumerate() {
-            let pose = model.fk(&lane.q);
+            let pose = lane.pose;
             if clutch {
                 lane.bias = BiasCompensation::capture(
                     self.config.o_r_m,
@@ -489,6 +519,7 @@ impl Session {
                     pose.r,
                 );
                 lane.mapper.reset();
+                lane.prev_target = None;
             }
             let (p_m, r_m) = lane.bias.apply(&sample.p, &sample.r);
             let kappa = match self.config.kappa {
@@ -501,14 +532,22 @@ impl Session {
                 kappa,
                 p_m,
             });
+            let ff = match lane.prev_target {
+                Some((p0, r0)) if self.config.feedforward => {
+                    Feedforward::between(&p0, &r0, &out.p_sd, &out.r_sd, self.controller.config.dt)
+                }
+                _ => Feedforward::default(),
+            };
+            lane.prev_target = Some((out.p_sd, out.r_sd));
             let mut q_cmd = lane.q;
             let cs = self
                 .controller
-                .step(model, &mut q_cmd, &out.p_sd, &out.r_sd);
+                .step_ff(model, &mut q_cmd, &pose, &out.p_sd, &out.r_sd, &ff);
             if lane.mode == SlaveMode::Simulated {
                 lane.q = q_cmd;
+                lane.pose = model.fk(&lane.q);
             }
-            let after = model.fk(&lane.q);
+            let after = lane.pose;
             let rec = StepRecord {
                 t: sample.t,
                 p_m,
