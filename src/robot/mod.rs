@@ -255,7 +255,8 @@ pub fn kappa_from_jacobian(j: &Jacobian, r_s: &Rot) -> Option<Axis> {
     order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
     let (e0, e1) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
     // A unique missing direction needs the other two singular values well away from it.
-    if !(e1 > 1e-9 * m.norm().max(f64::MIN_POSITIVE)) || e0 > 1e-6 * e1 {
+    // (A NaN Jacobian makes e1 NaN: refused too.)
+    if e1.is_nan() || e1 <= 1e-9 * m.norm().max(f64::MIN_POSITIVE) || e0 > 1e-6 * e1 {
         return None;
     }
     let k_base: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();

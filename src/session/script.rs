@@ -277,9 +277,10 @@ mod tests {
             for k in 1..s.steps(dt) {
                 let o = s.offset(k as f64 * dt);
                 for i in 0..6 {
-                    // ≤ 1 m/s or rad/s everywhere: no jumps at segment boundaries.
+                    // ≤ 2 m/s or rad/s everywhere (the fastest move peaks at
+                    // 1.875 · 1 rad / 1.2 s ≈ 1.6 rad/s): no jumps at segment boundaries.
                     assert!(
-                        (o[i] - prev[i]).abs() < 1e-3,
+                        (o[i] - prev[i]).abs() < 2e-3,
                         "{} t={} i={i}",
                         s.name,
                         k as f64 * dt
