@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use crate::geometry::{FopOptions, Method};
 use crate::jsonl;
 
+pub mod experiment;
 // --- net (issue 6) ---
 #[cfg(feature = "net")]
 pub mod master_sim;
@@ -31,6 +32,8 @@ pub struct Cli {
 pub enum Command {
     /// Map JSON Lines cases (one per line) with a mapping method, streaming.
     Map(MapArgs),
+    /// Reproduce the paper's Section VI experiments headless (CSV, PNG/SVG, summary).
+    Experiment(experiment::ExperimentArgs),
     // --- net (issue 6) ---
     /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
     #[cfg(feature = "net")]
@@ -97,6 +100,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
+        Some(Command::Experiment(a)) => experiment::run_experiment(&a),
         // --- net (issue 6) ---
         #[cfg(feature = "net")]
         Some(Command::Serve(a)) => serve::run_serve(&a),
