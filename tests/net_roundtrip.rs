@@ -264,7 +264,7 @@ async fn relay_and_reclutch() {
     master
         .send_json(publish(
             "/iom/slave_joint_states",
-            json!({"name":["q4","q5"],"position":[0.0, 1.5707963267948966]}),
+            json!({"name":["q4","q5"],"position":[0.0, std::f64::consts::FRAC_PI_2]}),
         ))
         .await;
     let mut m = TestClient::connect(&srv.url()).await;
