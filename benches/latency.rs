@@ -191,6 +191,32 @@ fn one_run(
     let achieved_hz = n as f64 / start.elapsed().as_secs_f64();
     let recv = sub_thread.join().expect("subscriber");
     let _ = publ.close(None);
+    if std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1") && sub_topic != topic {
+        let at = ENGINE_AT.get().unwrap().lock().unwrap().clone();
+        let mut eng: Vec<Option<Instant>> = vec![None; n];
+        for (k, t) in at {
+            if (k as usize) < n {
+                eng[k as usize] = Some(t);
+            }
+        }
+        let mut split: Vec<(f64, f64)> = (0..n)
+            .filter_map(|k| {
+                let (e, r) = (eng[k]?, recv[k]?);
+                Some((
+                    e.duration_since(sent_at[k]).as_secs_f64() * 1e6,
+                    r.duration_since(e).as_secs_f64() * 1e6,
+                ))
+            })
+            .collect();
+        split.sort_by(|a, b| (b.0 + b.1).total_cmp(&(a.0 + a.1)));
+        let v: Vec<String> = split
+            .iter()
+            .take(15)
+            .map(|(a, b)| format!("{a:.0}+{b:.0}"))
+            .collect();
+        println!("  slowest as send→engine + engine→subscriber (µs): {}", v.join(" "));
+        ENGINE_AT.get().unwrap().lock().unwrap().clear();
+    }
     let mut lat_us: Vec<f64> = recv
         .iter()
         .zip(&sent_at)
@@ -265,6 +291,40 @@ fn processing_cost() {
     );
 }
 
+/// Wraps the engine to note when each sample reaches it (splits the latency into
+/// send → engine and engine → subscriber).
+struct Probe {
+    inner: SessionEngine,
+    at: Arc<std::sync::Mutex<Vec<(u32, Instant)>>>,
+}
+
+impl iom_viz::net::engine::NodeEngine for Probe {
+    fn method(&self) -> Method {
+        self.inner.method()
+    }
+    fn step(
+        &mut self,
+        s: &iom_viz::net::engine::MasterSample,
+    ) -> Result<iom_viz::net::engine::EngineOutput, String> {
+        if let Some(k) = s.header.seq {
+            self.at.lock().unwrap().push((k, Instant::now()));
+        }
+        self.inner.step(s)
+    }
+    fn joint_states(&mut self, js: &iom_viz::net::protocol::JointState) -> Result<String, String> {
+        self.inner.joint_states(js)
+    }
+    fn reclutch(&mut self) {
+        self.inner.reclutch()
+    }
+    fn describe(&self) -> String {
+        self.inner.describe()
+    }
+}
+
+static ENGINE_AT: std::sync::OnceLock<Arc<std::sync::Mutex<Vec<(u32, Instant)>>>> =
+    std::sync::OnceLock::new();
+
 const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
 const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
 
@@ -293,6 +353,8 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(2);
     processing_cost();
+    let at = ENGINE_AT.get_or_init(Default::default).clone();
+    let engine = Probe { inner: engine, at };
     let server = RunningServer::spawn(cfg, Box::new(engine), threads).expect("server");
     println!("server runtime: {threads} worker thread(s)");
     let url = format!("ws://{}", server.handle().local_addr());
@@ -303,7 +365,18 @@ fn main() {
         "| path | rate (Hz) | achieved (Hz) | samples | received | dropped | p50 (µs) | p99 (µs) | max (µs) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
+    let tail = std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1");
     let show = |name: &str, r: &Run| {
+        if tail {
+            let big: Vec<String> = r
+                .lat_us
+                .iter()
+                .rev()
+                .take(40)
+                .map(|x| format!("{x:.0}"))
+                .collect();
+            println!("  slowest 40 (µs): {}", big.join(" "));
+        }
         println!(
             "| {name} | {} | {:.0} | {} | {} | {} | {:.1} | {:.1} | {:.1} |",
             r.rate,
@@ -317,7 +390,11 @@ fn main() {
         );
     };
     let mut results = Vec::new();
-    for rate in [1000.0, 10_000.0] {
+    let rates: Vec<f64> = std::env::var("IOM_BENCH_RATES")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1000.0, 10_000.0]);
+    for &rate in &rates {
         let n = (rate * secs) as usize;
         let relay = one_run(&url, RELAY, &server, rate, n);
         show("relay", &relay);
