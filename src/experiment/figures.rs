@@ -285,7 +285,9 @@ fn y_range(p: &Panel) -> (f64, f64) {
     if !lo.is_finite() {
         return (-0.01, 0.01);
     }
-    let span = (hi - lo).max(0.02);
+    // A floor on the span so that an identically-zero quantity still gets an axis, small
+    // enough that IOM's ~1e-3 rad tracking error keeps its shape (the labels give scale).
+    let span = (hi - lo).max(2e-3);
     let mid = 0.5 * (hi + lo);
     (mid - 0.55 * span, mid + 0.55 * span)
 }
@@ -306,7 +308,7 @@ where
     let (x0, x1) = x_range(p);
     let (y0, y1) = y_range(p);
     // Enough decimals for ~10 ticks over the span, and no "-0.0" label.
-    let decimals = ((-((y1 - y0) / 10.0).log10()).ceil().max(0.0) as usize + 1).min(8);
+    let decimals = ((-((y1 - y0) / 10.0).log10()).ceil().max(0.0) as usize).min(8);
     let y_fmt = move |v: &f64| {
         let s = format!("{v:.decimals$}");
         if s.trim_start_matches('-')
