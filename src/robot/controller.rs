@@ -26,7 +26,7 @@
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
-use super::{Jacobian, Joints, N_JOINTS, Pose, TeleopMan};
+use super::{Jacobian, Joints, Kinematics, N_JOINTS, TeleopMan};
 use crate::geometry::{Rot, so3};
 
 /// Controller parameters.
@@ -130,19 +130,18 @@ impl Controller {
         Self { config }
     }
 
-    /// Joint speeds towards (p_sd, R_sd) from q, before limits. `pose` must be
-    /// `model.fk(q)` (passed in because the caller usually has it already).
+    /// Joint speeds towards (p_sd, R_sd), before limits, from `kin = model.kinematics(q)`
+    /// (passed in because the caller usually has it already).
     pub fn joint_velocity(
         &self,
-        model: &TeleopMan,
-        q: &Joints,
-        pose: &Pose,
+        kin: &Kinematics,
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
         ff: &Feedforward,
     ) -> (Joints, ControllerStatus) {
         let c = &self.config;
-        let j: Jacobian = model.jacobian(q);
+        let pose = &kin.pose;
+        let j: &Jacobian = &kin.jacobian;
         let jp: Mat35 = j.fixed_rows::<3>(0).into_owned();
         let jw: Mat35 = j.fixed_rows::<3>(3).into_owned();
 
@@ -186,22 +185,22 @@ impl Controller {
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
     ) -> ControllerStatus {
-        let pose = model.fk(q);
-        self.step_ff(model, q, &pose, p_sd, r_sd, &Feedforward::default())
+        let kin = model.kinematics(q);
+        self.step_ff(model, q, &kin, p_sd, r_sd, &Feedforward::default())
     }
 
     /// [`Controller::step`] with a feed-forward velocity of the target, from a known
-    /// `pose = model.fk(q)`.
+    /// `kin = model.kinematics(q)`.
     pub fn step_ff(
         &self,
         model: &TeleopMan,
         q: &mut Joints,
-        pose: &Pose,
+        kin: &Kinematics,
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
         ff: &Feedforward,
     ) -> ControllerStatus {
-        let (mut qd, mut status) = self.joint_velocity(model, q, pose, p_sd, r_sd, ff);
+        let (mut qd, mut status) = self.joint_velocity(kin, p_sd, r_sd, ff);
         if !qd.iter().all(|x| x.is_finite()) {
             status.speed_scale = 0.0;
             return status;

@@ -74,6 +74,16 @@ pub struct Pose {
     pub r: Rot,
 }
 
+/// The pose and the Jacobian at one joint vector, computed together
+/// ([`TeleopMan::kinematics`]) so that they share their trigonometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Wrist pose.
+    pub pose: Pose,
+    /// Geometric Jacobian.
+    pub jacobian: Jacobian,
+}
+
 /// The Teleop-Man model: link lengths and joint limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeleopMan {
@@ -203,6 +213,54 @@ impl TeleopMan {
         j[(3, 4)] = sp;
         j[(4, 4)] = -cp;
         j
+    }
+
+    /// [`TeleopMan::fk`] and [`TeleopMan::jacobian`] in one pass (what the controller
+    /// needs every step): 6 `sin_cos` instead of 10, and the rotation built directly as
+    /// the quaternion of Rz(q1+q4)·Ry(−q5) = (c_z c_y, s_z s_y, −c_z s_y, s_z c_y) with
+    /// c/s of half angles and y-angle −q5 folded into the signs.
+    pub fn kinematics(&self, q: &Joints) -> Kinematics {
+        let (s1, c1) = q[0].sin_cos();
+        let (s2, c2) = q[1].sin_cos();
+        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let phi = q[0] + q[3];
+        let (sp, cp) = phi.sin_cos();
+        let (shz, chz) = (0.5 * phi).sin_cos();
+        let (shy, chy) = (0.5 * q[4]).sin_cos();
+        let (l2, l3) = (self.upper_arm, self.forearm);
+        let rho = l2 * c2 + l3 * c23;
+        let z = self.shoulder_height + l2 * s2 + l3 * s23;
+        // Rz(φ)·Ry(−q5): qz = (c_z, 0, 0, s_z), qy = (c_y, 0, −s_y, 0).
+        let r = Rot::new_unchecked(nalgebra::Quaternion::new(
+            chz * chy,
+            shz * shy,
+            -chz * shy,
+            shz * chy,
+        ));
+        let drho2 = -l2 * s2 - l3 * s23;
+        let dz2 = l2 * c2 + l3 * c23;
+        let drho3 = -l3 * s23;
+        let dz3 = l3 * c23;
+        let mut j = Jacobian::zeros();
+        j[(0, 0)] = -rho * s1;
+        j[(1, 0)] = rho * c1;
+        j[(0, 1)] = drho2 * c1;
+        j[(1, 1)] = drho2 * s1;
+        j[(2, 1)] = dz2;
+        j[(0, 2)] = drho3 * c1;
+        j[(1, 2)] = drho3 * s1;
+        j[(2, 2)] = dz3;
+        j[(5, 0)] = 1.0;
+        j[(5, 3)] = 1.0;
+        j[(3, 4)] = sp;
+        j[(4, 4)] = -cp;
+        Kinematics {
+            pose: Pose {
+                p: Vector3::new(rho * c1, rho * s1, z),
+                r,
+            },
+            jacobian: j,
+        }
     }
 
     /// κ from eq 27 (the closed form for this chain; the tests check it against
@@ -359,6 +417,19 @@ mod tests {
             let q = c.joints();
             let kb = m.fk(&q).r * m.kappa(&q).into_inner();
             assert!((kb - want).norm() < 1e-15, "{c:?}: {kb:?}");
+        }
+    }
+
+    #[test]
+    fn kinematics_is_fk_and_jacobian() {
+        let m = TeleopMan::default();
+        for q in configs().take(100) {
+            let k = m.kinematics(&q);
+            let (pose, j) = (m.fk(&q), m.jacobian(&q));
+            assert!((k.pose.p - pose.p).norm() < 1e-15);
+            assert!(so3::distance(&k.pose.r, &pose.r) < 1e-15);
+            assert!((k.pose.r.norm() - 1.0).abs() < 1e-15);
+            assert!((k.jacobian - j).norm() < 1e-15);
         }
     }
 

@@ -36,7 +36,8 @@ use crate::geometry::{
     Axis, BiasCompensation, Degeneracy, FopOptions, MapInput, Mapper, Method, Rot,
 };
 use crate::robot::{
-    Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Pose, TeleopMan,
+    Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Kinematics, Pose,
+    TeleopMan,
 };
 
 /// Errors of the session API (bad input never panics).
@@ -290,8 +291,8 @@ impl StepSink for Recording {
 pub struct Lane {
     mapper: Mapper,
     q: Joints,
-    /// FK of `q`, kept in step with it (saves two FK evaluations per step).
-    pose: Pose,
+    /// Pose and Jacobian of `q`, kept in step with it (one kinematics pass per step).
+    kin: Kinematics,
     mode: SlaveMode,
     bias: BiasCompensation,
     last: Option<StepRecord>,
@@ -312,7 +313,7 @@ impl Lane {
 
     /// The slave's current wrist pose (FK of [`Lane::joints`]).
     pub fn pose(&self) -> Pose {
-        self.pose
+        self.kin.pose
     }
 
     /// Simulated or measured joints.
@@ -368,7 +369,7 @@ impl Session {
         }
         check_joints(&q0)?;
         let q0 = config.model.clamp(&q0);
-        let pose0 = config.model.fk(&q0);
+        let kin0 = config.model.kinematics(&q0);
         let lanes = methods
             .iter()
             .map(|&m| {
@@ -377,7 +378,7 @@ impl Session {
                 Lane {
                     mapper,
                     q: q0,
-                    pose: pose0,
+                    kin: kin0,
                     mode: SlaveMode::Simulated,
                     bias: BiasCompensation::default(),
                     last: None,
@@ -411,7 +412,7 @@ impl Session {
 
     /// The slave pose of a lane (FK of its current joints).
     pub fn slave_pose(&self, lane: usize) -> Result<Pose, SessionError> {
-        Ok(self.lane(lane)?.pose)
+        Ok(self.lane(lane)?.kin.pose)
     }
 
     fn lane(&self, index: usize) -> Result<&Lane, SessionError> {
@@ -439,14 +440,14 @@ impl Session {
     pub fn set_joints(&mut self, lane: usize, q: Joints) -> Result<(), SessionError> {
         check_joints(&q)?;
         let q = self.config.model.clamp(&q);
-        let pose = self.config.model.fk(&q);
+        let kin = self.config.model.kinematics(&q);
         let l = self.lane_mut(lane)?;
         if l.mode == SlaveMode::Simulated {
             // Placing a simulated slave is a jump: no velocity to feed forward across it.
             l.prev_target = None;
         }
         l.q = q;
-        l.pose = pose;
+        l.kin = kin;
         Ok(())
     }
 
@@ -476,10 +477,10 @@ impl Session {
     pub fn reset(&mut self, q0: Joints) -> Result<(), SessionError> {
         check_joints(&q0)?;
         let q0 = self.config.model.clamp(&q0);
-        let pose0 = self.config.model.fk(&q0);
+        let kin0 = self.config.model.kinematics(&q0);
         for l in &mut self.lanes {
             l.q = q0;
-            l.pose = pose0;
+            l.kin = kin0;
             l.mapper.reset();
             l.bias = BiasCompensation::default();
             l.last = None;
@@ -509,7 +510,8 @@ impl Session {
         self.clutch_pending = false;
         let model = &self.config.model;
         for (i, lane) in self.lanes.iter_mut().enumerate() {
-            let pose = lane.pose;
+            let kin = lane.kin;
+            let pose = kin.pose;
             if clutch {
                 lane.bias = BiasCompensation::capture(
                     self.config.o_r_m,
@@ -542,12 +544,12 @@ impl Session {
             let mut q_cmd = lane.q;
             let cs = self
                 .controller
-                .step_ff(model, &mut q_cmd, &pose, &out.p_sd, &out.r_sd, &ff);
+                .step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
             if lane.mode == SlaveMode::Simulated {
                 lane.q = q_cmd;
-                lane.pose = model.fk(&lane.q);
+                lane.kin = model.kinematics(&lane.q);
             }
-            let after = lane.pose;
+            let after = lane.kin.pose;
             let rec = StepRecord {
                 t: sample.t,
                 p_m,
