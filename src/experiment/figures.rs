@@ -193,7 +193,7 @@ pub fn figures(experiment: Experiment, runs: &[Run]) -> Vec<(String, Figure)> {
                 Figure {
                     title: "Fig. 6: orientation error between R_s and R_m, κ = x (free motion)"
                         .into(),
-                    rows: 2,
+                    rows: 3,
                     cols: 1,
                     panels: vec![
                         panel(
@@ -208,8 +208,16 @@ pub fn figures(experiment: Experiment, runs: &[Run]) -> Vec<(String, Figure)> {
                             Quantity::MasterSlave,
                             true,
                         ),
+                        // Not in the paper: where DMM's failure shows in this simulation
+                        // (its least-squares controller already keeps (a) close to (b)).
+                        panel(
+                            "(c) not in the paper: DMM tracking error log(R_sᵀR_sd)".into(),
+                            &dmm,
+                            Quantity::Tracking,
+                            false,
+                        ),
                     ],
-                    size: (1200, 900),
+                    size: (1200, 1250),
                 },
             )]
         }

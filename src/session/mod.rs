@@ -16,6 +16,10 @@
 //!   [`SlaveMode::Measured`] and call [`Session::set_joints`] with each measurement: the
 //!   controller's output is then only reported as [`StepRecord::q_cmd`], not integrated.
 //!
+//! Time: every step is one control period of `controller.dt`, whatever the samples'
+//! timestamps say; `MasterSample::t` is only recorded. A caller with samples at another
+//! rate resamples (or repeats the latest sample) to the control rate.
+//!
 //! # Step order (one lane)
 //! 1. On the first sample, and after [`Session::reclutch`], capture the offsets of eq 30
 //!    from the raw master reading and the lane's current slave pose.
