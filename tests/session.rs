@@ -173,3 +173,44 @@ fn reset_gives_the_state_of_a_new_session() {
     s.reset(script.q0).unwrap();
     assert_eq!(s, fresh);
 }
+
+#[test]
+fn a_degenerate_iom_case_is_reported_and_stays_finite() {
+    use iom_viz::geometry::{Degeneracy, Rot};
+    let home = TeleopMan::default().fk(&TeleopMan::HOME);
+    let mut s = Session::new(
+        SessionConfig::default(),
+        &[Method::Iom, Method::Dmm],
+        TeleopMan::HOME,
+    )
+    .unwrap();
+    let rest = MasterSample {
+        t: 0.0,
+        p: home.p,
+        r: Rot::identity(),
+    };
+    s.step(&rest).unwrap();
+    // A jump by π about y (⊥ κ = x): R_mᵀR_s is a half-turn ⊥ κ, the degenerate set.
+    let flipped = MasterSample {
+        t: 0.001,
+        p: home.p,
+        r: so3::exp(&nalgebra::Vector3::new(0.0, std::f64::consts::PI, 0.0)),
+    };
+    s.step(&flipped).unwrap();
+    let r = *s.lanes()[0].last().unwrap();
+    assert_eq!(r.status, Degeneracy::Degenerate);
+    for lane in 0..2 {
+        for k in 0..500 {
+            let mut m = flipped;
+            m.t += k as f64 * 1e-3;
+            s.step(&m).unwrap();
+        }
+        let r = s.lanes()[lane].last().unwrap();
+        assert!(r.q.iter().all(|x| x.is_finite()));
+        assert!(r.r_s.coords.iter().all(|x| x.is_finite()));
+        assert!(r.tracking_error().is_finite());
+    }
+    let mut bad = s.config().controller;
+    bad.dt = 0.0;
+    assert!(s.set_controller(bad).is_err());
+}

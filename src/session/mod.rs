@@ -471,6 +471,17 @@ impl Session {
         Ok(())
     }
 
+    /// Change the controller's parameters (gains, damping, dt; takes effect on the next
+    /// step).
+    pub fn set_controller(&mut self, config: ControllerConfig) -> Result<(), SessionError> {
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(SessionError::InvalidConfig("controller dt must be > 0"));
+        }
+        self.config.controller = config;
+        self.controller = Controller::new(config);
+        Ok(())
+    }
+
     /// Change where κ comes from (takes effect on the next step).
     pub fn set_kappa_mode(&mut self, kappa: KappaMode) {
         self.config.kappa = kappa;
