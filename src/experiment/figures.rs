@@ -193,7 +193,7 @@ pub fn figures(experiment: Experiment, runs: &[Run]) -> Vec<(String, Figure)> {
                 Figure {
                     title: "Fig. 6: orientation error between R_s and R_m, κ = x (free motion)"
                         .into(),
-                    rows: 2,
+                    rows: 3,
                     cols: 1,
                     panels: vec![
                         panel(
@@ -208,8 +208,16 @@ pub fn figures(experiment: Experiment, runs: &[Run]) -> Vec<(String, Figure)> {
                             Quantity::MasterSlave,
                             true,
                         ),
+                        // Not in the paper: where DMM's failure shows in this simulation
+                        // (its least-squares controller already keeps (a) close to (b)).
+                        panel(
+                            "(c) not in the paper: DMM tracking error log(R_sᵀR_sd)".into(),
+                            &dmm,
+                            Quantity::Tracking,
+                            false,
+                        ),
                     ],
-                    size: (1200, 900),
+                    size: (1200, 1250),
                 },
             )]
         }
@@ -285,7 +293,9 @@ fn y_range(p: &Panel) -> (f64, f64) {
     if !lo.is_finite() {
         return (-0.01, 0.01);
     }
-    let span = (hi - lo).max(0.02);
+    // A floor on the span so that an identically-zero quantity still gets an axis, small
+    // enough that IOM's ~1e-3 rad tracking error keeps its shape (the labels give scale).
+    let span = (hi - lo).max(2e-3);
     let mid = 0.5 * (hi + lo);
     (mid - 0.55 * span, mid + 0.55 * span)
 }
@@ -306,7 +316,7 @@ where
     let (x0, x1) = x_range(p);
     let (y0, y1) = y_range(p);
     // Enough decimals for ~10 ticks over the span, and no "-0.0" label.
-    let decimals = ((-((y1 - y0) / 10.0).log10()).ceil().max(0.0) as usize + 1).min(8);
+    let decimals = ((-((y1 - y0) / 10.0).log10()).ceil().max(0.0) as usize).min(8);
     let y_fmt = move |v: &f64| {
         let s = format!("{v:.decimals$}");
         if s.trim_start_matches('-')

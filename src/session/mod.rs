@@ -16,6 +16,10 @@
 //!   [`SlaveMode::Measured`] and call [`Session::set_joints`] with each measurement: the
 //!   controller's output is then only reported as [`StepRecord::q_cmd`], not integrated.
 //!
+//! Time: every step is one control period of `controller.dt`, whatever the samples'
+//! timestamps say; `MasterSample::t` is only recorded. A caller with samples at another
+//! rate resamples (or repeats the latest sample) to the control rate.
+//!
 //! # Step order (one lane)
 //! 1. On the first sample, and after [`Session::reclutch`], capture the offsets of eq 30
 //!    from the raw master reading and the lane's current slave pose.
@@ -36,7 +40,8 @@ use crate::geometry::{
     Axis, BiasCompensation, Degeneracy, FopOptions, MapInput, Mapper, Method, Rot,
 };
 use crate::robot::{
-    Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Pose, TeleopMan,
+    Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Kinematics, Pose,
+    TeleopMan,
 };
 
 /// Errors of the session API (bad input never panics).
@@ -290,8 +295,8 @@ impl StepSink for Recording {
 pub struct Lane {
     mapper: Mapper,
     q: Joints,
-    /// FK of `q`, kept in step with it (saves two FK evaluations per step).
-    pose: Pose,
+    /// Pose and Jacobian of `q`, kept in step with it (one kinematics pass per step).
+    kin: Kinematics,
     mode: SlaveMode,
     bias: BiasCompensation,
     last: Option<StepRecord>,
@@ -312,7 +317,7 @@ impl Lane {
 
     /// The slave's current wrist pose (FK of [`Lane::joints`]).
     pub fn pose(&self) -> Pose {
-        self.pose
+        self.kin.pose
     }
 
     /// Simulated or measured joints.
@@ -368,7 +373,7 @@ impl Session {
         }
         check_joints(&q0)?;
         let q0 = config.model.clamp(&q0);
-        let pose0 = config.model.fk(&q0);
+        let kin0 = config.model.kinematics(&q0);
         let lanes = methods
             .iter()
             .map(|&m| {
@@ -377,7 +382,7 @@ impl Session {
                 Lane {
                     mapper,
                     q: q0,
-                    pose: pose0,
+                    kin: kin0,
                     mode: SlaveMode::Simulated,
                     bias: BiasCompensation::default(),
                     last: None,
@@ -411,7 +416,7 @@ impl Session {
 
     /// The slave pose of a lane (FK of its current joints).
     pub fn slave_pose(&self, lane: usize) -> Result<Pose, SessionError> {
-        Ok(self.lane(lane)?.pose)
+        Ok(self.lane(lane)?.kin.pose)
     }
 
     fn lane(&self, index: usize) -> Result<&Lane, SessionError> {
@@ -439,14 +444,14 @@ impl Session {
     pub fn set_joints(&mut self, lane: usize, q: Joints) -> Result<(), SessionError> {
         check_joints(&q)?;
         let q = self.config.model.clamp(&q);
-        let pose = self.config.model.fk(&q);
+        let kin = self.config.model.kinematics(&q);
         let l = self.lane_mut(lane)?;
         if l.mode == SlaveMode::Simulated {
             // Placing a simulated slave is a jump: no velocity to feed forward across it.
             l.prev_target = None;
         }
         l.q = q;
-        l.pose = pose;
+        l.kin = kin;
         Ok(())
     }
 
@@ -466,6 +471,17 @@ impl Session {
         Ok(())
     }
 
+    /// Change the controller's parameters (gains, damping, dt; takes effect on the next
+    /// step).
+    pub fn set_controller(&mut self, config: ControllerConfig) -> Result<(), SessionError> {
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(SessionError::InvalidConfig("controller dt must be > 0"));
+        }
+        self.config.controller = config;
+        self.controller = Controller::new(config);
+        Ok(())
+    }
+
     /// Change where κ comes from (takes effect on the next step).
     pub fn set_kappa_mode(&mut self, kappa: KappaMode) {
         self.config.kappa = kappa;
@@ -476,10 +492,10 @@ impl Session {
     pub fn reset(&mut self, q0: Joints) -> Result<(), SessionError> {
         check_joints(&q0)?;
         let q0 = self.config.model.clamp(&q0);
-        let pose0 = self.config.model.fk(&q0);
+        let kin0 = self.config.model.kinematics(&q0);
         for l in &mut self.lanes {
             l.q = q0;
-            l.pose = pose0;
+            l.kin = kin0;
             l.mapper.reset();
             l.bias = BiasCompensation::default();
             l.last = None;
@@ -509,7 +525,8 @@ impl Session {
         self.clutch_pending = false;
         let model = &self.config.model;
         for (i, lane) in self.lanes.iter_mut().enumerate() {
-            let pose = lane.pose;
+            let kin = lane.kin;
+            let pose = kin.pose;
             if clutch {
                 lane.bias = BiasCompensation::capture(
                     self.config.o_r_m,
@@ -542,12 +559,12 @@ impl Session {
             let mut q_cmd = lane.q;
             let cs = self
                 .controller
-                .step_ff(model, &mut q_cmd, &pose, &out.p_sd, &out.r_sd, &ff);
+                .step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
             if lane.mode == SlaveMode::Simulated {
                 lane.q = q_cmd;
-                lane.pose = model.fk(&lane.q);
+                lane.kin = model.kinematics(&lane.q);
             }
-            let after = lane.pose;
+            let after = lane.kin.pose;
             let rec = StepRecord {
                 t: sample.t,
                 p_m,
