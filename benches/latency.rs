@@ -214,7 +214,10 @@ fn one_run(
             .take(15)
             .map(|(a, b)| format!("{a:.0}+{b:.0}"))
             .collect();
-        println!("  slowest as send→engine + engine→subscriber (µs): {}", v.join(" "));
+        println!(
+            "  slowest as send→engine + engine→subscriber (µs): {}",
+            v.join(" ")
+        );
         ENGINE_AT.get().unwrap().lock().unwrap().clear();
     }
     let mut lat_us: Vec<f64> = recv
@@ -295,7 +298,7 @@ fn processing_cost() {
 /// send → engine and engine → subscriber).
 struct Probe {
     inner: SessionEngine,
-    at: Arc<std::sync::Mutex<Vec<(u32, Instant)>>>,
+    at: Arrivals,
 }
 
 impl iom_viz::net::engine::NodeEngine for Probe {
@@ -322,8 +325,10 @@ impl iom_viz::net::engine::NodeEngine for Probe {
     }
 }
 
-static ENGINE_AT: std::sync::OnceLock<Arc<std::sync::Mutex<Vec<(u32, Instant)>>>> =
-    std::sync::OnceLock::new();
+/// When each sample (by seq) reached the engine.
+type Arrivals = Arc<std::sync::Mutex<Vec<(u32, Instant)>>>;
+
+static ENGINE_AT: std::sync::OnceLock<Arrivals> = std::sync::OnceLock::new();
 
 const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
 const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
