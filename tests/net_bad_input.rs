@@ -161,3 +161,31 @@ async fn oversized_frames_are_refused() {
     let _ = Duration::ZERO;
     srv.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_cannot_grow_the_node_without_bound() {
+    use iom_viz::net::server::MAX_TOPICS_PER_CLIENT;
+    let srv = start(loopback_config(), default_engine()).await;
+    let mut c = TestClient::connect(&srv.url()).await;
+    for i in 0..MAX_TOPICS_PER_CLIENT {
+        c.send_json(json!({"op":"subscribe","topic":format!("/t{i}")}))
+            .await;
+        c.send_json(json!({"op":"advertise","topic":format!("/a{i}"),"type":"std_msgs/Empty"}))
+            .await;
+    }
+    c.send_json(json!({"op":"subscribe","topic":"/one_more","id":"s"}))
+        .await;
+    let st = c.next_status().await;
+    assert_eq!(st["id"], "s");
+    assert!(st["msg"].as_str().unwrap().contains("too many"), "{st}");
+    c.send_json(json!({"op":"advertise","topic":"/one_more","type":"std_msgs/Empty","id":"a"}))
+        .await;
+    let st = c.next_status().await;
+    assert_eq!(st["id"], "a");
+    // Re-subscribing to a topic it already has is fine.
+    c.send_json(json!({"op":"subscribe","topic":"/t0","id":"again"}))
+        .await;
+    c.sync().await;
+    assert_eq!(srv.handle.stats().errors, 3);
+    srv.stop().await;
+}

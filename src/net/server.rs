@@ -1043,6 +1043,16 @@ fn handle_text(
     handle_request(shared, client, conn, req).map_err(ctx)
 }
 
+/// Most topics one client may advertise, and most it may subscribe to: bounds the memory
+/// one (authenticated) client can make the node hold.
+pub const MAX_TOPICS_PER_CLIENT: usize = 256;
+
+fn too_many(what: &str) -> ProtocolError {
+    refused(format!(
+        "too many {what} topics for one client (limit {MAX_TOPICS_PER_CLIENT})"
+    ))
+}
+
 fn valid_topic(topic: &str) -> Result<(), ProtocolError> {
     if topic.is_empty()
         || topic.len() > 256
@@ -1097,6 +1107,11 @@ fn handle_request(
                     if msg_type.is_empty() {
                         return Err(refused("advertise needs a type"));
                     }
+                    if conn.advertised.len() >= MAX_TOPICS_PER_CLIENT
+                        && !conn.advertised.contains_key(&topic)
+                    {
+                        return Err(too_many("advertised"));
+                    }
                     conn.advertised.insert(topic, msg_type);
                     Ok(())
                 }
@@ -1140,6 +1155,9 @@ fn handle_request(
             };
             let new_topic = {
                 let mut q = lock(&client.q);
+                if q.subs.len() >= MAX_TOPICS_PER_CLIENT && !q.subs.contains_key(&topic) {
+                    return Err(too_many("subscribed"));
+                }
                 let st = q.subs.entry(topic.clone()).or_insert_with(|| SubState {
                     flavour,
                     requests: Vec::new(),
