@@ -50,6 +50,13 @@ fn bench(c: &mut Criterion) {
             black_box(black_box(r1) * black_box(r2))
         })
     });
+    // The twist FOP needs two atan2 (θ_min and the distance): this is its floor.
+    g.bench_function("baseline/atan2", |b| {
+        b.iter(|| {
+            let w = &ws[idx()];
+            black_box(black_box(w.x).atan2(black_box(w.y)))
+        })
+    });
     g.bench_function("so3/exp", |b| b.iter(|| so3::exp(black_box(&ws[idx()]))));
     g.bench_function("so3/log", |b| b.iter(|| so3::log(black_box(&cs[idx()].0))));
     g.bench_function("fop/twist", |b| {
