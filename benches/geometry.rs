@@ -37,6 +37,15 @@ fn cases() -> Vec<(Rot, Rot, Axis)> {
 fn bench(c: &mut Criterion) {
     let cs = cases();
     let ws: Vec<Vector3<f64>> = cs.iter().map(|(a, _, _)| so3::log(a) * 0.999).collect();
+    let inputs: Vec<MapInput> = cs
+        .iter()
+        .map(|&(r_m, r_s, kappa)| MapInput {
+            r_m,
+            r_s,
+            kappa,
+            p_m: Vector3::zeros(),
+        })
+        .collect();
     let o = FopOptions::default();
     let mut g = c.benchmark_group("geometry");
     let mut i = 0usize;
@@ -50,7 +59,14 @@ fn bench(c: &mut Criterion) {
             black_box(black_box(r1) * black_box(r2))
         })
     });
-    // The twist FOP needs two atan2 (θ_min and the distance): this is its floor.
+    // The twist FOP needs two arctangents (θ_min and the distance), each as atan of a
+    // quotient: this is its floor. atan2 is shown for comparison.
+    g.bench_function("baseline/atan_div", |b| {
+        b.iter(|| {
+            let w = &ws[idx()];
+            black_box((black_box(w.x) / black_box(w.y).abs()).atan())
+        })
+    });
     g.bench_function("baseline/atan2", |b| {
         b.iter(|| {
             let w = &ws[idx()];
@@ -72,28 +88,10 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("map/iom", |b| {
-        b.iter(|| {
-            let (r_m, r_s, kappa) = cs[idx()];
-            let inp = MapInput {
-                r_m,
-                r_s,
-                kappa,
-                p_m: Vector3::zeros(),
-            };
-            map(Method::Iom, black_box(&inp), &o, None)
-        })
+        b.iter(|| map(Method::Iom, black_box(&inputs[idx()]), &o, None))
     });
     g.bench_function("map/iom-paper", |b| {
-        b.iter(|| {
-            let (r_m, r_s, kappa) = cs[idx()];
-            let inp = MapInput {
-                r_m,
-                r_s,
-                kappa,
-                p_m: Vector3::zeros(),
-            };
-            map(Method::IomPaper, black_box(&inp), &o, None)
-        })
+        b.iter(|| map(Method::IomPaper, black_box(&inputs[idx()]), &o, None))
     });
     g.bench_function("brute/720", |b| {
         b.iter(|| {

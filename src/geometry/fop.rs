@@ -132,6 +132,7 @@ pub fn on_curve(r_m: &Rot, kappa: &Axis, theta: f64) -> Rot {
 /// κ (Reynolds 2022). R⊥ = R_m·(w, bκ)/s needs no trigonometry at all.
 ///
 /// `previous_theta` is used only in the degenerate case (see the module docs).
+#[inline]
 pub fn fop_twist(
     r_m: &Rot,
     r_s: &Rot,
@@ -151,7 +152,14 @@ pub fn fop_twist(
     let c = v.cross(k).norm();
     // |w|, |b| ≤ 1, so the plain root cannot overflow and is ~5× cheaper than hypot.
     let s = (w * w + b * b).sqrt();
-    let distance = 2.0 * c.atan2(s);
+    // One division serves the distance and R⊥ (divisions and roots are what this
+    // function waits on). 1/0 = +∞ gives atan(+∞) = π/2 exactly, so d = π when s = 0
+    // (then c = 1, so no 0·∞).
+    let inv = 1.0 / s;
+    // atan of a quotient instead of atan2: here the denominators are ≥ 0 (w ≥ 0 and
+    // s ≥ 0), the only case where the two agree, and glibc's atan is ~2× faster than its
+    // atan2. Accuracy stays ~1 ulp absolute.
+    let distance = 2.0 * (c * inv).atan();
     // π − d is exact to ulp(π) ≈ 4e-16 absolute, all the classification needs, and saves
     // the second atan2 (margin = 2·atan2(s, c)).
     let margin = PI - distance;
@@ -171,8 +179,9 @@ pub fn fop_twist(
             status: Degeneracy::Degenerate,
         };
     }
-    let theta = so3::wrap_angle(2.0 * b.atan2(w));
-    let inv = 1.0 / s;
+    // 2·atan(b/w) ∈ [−π, π] (w = 0 gives ±∞ and ±π); only −π needs mapping into (−π, π].
+    let theta = 2.0 * (b / w).atan();
+    let theta = if theta <= -PI { PI } else { theta };
     let t = Quaternion::new(w * inv, b * inv * k.x, b * inv * k.y, b * inv * k.z);
     Fop {
         theta_min: theta,
@@ -271,6 +280,7 @@ pub fn fop_paper(
 }
 
 /// Foot of perpendicular by the chosen closed form.
+#[inline]
 pub fn fop(
     method: FopMethod,
     r_m: &Rot,
