@@ -5,6 +5,8 @@
 //! app and the network node are shells around it.
 #![warn(missing_docs)]
 
+#[cfg(feature = "app")]
+pub mod app;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod geometry;

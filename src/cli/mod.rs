@@ -82,6 +82,13 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
+        // --- app (issue 3): no subcommand opens the visualiser ---
+        #[cfg(feature = "app")]
+        None => crate::app::run_native()
+            .map(|()| ExitCode::SUCCESS)
+            .map_err(|e| anyhow::anyhow!("cannot open the app: {e}")),
+        // --- end app ---
+        #[cfg(not(feature = "app"))]
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
             Ok(ExitCode::from(2))

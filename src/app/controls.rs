@@ -1,0 +1,139 @@
+//! The input panel: method, κ (from q5, eq 27, or a free direction), R_m and R_s as
+//! rotation vectors (the gizmo in the frames view rotates them with the mouse), the
+//! gizmo's target, and the legend.
+
+use eframe::egui;
+use nalgebra::Vector3;
+
+use super::model::KappaSource;
+use super::palette::Layer;
+use super::{GizmoTarget, IomApp};
+use crate::geometry::Method;
+use crate::geometry::so3::{self, Rot};
+
+fn method_label(m: Method) -> &'static str {
+    match m {
+        Method::Iom => "IOM (swing–twist)",
+        Method::IomPaper => "IOM-paper (Lemma 1)",
+        Method::Dmm => "DMM (direct)",
+        Method::Epdm(crate::geometry::EpdmAxis::X) => "EPDM-x",
+        Method::Epdm(crate::geometry::EpdmAxis::Y) => "EPDM-y",
+        Method::Epdm(crate::geometry::EpdmAxis::Z) => "EPDM-z",
+    }
+}
+
+fn rotvec_editor(ui: &mut egui::Ui, id: &str, r: &mut Rot) -> bool {
+    let mut w = so3::log(r);
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        for (i, n) in ["x", "y", "z"].iter().enumerate() {
+            ui.label(*n);
+            changed |= ui
+                .add(
+                    egui::DragValue::new(&mut w[i])
+                        .speed(0.01)
+                        .range(-std::f64::consts::PI..=std::f64::consts::PI)
+                        .max_decimals(3),
+                )
+                .on_hover_text(format!("{id}: rotation vector component ω{n} (rad)"))
+                .changed();
+        }
+    });
+    if changed {
+        *r = so3::exp(&w);
+    }
+    changed
+}
+
+/// Draw the panel.
+pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
+    let mut changed = false;
+    ui.heading("Inputs");
+    ui.label("Method");
+    egui::ComboBox::from_id_salt("method")
+        .selected_text(method_label(app.inputs.method))
+        .show_ui(ui, |ui| {
+            for m in Method::ALL {
+                changed |= ui
+                    .selectable_value(&mut app.inputs.method, m, method_label(m))
+                    .changed();
+            }
+        });
+    ui.add_space(6.0);
+    ui.label("Missing DoF κ");
+    let mut from_q5 = matches!(app.inputs.kappa, KappaSource::Q5(_));
+    ui.horizontal(|ui| {
+        if ui.radio_value(&mut from_q5, true, "from q5 (eq 27)").changed()
+            || ui.radio_value(&mut from_q5, false, "free").changed()
+        {
+            let k = app.derived.kappa;
+            app.inputs.kappa = if from_q5 {
+                KappaSource::Q5((-k.z).atan2(k.x))
+            } else {
+                KappaSource::Free([k.x, k.y, k.z])
+            };
+            changed = true;
+        }
+    });
+    match &mut app.inputs.kappa {
+        KappaSource::Q5(q5) => {
+            changed |= ui
+                .add(
+                    egui::Slider::new(q5, -std::f64::consts::PI..=std::f64::consts::PI)
+                        .text("q5")
+                        .step_by(0.01),
+                )
+                .changed();
+        }
+        KappaSource::Free(v) => {
+            let k = Vector3::from(*v).normalize();
+            let mut az = k.y.atan2(k.x);
+            let mut el = k.z.clamp(-1.0, 1.0).asin();
+            let a = ui.add(egui::Slider::new(&mut az, -std::f64::consts::PI..=std::f64::consts::PI).text("azimuth"));
+            let b = ui.add(
+                egui::Slider::new(&mut el, -std::f64::consts::FRAC_PI_2..=std::f64::consts::FRAC_PI_2)
+                    .text("elevation"),
+            );
+            if a.changed() || b.changed() {
+                *v = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+                changed = true;
+            }
+        }
+    }
+    let k = app.derived.kappa;
+    ui.monospace(format!("κ = [{:.3}, {:.3}, {:.3}] (R_m frame)", k.x, k.y, k.z));
+    ui.add_space(6.0);
+    ui.label("R_m (master), rotation vector");
+    changed |= rotvec_editor(ui, "R_m", &mut app.inputs.r_m);
+    ui.label("R_s (slave), rotation vector");
+    changed |= rotvec_editor(ui, "R_s", &mut app.inputs.r_s);
+    ui.horizontal(|ui| {
+        ui.label("Gizmo rotates");
+        ui.radio_value(&mut app.gizmo_target, GizmoTarget::Master, "R_m");
+        ui.radio_value(&mut app.gizmo_target, GizmoTarget::Slave, "R_s");
+    });
+    ui.small("Drag in a view to orbit, scroll to zoom, double-click to reset.");
+    if changed {
+        app.recompute();
+    }
+    ui.separator();
+    legend(ui);
+}
+
+/// The legend: one row per layer, with the colour used in every view.
+pub fn legend(ui: &mut egui::Ui) {
+    ui.heading("Legend");
+    for l in Layer::ALL {
+        ui.horizontal(|ui| {
+            let (r, _) = ui.allocate_exact_size(egui::vec2(22.0, 12.0), egui::Sense::hover());
+            ui.painter().rect_filled(r.shrink2(egui::vec2(0.0, 3.0)), 2.0, l.color());
+            ui.label(l.description());
+        });
+    }
+    ui.horizontal(|ui| {
+        for (c, n) in super::palette::AXIS_COLORS.iter().zip(["x", "y", "z"]) {
+            ui.colored_label(*c, format!("■ {n}"));
+        }
+        ui.label("triad axes: R_m solid, R_s thin, R_sd dashed");
+    });
+}

@@ -1,0 +1,402 @@
+//! The visualiser (feature `app`): eframe with the wgpu renderer, one code base for native
+//! and wasm32.
+//!
+//! Layout follows eframe_template: the app state ([`IomApp`]) lives here, one file per view
+//! or panel next to it, the pure model in [`model`], the reusable 3D renderer in
+//! [`render3d`] and the orbit camera in [`camera`]. A later robot view reuses
+//! `render3d` + `camera`; a session engine would own an [`model::Inputs`] stream and call
+//! [`IomApp::set_inputs`]; plots and a network panel would be more side panels.
+
+pub mod ball_view;
+pub mod camera;
+pub mod controls;
+pub mod frames_view;
+pub mod lesson;
+pub mod model;
+pub mod palette;
+pub mod readouts;
+pub mod render3d;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
+
+use eframe::egui;
+use transform_gizmo_egui::prelude::*;
+
+use crate::geometry::so3::Rot;
+use crate::geometry::{FopOptions, Method};
+use camera::OrbitCamera;
+use model::{Derived, Inputs, Settings};
+use palette::Emphasis;
+
+/// Storage key of the persisted [`Settings`].
+pub const STORAGE_KEY: &str = "iom-viz/settings";
+
+/// Which frame the gizmo rotates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GizmoTarget {
+    /// R_m.
+    Master,
+    /// R_s.
+    Slave,
+}
+
+/// The app.
+pub struct IomApp {
+    /// What the user set.
+    pub inputs: Inputs,
+    /// Degenerate-margin thresholds.
+    pub opts: FopOptions,
+    /// Everything derived from `inputs` (recomputed every frame; it is cheap).
+    pub derived: Derived,
+    /// Show Lemma 1's construction in the ball view.
+    pub lemma: bool,
+    /// Lesson mode: the current step.
+    pub lesson: Option<usize>,
+    /// Camera of the ball view.
+    pub ball_cam: OrbitCamera,
+    /// Camera of the frames view.
+    pub frames_cam: OrbitCamera,
+    /// Frame the gizmo edits.
+    pub gizmo_target: GizmoTarget,
+    /// Problems found in URL parameters or stored settings, shown in the UI.
+    pub messages: Vec<String>,
+    /// `false` when no wgpu render state exists (3D views then say so instead of drawing).
+    pub has_renderer: bool,
+    /// Frames drawn so far.
+    pub frames: u64,
+    gizmo: Gizmo,
+    last_theta: Option<f64>,
+}
+
+impl Default for IomApp {
+    fn default() -> Self {
+        Self::with_inputs(Inputs::default())
+    }
+}
+
+/// Default camera distance for the ball (radius π).
+pub const BALL_CAM_DISTANCE: f32 = 13.5;
+/// Default camera distance for the frames view.
+pub const FRAMES_CAM_DISTANCE: f32 = 4.6;
+
+impl IomApp {
+    /// An app with the given inputs, no renderer installed yet.
+    pub fn with_inputs(inputs: Inputs) -> Self {
+        let opts = FopOptions::default();
+        Self {
+            derived: Derived::compute(&inputs, &opts, None),
+            inputs,
+            opts,
+            lemma: false,
+            lesson: None,
+            ball_cam: OrbitCamera::new(BALL_CAM_DISTANCE),
+            frames_cam: OrbitCamera::new(FRAMES_CAM_DISTANCE),
+            gizmo_target: GizmoTarget::Master,
+            messages: Vec::new(),
+            has_renderer: false,
+            frames: 0,
+            gizmo: Gizmo::default(),
+            last_theta: None,
+        }
+    }
+
+    /// Create from eframe: install the 3D renderer, restore stored settings, then apply
+    /// URL parameters (web). Problems are kept in [`IomApp::messages`].
+    pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        let mut app = Self::default();
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            render3d::install(rs);
+            app.has_renderer = true;
+        }
+        if let Some(json) = cc.storage.and_then(|s| s.get_string(STORAGE_KEY)) {
+            match Settings::from_json(&json) {
+                Ok((inp, lemma, lesson)) => {
+                    app.inputs = inp;
+                    app.lemma = lemma;
+                    app.lesson = lesson.filter(|&s| s < lesson::STEPS.len());
+                }
+                Err(e) => app.messages.push(format!("{e} — using defaults")),
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        if let Some(q) = web::query() {
+            app.apply_query(&q);
+        }
+        app.recompute();
+        app
+    }
+
+    /// Apply a URL query; errors are reported in the UI.
+    pub fn apply_query(&mut self, q: &str) {
+        let errs = model::apply_query(&mut self.inputs, q);
+        self.messages.extend(errs.into_iter().map(|e| format!("URL: {e}")));
+        self.recompute();
+    }
+
+    /// Replace the inputs (e.g. from a session engine) and recompute.
+    pub fn set_inputs(&mut self, inputs: Inputs) {
+        self.inputs = inputs;
+        self.recompute();
+    }
+
+    /// Recompute everything derived from the inputs.
+    pub fn recompute(&mut self) {
+        self.derived = Derived::compute(&self.inputs, &self.opts, self.last_theta);
+        self.last_theta = self.derived.out.theta_min;
+    }
+
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.inputs.method
+    }
+
+    /// The persisted settings.
+    pub fn settings(&self) -> Settings {
+        Settings::from_inputs(&self.inputs, self.lemma, self.lesson)
+    }
+
+    fn emphasis(&self, ui: &egui::Ui) -> Emphasis {
+        let bg = view_background(ui);
+        match self.lesson {
+            Some(i) => Emphasis {
+                highlight: Some(lesson::STEPS[i.min(lesson::STEPS.len() - 1)].layers.to_vec()),
+                background: bg,
+            },
+            None => Emphasis::normal(bg),
+        }
+    }
+
+    /// The whole UI.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::top("iom_top").show_inside(ui, |ui| self.top_bar(ui));
+        if self.lesson.is_some() {
+            egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| lesson::ui(self, ui));
+        }
+        egui::Panel::left("iom_inputs")
+            .resizable(true)
+            .default_size(250.0)
+            .show_inside(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| controls::ui(self, ui));
+            });
+        egui::Panel::right("iom_readouts")
+            .resizable(true)
+            .default_size(290.0)
+            .show_inside(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| readouts::ui(self, ui));
+            });
+        egui::CentralPanel::default().show_inside(ui, |ui| self.views(ui));
+        self.frames += 1;
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.heading("iom-viz");
+            ui.label("Incomplete Orientation Mapping, Li et al. RA-L 2020");
+            ui.separator();
+            let mut on = self.lesson.is_some();
+            if ui.toggle_value(&mut on, "Lesson mode").changed() {
+                self.lesson = on.then_some(0);
+                if on {
+                    lesson::apply_step(self);
+                }
+            }
+            ui.checkbox(&mut self.lemma, "Lemma 1 construction");
+            if ui.button("Share link").on_hover_text("copy a URL that restores R_m, R_s, κ and the method").clicked() {
+                let q = model::to_query(&self.inputs);
+                #[cfg(target_arch = "wasm32")]
+                let url = web::share_url(&q);
+                #[cfg(not(target_arch = "wasm32"))]
+                let url = format!("?{q}");
+                ui.ctx().copy_text(url);
+            }
+            if ui.button("Reset inputs").clicked() {
+                self.last_theta = None;
+                self.set_inputs(Inputs::default());
+            }
+        });
+        if !self.messages.is_empty() {
+            let mut clear = false;
+            egui::Frame::new()
+                .fill(egui::Color32::from_rgb(0x5a, 0x1e, 0x1e))
+                .inner_margin(6.0)
+                .corner_radius(4.0)
+                .show(ui, |ui| {
+                    for m in &self.messages {
+                        ui.colored_label(egui::Color32::from_rgb(0xff, 0xcd, 0xd2), format!("⚠ {m}"));
+                    }
+                    clear = ui.small_button("Dismiss").clicked();
+                });
+            if clear {
+                self.messages.clear();
+            }
+        }
+    }
+
+    fn views(&mut self, ui: &mut egui::Ui) {
+        let avail = ui.available_rect_before_wrap();
+        let side_by_side = avail.width() >= avail.height() * 0.9;
+        let (a, b) = if side_by_side {
+            let mid = avail.center().x;
+            (
+                egui::Rect::from_min_max(avail.min, egui::pos2(mid - 3.0, avail.max.y)),
+                egui::Rect::from_min_max(egui::pos2(mid + 3.0, avail.min.y), avail.max),
+            )
+        } else {
+            let mid = avail.center().y;
+            (
+                egui::Rect::from_min_max(avail.min, egui::pos2(avail.max.x, mid - 3.0)),
+                egui::Rect::from_min_max(egui::pos2(avail.min.x, mid + 3.0), avail.max),
+            )
+        };
+        let e = self.emphasis(ui);
+        let title = if self.lemma {
+            "Angle-axis ball of R_mᵀR_s (Lemma 1)"
+        } else {
+            "Angle-axis ball B_π"
+        };
+        let ball = ball_view::build(&self.derived, self.lemma, &e);
+        self.view_panel(ui, a, "ball", title, ball, true, &e);
+        let frames = frames_view::build(&self.inputs, &self.derived, &e);
+        self.view_panel(ui, b, "frames", "Frames", frames, false, &e);
+        ui.advance_cursor_after_rect(avail);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn view_panel(
+        &mut self,
+        ui: &mut egui::Ui,
+        rect: egui::Rect,
+        id: &str,
+        title: &str,
+        scene: render3d::Scene3d,
+        is_ball: bool,
+        e: &Emphasis,
+    ) {
+        let header_h = 24.0;
+        let header = egui::Rect::from_min_size(rect.min, egui::vec2(rect.width(), header_h));
+        let view = egui::Rect::from_min_max(rect.min + egui::vec2(0.0, header_h), rect.max);
+        let mut reset = false;
+        ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
+            ui.horizontal(|ui| {
+                ui.strong(title);
+                reset = ui.small_button("Reset camera").clicked();
+            });
+        });
+        let cam = if is_ball { &mut self.ball_cam } else { &mut self.frames_cam };
+        if reset {
+            *cam = OrbitCamera::new(if is_ball { BALL_CAM_DISTANCE } else { FRAMES_CAM_DISTANCE });
+        }
+        let resp = ui.interact(view, ui.id().with(id), egui::Sense::click_and_drag());
+        let gizmo_active = !is_ball && self.gizmo.is_focused();
+        if !gizmo_active {
+            cam.handle(ui, &resp);
+        }
+        if resp.double_clicked() {
+            *cam = OrbitCamera::new(if is_ball { BALL_CAM_DISTANCE } else { FRAMES_CAM_DISTANCE });
+        }
+        let cam = *cam;
+        if !self.has_renderer {
+            ui.painter_at(view).text(
+                view.center(),
+                egui::Align2::CENTER_CENTER,
+                "3D view needs the wgpu renderer",
+                egui::FontId::proportional(14.0),
+                ui.visuals().warn_fg_color,
+            );
+            return;
+        }
+        render3d::show(ui, view, egui::Id::new(("iom_view", id)), &cam, scene, e.background);
+        if !is_ball {
+            self.gizmo_ui(ui, view, &cam);
+        }
+    }
+
+    fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
+        let to_mint = |m: nalgebra::Matrix4<f32>| {
+            let r = |i: usize| mint::Vector4 {
+                x: m[(i, 0)] as f64,
+                y: m[(i, 1)] as f64,
+                z: m[(i, 2)] as f64,
+                w: m[(i, 3)] as f64,
+            };
+            mint::RowMatrix4 { x: r(0), y: r(1), z: r(2), w: r(3) }
+        };
+        let aspect = view.width() / view.height().max(1.0);
+        self.gizmo.update_config(GizmoConfig {
+            view_matrix: to_mint(cam.view_from_world()),
+            projection_matrix: to_mint(cam.clip_from_view(aspect)),
+            viewport: view,
+            modes: GizmoMode::all_rotate(),
+            orientation: GizmoOrientation::Global,
+            ..Default::default()
+        });
+        let r = match self.gizmo_target {
+            GizmoTarget::Master => self.inputs.r_m,
+            GizmoTarget::Slave => self.inputs.r_s,
+        };
+        let q = r.quaternion();
+        let t = transform_gizmo_egui::math::Transform::from_scale_rotation_translation(
+            mint::Vector3 { x: 1.0, y: 1.0, z: 1.0 },
+            mint::Quaternion { v: mint::Vector3 { x: q.i, y: q.j, z: q.k }, s: q.w },
+            mint::Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+        );
+        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+        if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
+            && let Some(n) = out.first()
+        {
+            let nq = nalgebra::Quaternion::new(n.rotation.s, n.rotation.v.x, n.rotation.v.y, n.rotation.v.z);
+            if nq.coords.iter().all(|c| c.is_finite()) && nq.norm() > 0.5 {
+                let nr = Rot::from_quaternion(nq);
+                match self.gizmo_target {
+                    GizmoTarget::Master => self.inputs.r_m = nr,
+                    GizmoTarget::Slave => self.inputs.r_s = nr,
+                }
+                self.recompute();
+            }
+        }
+    }
+}
+
+use transform_gizmo_egui::mint;
+
+/// Background of the 3D views (a little darker/lighter than the panels).
+pub fn view_background(ui: &egui::Ui) -> egui::Color32 {
+    if ui.visuals().dark_mode {
+        egui::Color32::from_rgb(0x14, 0x17, 0x1c)
+    } else {
+        egui::Color32::from_rgb(0xf2, 0xf3, 0xf5)
+    }
+}
+
+impl eframe::App for IomApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        IomApp::ui(self, ui);
+        #[cfg(target_arch = "wasm32")]
+        if self.frames == 2 {
+            web::signal_ready();
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        storage.set_string(STORAGE_KEY, self.settings().to_json());
+    }
+}
+
+/// Open the app natively (`cargo run --release` with no subcommand).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native() -> Result<(), String> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([800.0, 500.0])
+            .with_title("iom-viz"),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "iom-viz",
+        options,
+        Box::new(|cc| Ok(Box::new(IomApp::new(cc)))),
+    )
+    .map_err(|e| e.to_string())
+}

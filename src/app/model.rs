@@ -1,0 +1,472 @@
+//! The app's model, free of any UI: the inputs (R_m, R_s, κ, method), everything derived
+//! from them for drawing, the persisted settings and the shareable URL query.
+//!
+//! Kept pure so that tests, the benchmark and a later session engine can drive it without
+//! a window.
+
+use std::f64::consts::PI;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::curve;
+use crate::geometry::fop::{self, Fop, LemmaOne};
+use crate::geometry::mapping::{self, MapInput, MapOutput, Method};
+use crate::geometry::so3::{self, Axis, Rot, RotVec};
+use crate::geometry::{Degeneracy, FopOptions};
+
+/// Where κ comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KappaSource {
+    /// The Teleop-Man wrist: κ = [cos q5, 0, −sin q5] (eq 27), q5 in radians.
+    Q5(f64),
+    /// A free direction in the frame of R_m (normalised when used).
+    Free([f64; 3]),
+}
+
+impl KappaSource {
+    /// The unit κ; a free direction of zero length (impossible through the UI) falls
+    /// back to x rather than failing.
+    pub fn axis(&self) -> Axis {
+        match *self {
+            KappaSource::Q5(q5) => mapping::kappa_from_q5(q5),
+            KappaSource::Free(v) => so3::axis_from("kappa", v)
+                .unwrap_or_else(|_| Axis::new_unchecked(Vector3::x())),
+        }
+    }
+}
+
+/// What the user sets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inputs {
+    /// Master orientation R_m.
+    pub r_m: Rot,
+    /// Current slave orientation R_s.
+    pub r_s: Rot,
+    /// The missing DoF κ (frame of R_m).
+    pub kappa: KappaSource,
+    /// Mapping method.
+    pub method: Method,
+}
+
+impl Default for Inputs {
+    /// A case whose curve γ crosses the boundary of the ball once, so that the default
+    /// picture already shows the antipodal rule.
+    fn default() -> Self {
+        Self {
+            r_m: so3::exp(&Vector3::new(1.6, 1.1, 0.9)),
+            r_s: so3::exp(&Vector3::new(0.2, 0.9, -0.5)),
+            kappa: KappaSource::Q5(0.6),
+            method: Method::Iom,
+        }
+    }
+}
+
+/// A point where a sampled curve leaves the ball and the antipode where it comes back
+/// (one and the same rotation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
+    /// Exit point, ‖ω‖ = π.
+    pub exit: RotVec,
+    /// Entry point, the antipode −exit.
+    pub entry: RotVec,
+}
+
+/// A curve in the angle-axis ball, in pieces split at the boundary.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BallCurve {
+    /// Polylines; consecutive pieces are joined through a [`Crossing`].
+    pub pieces: Vec<Vec<RotVec>>,
+    /// One crossing between each pair of consecutive pieces.
+    pub crossings: Vec<Crossing>,
+}
+
+impl BallCurve {
+    /// Sample `f` on [t0, t1] with [`curve::ball_polylines`] and close the gaps at the
+    /// boundary: each piece is extended to the sphere and the next starts at the antipode.
+    pub fn sample(n: usize, f: impl FnMut(f64) -> Rot, t0: f64, t1: f64) -> Self {
+        let mut pieces = curve::ball_polylines(n, f, t0, t1);
+        let mut crossings = Vec::new();
+        for i in 1..pieces.len() {
+            let (Some(&end), Some(&start)) = (pieces[i - 1].last(), pieces[i].first()) else {
+                continue;
+            };
+            // The jump joins two near-antipodal samples; the crossing lies between them.
+            let dir = end - start;
+            if dir.norm() == 0.0 {
+                continue;
+            }
+            let exit = dir.normalize() * PI;
+            crossings.push(Crossing { exit, entry: -exit });
+            pieces[i - 1].push(exit);
+            pieces[i].insert(0, -exit);
+        }
+        Self { pieces, crossings }
+    }
+}
+
+/// Everything the views draw, derived from [`Inputs`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derived {
+    /// The unit κ.
+    pub kappa: Axis,
+    /// The mapping of the chosen method.
+    pub out: MapOutput,
+    /// The foot of perpendicular of R_s on γ (always computed, also for DMM/EPDM, to
+    /// show what IOM would do).
+    pub fop: Fop,
+    /// Lemma 1's intermediates.
+    pub lemma: LemmaOne,
+    /// log(R_m), log(R_s), log(R_sd), log(R⊥).
+    pub log_m: RotVec,
+    /// log(R_s).
+    pub log_s: RotVec,
+    /// log(R_sd).
+    pub log_sd: RotVec,
+    /// log(R⊥).
+    pub log_perp: RotVec,
+    /// γ_{R_m,κ}(θ), θ ∈ (−π, π] (eq 8).
+    pub curve: BallCurve,
+    /// The part of γ between R⊥ and R_m (what IOM discards).
+    pub discarded: BallCurve,
+    /// γ⊥(ζ), ζ ∈ [0, 1] (eq 12).
+    pub perpendicular: BallCurve,
+    /// The degenerate set {R_m exp(πu) : u ⊥ κ} (R_s there has no unique FOP).
+    pub degenerate: BallCurve,
+    /// d∠(R_m, R_sd).
+    pub master_to_desired: f64,
+    /// d∠(R_s, γ(θ)) sampled on θ ∈ [−π, π] (for the plot).
+    pub distance_profile: Vec<[f64; 2]>,
+}
+
+/// Samples of γ (a full turn) and of the shorter curves.
+pub const CURVE_SAMPLES: usize = 241;
+const SHORT_SAMPLES: usize = 61;
+
+/// Two unit vectors completing κ to an orthonormal basis.
+pub fn perpendicular_basis(k: &Axis) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if k.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = k.cross(&helper).normalize();
+    let e2 = k.cross(&e1);
+    (e1, e2)
+}
+
+impl Derived {
+    /// Compute everything from the inputs.
+    pub fn compute(inp: &Inputs, opts: &FopOptions, previous_theta: Option<f64>) -> Self {
+        let kappa = inp.kappa.axis();
+        let mi = MapInput {
+            r_m: inp.r_m,
+            r_s: inp.r_s,
+            kappa,
+            p_m: Vector3::zeros(),
+        };
+        let out = mapping::map(inp.method, &mi, opts, previous_theta);
+        let fop = fop::fop_twist(&inp.r_m, &inp.r_s, &kappa, opts, previous_theta);
+        let lemma = fop::lemma_one(&inp.r_m, &inp.r_s, &kappa);
+        let r_m = inp.r_m;
+        let r_s = inp.r_s;
+        let curve = BallCurve::sample(
+            CURVE_SAMPLES,
+            |t| curve::missing_dof_curve(&r_m, &kappa, t),
+            -PI,
+            PI,
+        );
+        let theta = fop.theta_min;
+        let discarded = BallCurve::sample(
+            SHORT_SAMPLES,
+            |t| curve::missing_dof_curve(&r_m, &kappa, t * theta),
+            0.0,
+            1.0,
+        );
+        let r_perp = fop.r_perp;
+        let perpendicular = BallCurve::sample(
+            SHORT_SAMPLES,
+            |z| curve::perpendicular_curve(&r_s, &r_perp, z),
+            0.0,
+            1.0,
+        );
+        let (e1, e2) = perpendicular_basis(&kappa);
+        let degenerate = BallCurve::sample(
+            CURVE_SAMPLES,
+            |phi| {
+                let u = e1 * phi.cos() + e2 * phi.sin();
+                r_m * so3::exp(&(PI * u))
+            },
+            0.0,
+            PI,
+        );
+        let distance_profile = (0..=180)
+            .map(|i| {
+                let t = -PI + 2.0 * PI * i as f64 / 180.0;
+                [t, so3::distance(&r_s, &fop::on_curve(&r_m, &kappa, t))]
+            })
+            .collect();
+        Self {
+            kappa,
+            out,
+            fop,
+            lemma,
+            log_m: so3::log(&r_m),
+            log_s: so3::log(&r_s),
+            log_sd: so3::log(&out.r_sd),
+            log_perp: so3::log(&fop.r_perp),
+            curve,
+            discarded,
+            perpendicular,
+            degenerate,
+            master_to_desired: so3::distance(&r_m, &out.r_sd),
+            distance_profile,
+        }
+    }
+
+    /// `true` when the case is near or at the degenerate set (the UI warns).
+    pub fn warn(&self) -> bool {
+        self.fop.status != Degeneracy::Regular
+    }
+}
+
+/// The settings that persist between runs (eframe storage) and travel in URLs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// R_m as Hamilton [w, x, y, z].
+    pub r_m: [f64; 4],
+    /// R_s as Hamilton [w, x, y, z].
+    pub r_s: [f64; 4],
+    /// κ.
+    pub kappa: KappaSource,
+    /// Method name.
+    pub method: Method,
+    /// Lemma 1 construction shown in the ball view.
+    #[serde(default)]
+    pub lemma: bool,
+    /// Lesson step, if lesson mode is on.
+    #[serde(default)]
+    pub lesson: Option<usize>,
+}
+
+impl Settings {
+    /// Settings of some inputs.
+    pub fn from_inputs(inp: &Inputs, lemma: bool, lesson: Option<usize>) -> Self {
+        Self {
+            r_m: so3::rot_to_wxyz(&inp.r_m),
+            r_s: so3::rot_to_wxyz(&inp.r_s),
+            kappa: inp.kappa,
+            method: inp.method,
+            lemma,
+            lesson,
+        }
+    }
+
+    /// Parse stored JSON, validating every rotation; a clear message on any error.
+    pub fn from_json(s: &str) -> Result<(Inputs, bool, Option<usize>), String> {
+        let st: Settings =
+            serde_json::from_str(s).map_err(|e| format!("stored settings unreadable: {e}"))?;
+        let r_m = so3::rot_from_wxyz("r_m", st.r_m).map_err(|e| format!("stored settings: {e}"))?;
+        let r_s = so3::rot_from_wxyz("r_s", st.r_s).map_err(|e| format!("stored settings: {e}"))?;
+        check_kappa(&st.kappa).map_err(|e| format!("stored settings: {e}"))?;
+        Ok((
+            Inputs {
+                r_m,
+                r_s,
+                kappa: st.kappa,
+                method: st.method,
+            },
+            st.lemma,
+            st.lesson,
+        ))
+    }
+
+    /// JSON for storage.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+fn check_kappa(k: &KappaSource) -> Result<(), String> {
+    match k {
+        KappaSource::Q5(q) if !q.is_finite() => Err(format!("q5 = {q} is not finite")),
+        KappaSource::Free(v) => so3::axis_from("kappa", *v)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        _ => Ok(()),
+    }
+}
+
+fn parse_floats<const N: usize>(key: &str, v: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = v.split(',').collect();
+    if parts.len() != N {
+        return Err(format!(
+            "{key}={v:?}: expected {N} comma-separated numbers, got {}",
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("{key}={v:?}: {p:?} is not a number"))?;
+        if !o.is_finite() {
+            return Err(format!("{key}={v:?}: {p:?} is not finite"));
+        }
+    }
+    Ok(out)
+}
+
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'+' => out.push(b' '),
+            b'%' => {
+                let hex = s.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(h, 16).ok());
+                match hex {
+                    Some(h) => {
+                        out.push(h);
+                        i += 2;
+                    }
+                    None => out.push(b'%'),
+                }
+            }
+            c => out.push(c),
+        }
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Apply a URL query (`rm=w,x,y,z&rs=w,x,y,z&q5=0.6` or `kappa=x,y,z`, `method=iom`) to
+/// `inp`. Every malformed or unknown parameter is skipped and reported; the valid ones
+/// are applied. A leading `?` is accepted.
+pub fn apply_query(inp: &mut Inputs, query: &str) -> Vec<String> {
+    let mut errors = Vec::new();
+    let query = query.strip_prefix('?').unwrap_or(query);
+    for pair in query.split('&').filter(|p| !p.is_empty()) {
+        let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+        let k = percent_decode(k);
+        let v = percent_decode(v);
+        let r: Result<(), String> = match k.as_str() {
+            "rm" | "rs" => parse_floats::<4>(&k, &v).and_then(|c| {
+                let what = if k == "rm" { "rm" } else { "rs" };
+                let r = so3::rot_from_wxyz(what, c).map_err(|e| format!("{k}={v:?}: {e}"))?;
+                if k == "rm" {
+                    inp.r_m = r;
+                } else {
+                    inp.r_s = r;
+                }
+                Ok(())
+            }),
+            "q5" => parse_floats::<1>(&k, &v).map(|[q]| inp.kappa = KappaSource::Q5(q)),
+            "kappa" => parse_floats::<3>(&k, &v).and_then(|c| {
+                so3::axis_from("kappa", c).map_err(|e| format!("{k}={v:?}: {e}"))?;
+                inp.kappa = KappaSource::Free(c);
+                Ok(())
+            }),
+            "method" => v
+                .parse::<Method>()
+                .map(|m| inp.method = m)
+                .map_err(|e| format!("method={v:?}: {e}")),
+            _ => Err(format!("unknown URL parameter {k:?} (ignored)")),
+        };
+        if let Err(e) = r {
+            errors.push(e);
+        }
+    }
+    errors
+}
+
+/// The URL query that [`apply_query`] turns back into `inp` (shortest round-trip floats).
+pub fn to_query(inp: &Inputs) -> String {
+    let q = |r: &Rot| {
+        let c = so3::rot_to_wxyz(r);
+        format!("{},{},{},{}", c[0], c[1], c[2], c[3])
+    };
+    let k = match inp.kappa {
+        KappaSource::Q5(q5) => format!("q5={q5}"),
+        KappaSource::Free(v) => format!("kappa={},{},{}", v[0], v[1], v[2]),
+    };
+    format!(
+        "rm={}&rs={}&{k}&method={}",
+        q(&inp.r_m),
+        q(&inp.r_s),
+        inp.method.name()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn query_round_trip() {
+        let inp = Inputs {
+            kappa: KappaSource::Free([0.3, -0.2, 0.9]),
+            method: Method::IomPaper,
+            ..Inputs::default()
+        };
+        let mut back = Inputs {
+            method: Method::Dmm,
+            ..Inputs::default()
+        };
+        let errs = apply_query(&mut back, &format!("?{}", to_query(&inp)));
+        assert!(errs.is_empty(), "{errs:?}");
+        assert_eq!(back.kappa, inp.kappa);
+        assert_eq!(back.method, Method::IomPaper);
+        assert!(so3::distance(&back.r_m, &inp.r_m) < 1e-12);
+        assert!(so3::distance(&back.r_s, &inp.r_s) < 1e-12);
+    }
+
+    #[test]
+    fn malformed_query_is_reported_and_ignored() {
+        let mut inp = Inputs::default();
+        let before = inp;
+        let errs = apply_query(
+            &mut inp,
+            "rm=1,2&rs=0,0,0,0&q5=abc&method=foo&zzz=1&kappa=0,0,0&rs=nan,0,0,0%",
+        );
+        assert_eq!(errs.len(), 7, "{errs:?}");
+        assert_eq!(inp, before);
+        let errs = apply_query(&mut inp, "q5=0.25&method=epdm-y");
+        assert!(errs.is_empty());
+        assert_eq!(inp.kappa, KappaSource::Q5(0.25));
+        assert_eq!(inp.method.name(), "epdm-y");
+    }
+
+    #[test]
+    fn settings_round_trip_and_bad_json() {
+        let inp = Inputs::default();
+        let s = Settings::from_inputs(&inp, true, Some(2)).to_json();
+        let (back, lemma, lesson) = Settings::from_json(&s).unwrap();
+        assert!(so3::distance(&back.r_m, &inp.r_m) < 1e-15);
+        assert!(lemma && lesson == Some(2));
+        assert!(Settings::from_json("{").is_err());
+        let bad = s.replace("\"r_m\":[", "\"r_m\":[5,");
+        assert!(Settings::from_json(&bad).is_err());
+    }
+
+    #[test]
+    fn default_curve_crosses_boundary_at_antipodes() {
+        let d = Derived::compute(&Inputs::default(), &FopOptions::default(), None);
+        assert_eq!(d.curve.pieces.len(), d.curve.crossings.len() + 1);
+        assert!(!d.curve.crossings.is_empty());
+        for c in &d.curve.crossings {
+            assert!((c.exit.norm() - PI).abs() < 1e-12);
+            assert!((c.exit + c.entry).norm() < 1e-12);
+        }
+        // The FOP is on the curve and is where the distance profile is smallest.
+        let min = d
+            .distance_profile
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::INFINITY, f64::min);
+        assert!(d.fop.distance <= min + 1e-12);
+    }
+}

@@ -1,0 +1,160 @@
+//! Layers of the drawings and their colours, shared by every view and the legend so that
+//! a curve or point has the same colour wherever it appears.
+
+use eframe::egui::Color32;
+
+/// A drawable layer. Lesson mode highlights some layers and dims the rest; the legend
+/// lists them with their colours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Layer {
+    /// The ball B_π (eq 1), its kept boundary half and the coordinate axes.
+    Ball,
+    /// The excluded half-sphere S² (eq 2–3).
+    Excluded,
+    /// The master orientation R_m.
+    Master,
+    /// The slave orientation R_s.
+    Slave,
+    /// The desired slave orientation R_sd.
+    Desired,
+    /// The curve of the missing DoF γ_{R_m,κ}(θ) (eq 8) and κ itself.
+    Curve,
+    /// The geodesic (eq 7): in the frames view, the kept part R_s → R_sd.
+    Kept,
+    /// The discarded part of the rotation (R_sd → R_m about κ).
+    Discarded,
+    /// The foot of perpendicular R⊥ (eq 10), at θ_min (eq 11).
+    Fop,
+    /// The perpendicular curve γ⊥(ζ) (eq 12).
+    Perpendicular,
+    /// Lemma 1's construction (eq 14–17).
+    Lemma,
+    /// The degenerate set, where the FOP is not unique.
+    Degenerate,
+    /// Boundary crossings of a curve (antipodal points are one rotation).
+    Boundary,
+}
+
+impl Layer {
+    /// Every layer, in legend order.
+    pub const ALL: [Layer; 13] = [
+        Layer::Ball,
+        Layer::Excluded,
+        Layer::Master,
+        Layer::Slave,
+        Layer::Desired,
+        Layer::Curve,
+        Layer::Fop,
+        Layer::Perpendicular,
+        Layer::Kept,
+        Layer::Discarded,
+        Layer::Lemma,
+        Layer::Degenerate,
+        Layer::Boundary,
+    ];
+
+    /// The layer's colour.
+    pub fn color(self) -> Color32 {
+        match self {
+            Layer::Ball => Color32::from_rgb(0x90, 0xa4, 0xae),
+            Layer::Excluded => Color32::from_rgb(0xe5, 0x73, 0x73),
+            Layer::Master => Color32::from_rgb(0xff, 0x9a, 0x30),
+            Layer::Slave => Color32::from_rgb(0x4f, 0xc3, 0xf7),
+            Layer::Desired => Color32::from_rgb(0xae, 0xea, 0x00),
+            Layer::Curve => Color32::from_rgb(0xb3, 0x88, 0xff),
+            Layer::Fop => Color32::from_rgb(0xff, 0xd5, 0x4f),
+            Layer::Perpendicular => Color32::from_rgb(0x1d, 0xe9, 0xb6),
+            Layer::Kept => Color32::from_rgb(0x1d, 0xe9, 0xb6),
+            Layer::Discarded => Color32::from_rgb(0xff, 0x4f, 0xa3),
+            Layer::Lemma => Color32::from_rgb(0xf4, 0xf4, 0xf4),
+            Layer::Degenerate => Color32::from_rgb(0xff, 0x17, 0x44),
+            Layer::Boundary => Color32::from_rgb(0xff, 0xff, 0xff),
+        }
+    }
+
+    /// What the legend says about the layer.
+    pub fn description(self) -> &'static str {
+        match self {
+            Layer::Ball => "ball B_π (eq 1), kept boundary half, axes",
+            Layer::Excluded => "excluded half-sphere S² (eq 2–3)",
+            Layer::Master => "R_m, master",
+            Layer::Slave => "R_s, slave (current)",
+            Layer::Desired => "R_sd, desired slave",
+            Layer::Curve => "γ(θ) = R_m exp(θκ) (eq 8), κ",
+            Layer::Fop => "R⊥ at θ_min (eq 10–11)",
+            Layer::Perpendicular => "γ⊥(ζ), R_s → R⊥ (eq 12)",
+            Layer::Kept => "kept part R_s → R_sd",
+            Layer::Discarded => "discarded part R_sd → R_m about κ",
+            Layer::Lemma => "Lemma 1: ω1, ω2, ω̄, R_c (eq 14–17)",
+            Layer::Degenerate => "degenerate set (FOP not unique)",
+            Layer::Boundary => "boundary crossing: A ≡ A′ (antipodes)",
+        }
+    }
+}
+
+/// The three axis colours of a triad (x, y, z), also the ball's coordinate axes.
+pub const AXIS_COLORS: [Color32; 3] = [
+    Color32::from_rgb(0xef, 0x44, 0x44),
+    Color32::from_rgb(0x3c, 0xc8, 0x5a),
+    Color32::from_rgb(0x42, 0x8c, 0xff),
+];
+
+/// Mix `c` toward `bg` by `t` ∈ [0, 1] (used to dim layers in lesson mode).
+pub fn mix(c: Color32, bg: Color32, t: f32) -> Color32 {
+    let l = |a: u8, b: u8| (a as f32 + (b as f32 - a as f32) * t).round() as u8;
+    Color32::from_rgba_unmultiplied(l(c.r(), bg.r()), l(c.g(), bg.g()), l(c.b(), bg.b()), c.a())
+}
+
+/// Which layers to stress: lesson mode highlights a few and dims the others.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Emphasis {
+    /// Highlighted layers; `None` draws every layer normally.
+    pub highlight: Option<Vec<Layer>>,
+    /// The view's background (dimmed colours are mixed toward it).
+    pub background: Color32,
+}
+
+impl Emphasis {
+    /// Normal drawing on `background`.
+    pub fn normal(background: Color32) -> Self {
+        Self {
+            highlight: None,
+            background,
+        }
+    }
+
+    /// `true` if `l` is dimmed.
+    pub fn dimmed(&self, l: Layer) -> bool {
+        self.highlight.as_ref().is_some_and(|h| !h.contains(&l))
+    }
+
+    /// `true` if `l` is explicitly highlighted.
+    pub fn highlighted(&self, l: Layer) -> bool {
+        self.highlight.as_ref().is_some_and(|h| h.contains(&l))
+    }
+
+    /// The layer's colour after emphasis.
+    pub fn color(&self, l: Layer) -> Color32 {
+        self.tint(l, l.color())
+    }
+
+    /// Any colour drawn as part of layer `l` (e.g. triad axes) after emphasis.
+    pub fn tint(&self, l: Layer, c: Color32) -> Color32 {
+        if self.dimmed(l) {
+            mix(c, self.background, 0.72)
+        } else {
+            c
+        }
+    }
+
+    /// A line width for layer `l` after emphasis.
+    pub fn width(&self, l: Layer, w: f32) -> f32 {
+        if self.highlighted(l) {
+            w * 1.5
+        } else if self.dimmed(l) {
+            w * 0.7
+        } else {
+            w
+        }
+    }
+}

@@ -1,0 +1,692 @@
+//! A small reusable 3D renderer on top of egui-wgpu paint callbacks.
+//!
+//! A view builds a [`Scene3d`] on the CPU (thick lines, markers, translucent surfaces,
+//! labels), then [`show`] paints it into a rect: the callback's `prepare` renders the
+//! scene into an offscreen colour + depth target of the rect's pixel size (depth-tested,
+//! lines as screen-space quads with an analytic anti-aliased edge), and `paint` blits that
+//! target into egui's render pass. Labels are egui text projected from 3D. Rendering
+//! offscreen keeps the renderer independent of egui's own pass settings (no depth buffer
+//! or MSAA needed there), on native Vulkan, lavapipe and WebGL2 alike.
+//!
+//! Every view keeps its own target, keyed by an id, so several views can share a frame.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+use eframe::egui::{self, Color32};
+use eframe::egui_wgpu::{self, wgpu};
+use nalgebra::{Matrix4, Vector3};
+
+use super::camera::{self, OrbitCamera};
+
+/// Vertex of a line quad (6 per segment).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct LineVertex {
+    a: [f32; 3],
+    b: [f32; 3],
+    color: [u8; 4],
+    params: [f32; 4],
+}
+
+/// Vertex of a surface triangle.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct TriVertex {
+    pos: [f32; 3],
+    normal: [f32; 3],
+    color: [u8; 4],
+}
+
+/// A text label anchored at a 3D point.
+#[derive(Debug, Clone)]
+pub struct Label3d {
+    /// Anchor.
+    pub pos: [f32; 3],
+    /// Text.
+    pub text: String,
+    /// Colour.
+    pub color: Color32,
+}
+
+/// Marker styles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerStyle {
+    /// A filled disc.
+    Disc,
+    /// A ring.
+    Ring,
+}
+
+/// A scene built on the CPU each frame.
+#[derive(Debug, Clone, Default)]
+pub struct Scene3d {
+    lines: Vec<LineVertex>,
+    tris: Vec<TriVertex>,
+    /// Labels drawn with egui's painter on top of the 3D image.
+    pub labels: Vec<Label3d>,
+}
+
+fn v3(p: &Vector3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+fn rgba(c: Color32) -> [u8; 4] {
+    c.to_srgba_unmultiplied()
+}
+
+impl Scene3d {
+    /// An empty scene.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of line-quad vertices and triangle vertices (for tests and the benchmark).
+    pub fn vertex_counts(&self) -> (usize, usize) {
+        (self.lines.len(), self.tris.len())
+    }
+
+    fn quad(&mut self, a: [f32; 3], b: [f32; 3], color: Color32, width_px: f32, style: f32) {
+        let c = rgba(color);
+        let mk = |end: f32, side: f32| LineVertex {
+            a,
+            b,
+            color: c,
+            params: [end, side, width_px, style],
+        };
+        self.lines.extend_from_slice(&[
+            mk(0.0, -1.0),
+            mk(1.0, -1.0),
+            mk(1.0, 1.0),
+            mk(0.0, -1.0),
+            mk(1.0, 1.0),
+            mk(0.0, 1.0),
+        ]);
+    }
+
+    /// A segment of `width_px` screen pixels.
+    pub fn segment(&mut self, a: &Vector3<f64>, b: &Vector3<f64>, color: Color32, width_px: f32) {
+        self.quad(v3(a), v3(b), color, width_px, 0.0);
+    }
+
+    /// A polyline.
+    pub fn polyline(&mut self, pts: &[Vector3<f64>], color: Color32, width_px: f32) {
+        for w in pts.windows(2) {
+            self.segment(&w[0], &w[1], color, width_px);
+        }
+    }
+
+    /// A dashed polyline; dash and gap lengths in world units.
+    pub fn dashed(&mut self, pts: &[Vector3<f64>], color: Color32, width_px: f32, dash: f64) {
+        let mut s = 0.0;
+        for w in pts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = (b - a).norm();
+            let mut t = 0.0;
+            while t < len {
+                let phase = (s + t) % (2.0 * dash);
+                let step = if phase < dash { dash - phase } else { 2.0 * dash - phase };
+                let t1 = (t + step).min(len);
+                if phase < dash && len > 0.0 {
+                    self.segment(&(a + (b - a) * (t / len)), &(a + (b - a) * (t1 / len)), color, width_px);
+                }
+                t = t1 + 1e-12;
+            }
+            s += len;
+        }
+    }
+
+    /// A screen-space marker of `radius_px`.
+    pub fn marker(&mut self, p: &Vector3<f64>, color: Color32, radius_px: f32, style: MarkerStyle) {
+        let q = v3(p);
+        let st = match style {
+            MarkerStyle::Disc => 0.0,
+            MarkerStyle::Ring => 1.0,
+        };
+        self.quad(q, q, color, 2.0 * radius_px, st);
+    }
+
+    /// An arrow from `a` to `b` with a cone head of `head` world units.
+    pub fn arrow(&mut self, a: &Vector3<f64>, b: &Vector3<f64>, color: Color32, width_px: f32, head: f64) {
+        let d = b - a;
+        let len = d.norm();
+        if len == 0.0 {
+            return;
+        }
+        let dir = d / len;
+        let base = b - dir * head.min(len);
+        self.segment(a, &base, color, width_px);
+        self.cone(&base, b, head * 0.35, color);
+    }
+
+    /// A solid cone from the disc at `base` (radius `r`) to `tip`.
+    pub fn cone(&mut self, base: &Vector3<f64>, tip: &Vector3<f64>, r: f64, color: Color32) {
+        let axis = (tip - base).normalize();
+        let helper = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let e1 = axis.cross(&helper).normalize();
+        let e2 = axis.cross(&e1);
+        let n = 16;
+        let c = rgba(color);
+        for i in 0..n {
+            let a0 = i as f64 / n as f64 * std::f64::consts::TAU;
+            let a1 = (i + 1) as f64 / n as f64 * std::f64::consts::TAU;
+            let p0 = base + r * (e1 * a0.cos() + e2 * a0.sin());
+            let p1 = base + r * (e1 * a1.cos() + e2 * a1.sin());
+            let nrm = (p0 - base).normalize();
+            for p in [p0, p1, *tip] {
+                self.tris.push(TriVertex { pos: v3(&p), normal: v3(&nrm), color: c });
+            }
+        }
+    }
+
+    /// A triangle with a flat normal.
+    pub fn triangle(&mut self, p: [Vector3<f64>; 3], color: Color32) {
+        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let n = if n.norm() > 0.0 { n.normalize() } else { n };
+        let c = rgba(color);
+        for q in p {
+            self.tris.push(TriVertex { pos: v3(&q), normal: v3(&n), color: c });
+        }
+    }
+
+    /// A sphere patch of radius `r` about the origin, keeping the cells whose centre
+    /// satisfies `keep`; smooth normals.
+    pub fn sphere(&mut self, r: f64, color: Color32, keep: impl Fn(&Vector3<f64>) -> bool) {
+        let (nu, nv) = (48, 24);
+        let c = rgba(color);
+        let pt = |i: usize, j: usize| {
+            let phi = i as f64 / nu as f64 * std::f64::consts::TAU;
+            let th = j as f64 / nv as f64 * std::f64::consts::PI;
+            Vector3::new(th.sin() * phi.cos(), th.sin() * phi.sin(), th.cos())
+        };
+        for i in 0..nu {
+            for j in 0..nv {
+                let (a, b, cc, d) = (pt(i, j), pt(i + 1, j), pt(i + 1, j + 1), pt(i, j + 1));
+                let centre = (a + b + cc + d) / 4.0;
+                if !keep(&centre) {
+                    continue;
+                }
+                for q in [a, b, cc, a, cc, d] {
+                    self.tris.push(TriVertex { pos: v3(&(q * r)), normal: v3(&q), color: c });
+                }
+            }
+        }
+    }
+
+    /// A circle of radius `r` about `centre` in the plane spanned by `e1`, `e2`.
+    pub fn circle(
+        &mut self,
+        centre: &Vector3<f64>,
+        e1: &Vector3<f64>,
+        e2: &Vector3<f64>,
+        r: f64,
+        color: Color32,
+        width_px: f32,
+    ) {
+        let pts: Vec<Vector3<f64>> = (0..=96)
+            .map(|i| {
+                let a = i as f64 / 96.0 * std::f64::consts::TAU;
+                centre + r * (e1 * a.cos() + e2 * a.sin())
+            })
+            .collect();
+        self.polyline(&pts, color, width_px);
+    }
+
+    /// A text label at a 3D point.
+    pub fn label(&mut self, p: &Vector3<f64>, text: impl Into<String>, color: Color32) {
+        self.labels.push(Label3d { pos: v3(p), text: text.into(), color });
+    }
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct Uniforms {
+    clip_from_world: [[f32; 4]; 4],
+    viewport: [f32; 4],
+}
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+struct Target {
+    size: [u32; 2],
+    color: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    blit_group: wgpu::BindGroup,
+    uniform: wgpu::Buffer,
+    uniform_group: wgpu::BindGroup,
+    lines: Option<(wgpu::Buffer, u64)>,
+    tris: Option<(wgpu::Buffer, u64)>,
+    counts: (u32, u32),
+}
+
+/// GPU state shared by all views (pipelines), plus one target per view.
+pub struct Resources {
+    line_pipeline: wgpu::RenderPipeline,
+    tri_pipeline: wgpu::RenderPipeline,
+    blit_pipeline: wgpu::RenderPipeline,
+    uniform_layout: wgpu::BindGroupLayout,
+    blit_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    targets: HashMap<u64, Target>,
+}
+
+/// Install the renderer into egui-wgpu's callback resources. Call once with the render
+/// state eframe (or a test harness) created.
+pub fn install(rs: &egui_wgpu::RenderState) {
+    let device = &rs.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("iom render3d"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("render3d.wgsl").into()),
+    });
+    let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("iom uniforms"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    });
+    let blit_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("iom blit"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    multisampled: false,
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    });
+    let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("iom scene"),
+        bind_group_layouts: &[Some(&uniform_layout)],
+        immediate_size: 0,
+    });
+    let blit_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("iom blit"),
+        bind_group_layouts: &[Some(&blit_layout)],
+        immediate_size: 0,
+    });
+    let alpha_blend = Some(wgpu::BlendState::ALPHA_BLENDING);
+    let scene_pipeline = |label: &str,
+                          vs: &str,
+                          fs: &str,
+                          buffers: &[wgpu::VertexBufferLayout<'_>],
+                          depth_write: bool| {
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(label),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some(vs),
+                buffers,
+                compilation_options: Default::default(),
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(depth_write),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(fs),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend: alpha_blend,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+                compilation_options: Default::default(),
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    };
+    let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x4];
+    let tri_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4];
+    let line_pipeline = scene_pipeline(
+        "iom lines",
+        "vs_line",
+        "fs_line",
+        &[wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<LineVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &line_attrs,
+        }],
+        true,
+    );
+    let tri_pipeline = scene_pipeline(
+        "iom surfaces",
+        "vs_tri",
+        "fs_tri",
+        &[wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<TriVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &tri_attrs,
+        }],
+        false,
+    );
+    let blit_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("iom blit"),
+        layout: Some(&blit_pl),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_blit"),
+            buffers: &[],
+            compilation_options: Default::default(),
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some(if rs.target_format.is_srgb() {
+                "fs_blit_srgb"
+            } else {
+                "fs_blit"
+            }),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: rs.target_format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+            compilation_options: Default::default(),
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("iom blit"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    rs.renderer.write().callback_resources.insert(Resources {
+        line_pipeline,
+        tri_pipeline,
+        blit_pipeline,
+        uniform_layout,
+        blit_layout,
+        sampler,
+        targets: HashMap::new(),
+    });
+}
+
+impl Resources {
+    fn target(&mut self, device: &wgpu::Device, id: u64, size: [u32; 2]) -> &mut Target {
+        let stale = self.targets.get(&id).is_none_or(|t| t.size != size);
+        if stale {
+            let tex = |format, usage, label| {
+                device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d {
+                        width: size[0],
+                        height: size[1],
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let color = tex(
+                COLOR_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                "iom color",
+            )
+            .create_view(&Default::default());
+            let depth = tex(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "iom depth")
+                .create_view(&Default::default());
+            let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("iom blit"),
+                layout: &self.blit_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&color),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&self.sampler),
+                    },
+                ],
+            });
+            let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("iom uniforms"),
+                size: std::mem::size_of::<Uniforms>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let uniform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("iom uniforms"),
+                layout: &self.uniform_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                }],
+            });
+            let old = self.targets.remove(&id);
+            self.targets.insert(
+                id,
+                Target {
+                    size,
+                    color,
+                    depth,
+                    blit_group,
+                    uniform,
+                    uniform_group,
+                    lines: old.as_ref().and_then(|o| o.lines.clone()),
+                    tris: old.as_ref().and_then(|o| o.tris.clone()),
+                    counts: (0, 0),
+                },
+            );
+        }
+        // The entry exists now (inserted above when stale).
+        self.targets.entry(id).or_insert_with(unreachable_target)
+    }
+}
+
+#[cold]
+fn unreachable_target() -> Target {
+    // `target` always inserts before looking up; reaching this is a logic error.
+    panic!("render3d target missing after insert")
+}
+
+fn upload(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    slot: &mut Option<(wgpu::Buffer, u64)>,
+    bytes: &[u8],
+) {
+    if bytes.is_empty() {
+        return;
+    }
+    let need = bytes.len() as u64;
+    if slot.as_ref().is_none_or(|(_, cap)| *cap < need) {
+        let cap = need.next_power_of_two().max(4096);
+        *slot = Some((
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("iom vertices"),
+                size: cap,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            cap,
+        ));
+    }
+    if let Some((buf, _)) = slot {
+        queue.write_buffer(buf, 0, bytes);
+    }
+}
+
+struct SceneCallback {
+    id: u64,
+    size: [u32; 2],
+    uniforms: Uniforms,
+    lines: Arc<Vec<LineVertex>>,
+    tris: Arc<Vec<TriVertex>>,
+    clear: wgpu::Color,
+}
+
+impl egui_wgpu::CallbackTrait for SceneCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let Some(res) = resources.get_mut::<Resources>() else {
+            return Vec::new();
+        };
+        let t = res.target(device, self.id, self.size);
+        queue.write_buffer(&t.uniform, 0, bytemuck::bytes_of(&self.uniforms));
+        upload(device, queue, &mut t.lines, bytemuck::cast_slice(&self.lines));
+        upload(device, queue, &mut t.tris, bytemuck::cast_slice(&self.tris));
+        t.counts = (self.lines.len() as u32, self.tris.len() as u32);
+        let t = &res.targets[&self.id];
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("iom scene"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &t.color,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(self.clear),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &t.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &t.uniform_group, &[]);
+        if let (Some((buf, _)), n) = (&t.lines, t.counts.0)
+            && n > 0
+        {
+            pass.set_pipeline(&res.line_pipeline);
+            pass.set_vertex_buffer(0, buf.slice(..));
+            pass.draw(0..n, 0..1);
+        }
+        if let (Some((buf, _)), n) = (&t.tris, t.counts.1)
+            && n > 0
+        {
+            pass.set_pipeline(&res.tri_pipeline);
+            pass.set_vertex_buffer(0, buf.slice(..));
+            pass.draw(0..n, 0..1);
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let Some(res) = resources.get::<Resources>() else {
+            return;
+        };
+        let Some(t) = res.targets.get(&self.id) else {
+            return;
+        };
+        pass.set_pipeline(&res.blit_pipeline);
+        pass.set_bind_group(0, &t.blit_group, &[]);
+        pass.draw(0..3, 0..1);
+    }
+}
+
+fn to_cols(m: &Matrix4<f32>) -> [[f32; 4]; 4] {
+    let mut out = [[0.0; 4]; 4];
+    for (c, col) in out.iter_mut().enumerate() {
+        for (r, v) in col.iter_mut().enumerate() {
+            *v = m[(r, c)];
+        }
+    }
+    out
+}
+
+/// Paint `scene` into `rect` as seen by `cam`, then its labels. `id` keys the view's
+/// GPU target. Returns the clip-from-world matrix used (for gizmos and picking).
+pub fn show(
+    ui: &mut egui::Ui,
+    rect: egui::Rect,
+    id: egui::Id,
+    cam: &OrbitCamera,
+    scene: Scene3d,
+    background: Color32,
+) -> Matrix4<f32> {
+    let ppp = ui.ctx().pixels_per_point();
+    let w = (rect.width() * ppp).round().max(1.0) as u32;
+    let h = (rect.height() * ppp).round().max(1.0) as u32;
+    let m = cam.clip_from_world(rect.width() / rect.height().max(1.0));
+    let bg = egui::Rgba::from(background);
+    let [r, g, b, _] = background.to_array();
+    let _ = bg;
+    let cb = SceneCallback {
+        id: id.value(),
+        size: [w, h],
+        uniforms: Uniforms {
+            clip_from_world: to_cols(&m),
+            viewport: [w as f32, h as f32, 0.0, 0.0],
+        },
+        lines: Arc::new(scene.lines),
+        tris: Arc::new(scene.tris),
+        clear: wgpu::Color {
+            r: r as f64 / 255.0,
+            g: g as f64 / 255.0,
+            b: b as f64 / 255.0,
+            a: 1.0,
+        },
+    };
+    let painter = ui.painter_at(rect);
+    painter.add(egui_wgpu::Callback::new_paint_callback(rect, cb));
+    let font = egui::FontId::proportional(13.0);
+    for l in &scene.labels {
+        if let Some(p) = camera::project(&m, rect, l.pos) {
+            let p = p + egui::vec2(7.0, -7.0);
+            let galley = painter.layout_no_wrap(l.text.clone(), font.clone(), l.color);
+            let r = egui::Rect::from_min_size(p - egui::vec2(0.0, galley.size().y), galley.size())
+                .expand(2.0);
+            painter.rect_filled(r, 3.0, background.gamma_multiply(0.75));
+            painter.galley(r.min + egui::vec2(2.0, 2.0), galley, l.color);
+        }
+    }
+    m
+}
