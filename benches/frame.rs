@@ -1,1 +1,79 @@
-fn main() {}
+//! CPU cost of one app frame, headless: geometry (`Derived::compute`), building each
+//! view's 3D scene, and the whole UI laid out and tessellated by egui (no GPU). Read every
+//! number against `baseline/empty_frame` (an egui frame with an empty panel) measured in
+//! the same run. Run: `cargo bench --bench frame`.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use eframe::egui;
+use iom_viz::app::model::{Derived, Inputs};
+use iom_viz::app::palette::Emphasis;
+use iom_viz::app::{IomApp, ball_view, frames_view, lesson};
+use iom_viz::geometry::FopOptions;
+
+fn input() -> egui::RawInput {
+    egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1280.0, 800.0),
+        )),
+        ..Default::default()
+    }
+}
+
+/// Run one full frame of `f` and tessellate it, as eframe would before painting.
+fn frame(ctx: &egui::Context, mut f: impl FnMut(&mut egui::Ui)) -> usize {
+    let out = ctx.run_ui(input(), |ui| f(ui));
+    ctx.tessellate(out.shapes, out.pixels_per_point).len()
+}
+
+fn benches(c: &mut Criterion) {
+    let inputs = Inputs::default();
+    let opts = FopOptions::default();
+    let d = Derived::compute(&inputs, &opts, None);
+    let e = Emphasis::normal(egui::Color32::BLACK);
+
+    let ctx = egui::Context::default();
+    c.bench_function("baseline/empty_frame", |b| {
+        b.iter(|| {
+            frame(&ctx, |ui| {
+                egui::CentralPanel::default().show_inside(ui, |ui| {
+                    ui.label("empty");
+                });
+            })
+        })
+    });
+    c.bench_function("geometry/derived", |b| {
+        b.iter(|| Derived::compute(black_box(&inputs), &opts, None))
+    });
+    c.bench_function("scene/ball", |b| {
+        b.iter(|| ball_view::build(black_box(&d), false, &e))
+    });
+    c.bench_function("scene/ball_lemma", |b| {
+        b.iter(|| ball_view::build(black_box(&d), true, &e))
+    });
+    c.bench_function("scene/frames", |b| {
+        b.iter(|| frames_view::build(black_box(&inputs), &d, &e))
+    });
+    for (name, lesson_step) in [("frame/app", None), ("frame/app_lesson", Some(5))] {
+        let ctx = egui::Context::default();
+        let mut app = IomApp::default();
+        app.lesson = lesson_step;
+        lesson::apply_step(&mut app);
+        // Warm up fonts and layout caches like a running app.
+        for _ in 0..3 {
+            frame(&ctx, |ui| app.ui(ui));
+        }
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                // Recompute the geometry each frame, as a drag of R_m would.
+                app.recompute();
+                frame(&ctx, |ui| app.ui(ui))
+            })
+        });
+    }
+}
+
+criterion_group!(frame_benches, benches);
+criterion_main!(frame_benches);

@@ -26,10 +26,20 @@ fn crossings(s: &mut Scene3d, c: &BallCurve, e: &Emphasis, first: char) {
     let col = e.color(Layer::Boundary);
     for (i, x) in c.crossings.iter().enumerate() {
         let name = char::from_u32(first as u32 + i as u32).unwrap_or('?');
-        s.marker(&x.exit, col, e.width(Layer::Boundary, 7.0), MarkerStyle::Ring);
-        s.marker(&x.entry, col, e.width(Layer::Boundary, 7.0), MarkerStyle::Ring);
+        s.marker(
+            &x.exit,
+            col,
+            e.width(Layer::Boundary, 7.0),
+            MarkerStyle::Ring,
+        );
+        s.marker(
+            &x.entry,
+            col,
+            e.width(Layer::Boundary, 7.0),
+            MarkerStyle::Ring,
+        );
         s.label(&x.exit, format!("{name}"), col);
-        s.label(&x.entry, format!("{name}′"), col);
+        s.label(&x.entry, format!("{name}'"), col);
     }
 }
 
@@ -42,8 +52,22 @@ fn ball(s: &mut Scene3d, e: &Emphasis) {
     s.sphere(PI, excl, |c| c.x < 0.0);
     let faint = e.color(Layer::Ball).gamma_multiply(0.55);
     let w = e.width(Layer::Ball, 1.2);
-    s.circle(&Vector3::zeros(), &Vector3::x(), &Vector3::y(), PI, faint, w);
-    s.circle(&Vector3::zeros(), &Vector3::x(), &Vector3::z(), PI, faint, w);
+    s.circle(
+        &Vector3::zeros(),
+        &Vector3::x(),
+        &Vector3::y(),
+        PI,
+        faint,
+        w,
+    );
+    s.circle(
+        &Vector3::zeros(),
+        &Vector3::x(),
+        &Vector3::z(),
+        PI,
+        faint,
+        w,
+    );
     // x = 0 great circle: y > 0 half kept, y < 0 half excluded (q2), poles by q3.
     let half = |sign: f64| -> Vec<Vector3<f64>> {
         (0..=48)
@@ -54,7 +78,12 @@ fn ball(s: &mut Scene3d, e: &Emphasis) {
             .collect()
     };
     s.polyline(&half(1.0), faint, w);
-    s.dashed(&half(-1.0), e.color(Layer::Excluded), e.width(Layer::Excluded, 2.0), 0.15);
+    s.dashed(
+        &half(-1.0),
+        e.color(Layer::Excluded),
+        e.width(Layer::Excluded, 2.0),
+        0.15,
+    );
     s.label(
         &Vector3::new(-PI * 0.72, -PI * 0.45, PI * 0.55),
         "S² (excluded)",
@@ -69,9 +98,24 @@ fn ball(s: &mut Scene3d, e: &Emphasis) {
     }
 }
 
-fn point(s: &mut Scene3d, p: &Vector3<f64>, e: &Emphasis, l: Layer, r: f32, style: MarkerStyle, text: String) {
+fn point(
+    s: &mut Scene3d,
+    p: &Vector3<f64>,
+    e: &Emphasis,
+    l: Layer,
+    r: f32,
+    style: MarkerStyle,
+    text: String,
+) {
     s.marker(p, e.color(l), e.width(l, r), style);
-    s.label(p, text, e.color(l));
+    // R_perp often sits next to R_sd (they coincide for IOM): put its label below.
+    let below = matches!(l, Layer::Fop);
+    s.label_at(
+        p,
+        text,
+        e.color(l),
+        if below { [8.0, 20.0] } else { [7.0, -7.0] },
+    );
 }
 
 /// Build the ball view's scene.
@@ -84,11 +128,36 @@ pub fn build(d: &Derived, lemma: bool, e: &Emphasis) -> Scene3d {
     }
     curve(&mut s, &d.degenerate, e, Layer::Degenerate, 2.0, true);
     curve(&mut s, &d.curve, e, Layer::Curve, 3.0, false);
-    curve(&mut s, &d.discarded, e, Layer::Discarded, 4.0, true);
-    curve(&mut s, &d.perpendicular, e, Layer::Perpendicular, 3.5, false);
+    s.set_overlay(true);
+    curve(&mut s, &d.discarded, e, Layer::Discarded, 4.5, true);
+    s.set_overlay(false);
+    curve(
+        &mut s,
+        &d.perpendicular,
+        e,
+        Layer::Perpendicular,
+        3.5,
+        false,
+    );
     crossings(&mut s, &d.curve, e, 'A');
-    point(&mut s, &d.log_m, e, Layer::Master, 6.0, MarkerStyle::Disc, "log R_m".into());
-    point(&mut s, &d.log_s, e, Layer::Slave, 6.0, MarkerStyle::Disc, "log R_s".into());
+    point(
+        &mut s,
+        &d.log_m,
+        e,
+        Layer::Master,
+        6.0,
+        MarkerStyle::Disc,
+        "log R_m".into(),
+    );
+    point(
+        &mut s,
+        &d.log_s,
+        e,
+        Layer::Slave,
+        6.0,
+        MarkerStyle::Disc,
+        "log R_s".into(),
+    );
     point(
         &mut s,
         &d.log_perp,
@@ -96,9 +165,17 @@ pub fn build(d: &Derived, lemma: bool, e: &Emphasis) -> Scene3d {
         Layer::Fop,
         5.0,
         MarkerStyle::Disc,
-        format!("R⊥  θ_min = {:.1}°", d.fop.theta_min.to_degrees()),
+        format!("R_perp  θ_min = {:.1}°", d.fop.theta_min.to_degrees()),
     );
-    point(&mut s, &d.log_sd, e, Layer::Desired, 9.0, MarkerStyle::Ring, "log R_sd".into());
+    point(
+        &mut s,
+        &d.log_sd,
+        e,
+        Layer::Desired,
+        9.0,
+        MarkerStyle::Ring,
+        "log R_sd".into(),
+    );
     s
 }
 
@@ -106,8 +183,17 @@ pub fn build(d: &Derived, lemma: bool, e: &Emphasis) -> Scene3d {
 fn build_lemma(s: &mut Scene3d, d: &Derived, e: &Emphasis) {
     let k = d.kappa.into_inner();
     let l = &d.lemma;
-    s.segment(&(-PI * k), &(PI * k), e.color(Layer::Curve), e.width(Layer::Curve, 3.0));
-    s.label(&(PI * k * 1.05), "θκ (γ in this ball)", e.color(Layer::Curve));
+    s.segment(
+        &(-PI * k),
+        &(PI * k),
+        e.color(Layer::Curve),
+        e.width(Layer::Curve, 3.0),
+    );
+    s.label(
+        &(PI * k * 1.05),
+        "θκ (γ in this ball)",
+        e.color(Layer::Curve),
+    );
     let (e1, e2) = super::model::perpendicular_basis(&d.kappa);
     s.circle(
         &Vector3::zeros(),
@@ -120,20 +206,62 @@ fn build_lemma(s: &mut Scene3d, d: &Derived, e: &Emphasis) {
     s.label(&(PI * e1), "degenerate", e.color(Layer::Degenerate));
     // ω1 and its mirror ω2 about the diameter (eq 15).
     let foot = k.dot(&l.omega1) * k;
-    s.dashed(&[l.omega1, foot, l.omega2], e.color(Layer::Lemma), e.width(Layer::Lemma, 1.8), 0.1);
+    s.dashed(
+        &[l.omega1, foot, l.omega2],
+        e.color(Layer::Lemma),
+        e.width(Layer::Lemma, 1.8),
+        0.1,
+    );
     let (o1, ob) = (so3::exp(&l.omega1), l.omega_bar);
     let arc = BallCurve::sample(61, |z| o1 * so3::exp(&(z * ob)), 0.0, 1.0);
     curve(s, &arc, e, Layer::Lemma, 2.5, false);
     crossings(s, &arc, e, 'A');
     let rpb = l.r_perp_bar;
-    let perp = BallCurve::sample(61, |z| crate::geometry::curve::geodesic(&o1, &rpb, z), 0.0, 1.0);
+    let perp = BallCurve::sample(
+        61,
+        |z| crate::geometry::curve::geodesic(&o1, &rpb, z),
+        0.0,
+        1.0,
+    );
     curve(s, &perp, e, Layer::Perpendicular, 3.5, false);
-    point(s, &Vector3::zeros(), e, Layer::Master, 5.0, MarkerStyle::Disc, "I (R_m)".into());
-    point(s, &l.omega1, e, Layer::Slave, 6.0, MarkerStyle::Disc, "ω1 = log(R_mᵀR_s)".into());
-    point(s, &l.omega2, e, Layer::Lemma, 6.0, MarkerStyle::Disc, "ω2 (mirror)".into());
+    point(
+        s,
+        &Vector3::zeros(),
+        e,
+        Layer::Master,
+        5.0,
+        MarkerStyle::Disc,
+        "I (R_m)".into(),
+    );
+    point(
+        s,
+        &l.omega1,
+        e,
+        Layer::Slave,
+        6.0,
+        MarkerStyle::Disc,
+        "ω1 = log(R_m^TR_s)".into(),
+    );
+    point(
+        s,
+        &l.omega2,
+        e,
+        Layer::Lemma,
+        6.0,
+        MarkerStyle::Disc,
+        "ω2 (mirror)".into(),
+    );
     let rc = so3::log(&l.r_c);
     let branch = if l.first_branch { "on γ" } else { "off γ" };
-    point(s, &rc, e, Layer::Lemma, 8.0, MarkerStyle::Ring, format!("R_c ({branch})"));
+    point(
+        s,
+        &rc,
+        e,
+        Layer::Lemma,
+        8.0,
+        MarkerStyle::Ring,
+        format!("R_c ({branch})"),
+    );
     point(
         s,
         &so3::log(&rpb),
@@ -141,8 +269,8 @@ fn build_lemma(s: &mut Scene3d, d: &Derived, e: &Emphasis) {
         Layer::Fop,
         6.0,
         MarkerStyle::Disc,
-        "R̄⊥ = R_mᵀR⊥".into(),
+        "Rbar_perp = R_m^TR_perp".into(),
     );
     let quarter = so3::log(&(o1 * so3::exp(&(0.25 * ob))));
-    s.label(&quarter, "arc exp(ω1)exp(ζω̄)", e.color(Layer::Lemma));
+    s.label(&quarter, "arc exp(ω1)exp(ζω_bar)", e.color(Layer::Lemma));
 }

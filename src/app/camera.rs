@@ -26,8 +26,8 @@ impl OrbitCamera {
     /// A camera at `distance` looking at the origin from a three-quarter view.
     pub fn new(distance: f32) -> Self {
         Self {
-            yaw: 0.65,
-            pitch: 0.42,
+            yaw: -0.45,
+            pitch: 0.38,
             distance,
             target: [0.0; 3],
             fov_y: 35f32.to_radians(),
@@ -101,7 +101,11 @@ impl OrbitCamera {
 }
 
 /// Project a world point to screen coordinates inside `rect`; `None` behind the camera.
-pub fn project(clip_from_world: &Matrix4<f32>, rect: egui::Rect, p: [f32; 3]) -> Option<egui::Pos2> {
+pub fn project(
+    clip_from_world: &Matrix4<f32>,
+    rect: egui::Rect,
+    p: [f32; 3],
+) -> Option<egui::Pos2> {
     let c = clip_from_world * Vector4::new(p[0], p[1], p[2], 1.0);
     if c.w <= 1e-6 {
         return None;

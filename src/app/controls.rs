@@ -13,7 +13,7 @@ use crate::geometry::so3::{self, Rot};
 
 fn method_label(m: Method) -> &'static str {
     match m {
-        Method::Iom => "IOM (swing–twist)",
+        Method::Iom => "IOM (swing-twist)",
         Method::IomPaper => "IOM-paper (Lemma 1)",
         Method::Dmm => "DMM (direct)",
         Method::Epdm(crate::geometry::EpdmAxis::X) => "EPDM-x",
@@ -49,8 +49,7 @@ fn rotvec_editor(ui: &mut egui::Ui, id: &str, r: &mut Rot) -> bool {
 pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
     let mut changed = false;
     ui.heading("Inputs");
-    ui.label("Method");
-    egui::ComboBox::from_id_salt("method")
+    egui::ComboBox::from_label("Method")
         .selected_text(method_label(app.inputs.method))
         .show_ui(ui, |ui| {
             for m in Method::ALL {
@@ -63,7 +62,9 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
     ui.label("Missing DoF κ");
     let mut from_q5 = matches!(app.inputs.kappa, KappaSource::Q5(_));
     ui.horizontal(|ui| {
-        if ui.radio_value(&mut from_q5, true, "from q5 (eq 27)").changed()
+        if ui
+            .radio_value(&mut from_q5, true, "from q5 (eq 27)")
+            .changed()
             || ui.radio_value(&mut from_q5, false, "free").changed()
         {
             let k = app.derived.kappa;
@@ -78,21 +79,23 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
     match &mut app.inputs.kappa {
         KappaSource::Q5(q5) => {
             changed |= ui
-                .add(
-                    egui::Slider::new(q5, -std::f64::consts::PI..=std::f64::consts::PI)
-                        .text("q5")
-                        .step_by(0.01),
-                )
+                .add(egui::Slider::new(q5, -std::f64::consts::PI..=std::f64::consts::PI).text("q5"))
                 .changed();
         }
         KappaSource::Free(v) => {
             let k = Vector3::from(*v).normalize();
             let mut az = k.y.atan2(k.x);
             let mut el = k.z.clamp(-1.0, 1.0).asin();
-            let a = ui.add(egui::Slider::new(&mut az, -std::f64::consts::PI..=std::f64::consts::PI).text("azimuth"));
+            let a = ui.add(
+                egui::Slider::new(&mut az, -std::f64::consts::PI..=std::f64::consts::PI)
+                    .text("azimuth"),
+            );
             let b = ui.add(
-                egui::Slider::new(&mut el, -std::f64::consts::FRAC_PI_2..=std::f64::consts::FRAC_PI_2)
-                    .text("elevation"),
+                egui::Slider::new(
+                    &mut el,
+                    -std::f64::consts::FRAC_PI_2..=std::f64::consts::FRAC_PI_2,
+                )
+                .text("elevation"),
             );
             if a.changed() || b.changed() {
                 *v = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
@@ -101,7 +104,10 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         }
     }
     let k = app.derived.kappa;
-    ui.monospace(format!("κ = [{:.3}, {:.3}, {:.3}] (R_m frame)", k.x, k.y, k.z));
+    ui.monospace(format!(
+        "κ = [{:.3}, {:.3}, {:.3}] (R_m frame)",
+        k.x, k.y, k.z
+    ));
     ui.add_space(6.0);
     ui.label("R_m (master), rotation vector");
     changed |= rotvec_editor(ui, "R_m", &mut app.inputs.r_m);
@@ -126,7 +132,8 @@ pub fn legend(ui: &mut egui::Ui) {
     for l in Layer::ALL {
         ui.horizontal(|ui| {
             let (r, _) = ui.allocate_exact_size(egui::vec2(22.0, 12.0), egui::Sense::hover());
-            ui.painter().rect_filled(r.shrink2(egui::vec2(0.0, 3.0)), 2.0, l.color());
+            ui.painter()
+                .rect_filled(r.shrink2(egui::vec2(0.0, 3.0)), 2.0, l.color());
             ui.label(l.description());
         });
     }

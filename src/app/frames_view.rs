@@ -52,17 +52,42 @@ fn tip_arcs(s: &mut Scene3d, f: impl Fn(f64) -> Rot, e: &Emphasis, l: Layer, das
 pub fn build(inp: &Inputs, d: &Derived, e: &Emphasis) -> Scene3d {
     let mut s = Scene3d::new();
     let faint = e.color(Layer::Ball).gamma_multiply(0.35);
-    s.circle(&Vector3::zeros(), &Vector3::x(), &Vector3::y(), AXIS_LEN, faint, 1.0);
+    s.circle(
+        &Vector3::zeros(),
+        &Vector3::x(),
+        &Vector3::y(),
+        AXIS_LEN,
+        faint,
+        1.0,
+    );
     let r_m = inp.r_m;
     let r_s = inp.r_s;
     let r_sd = d.out.r_sd;
     // Kept part: R_s → R_sd along the geodesic (γ⊥ for IOM).
-    tip_arcs(&mut s, |t| curve::geodesic(&r_s, &r_sd, t), e, Layer::Kept, false);
+    tip_arcs(
+        &mut s,
+        |t| curve::geodesic(&r_s, &r_sd, t),
+        e,
+        Layer::Kept,
+        false,
+    );
     // Discarded part: R_sd → R_m (a rotation about κ for IOM, since R_sd = R_m exp(θ_min κ)).
-    tip_arcs(&mut s, |t| curve::geodesic(&r_sd, &r_m, t), e, Layer::Discarded, true);
+    tip_arcs(
+        &mut s,
+        |t| curve::geodesic(&r_sd, &r_m, t),
+        e,
+        Layer::Discarded,
+        true,
+    );
     let k_world = r_m * d.kappa.into_inner();
     let kc = e.color(Layer::Curve);
-    s.arrow(&(-1.35 * k_world), &(1.45 * k_world), kc, e.width(Layer::Curve, 3.0), 0.18);
+    s.arrow(
+        &(-1.35 * k_world),
+        &(1.45 * k_world),
+        kc,
+        e.width(Layer::Curve, 3.0),
+        0.18,
+    );
     s.label(&(1.45 * k_world), "κ", kc);
     triad(&mut s, &r_s, e, Layer::Slave, 2.5, false, "R_s");
     triad(&mut s, &r_sd, e, Layer::Desired, 3.0, true, "R_sd");

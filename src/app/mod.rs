@@ -115,7 +115,7 @@ impl IomApp {
                     app.lemma = lemma;
                     app.lesson = lesson.filter(|&s| s < lesson::STEPS.len());
                 }
-                Err(e) => app.messages.push(format!("{e} — using defaults")),
+                Err(e) => app.messages.push(format!("{e} - using defaults")),
             }
         }
         #[cfg(target_arch = "wasm32")]
@@ -129,7 +129,8 @@ impl IomApp {
     /// Apply a URL query; errors are reported in the UI.
     pub fn apply_query(&mut self, q: &str) {
         let errs = model::apply_query(&mut self.inputs, q);
-        self.messages.extend(errs.into_iter().map(|e| format!("URL: {e}")));
+        self.messages
+            .extend(errs.into_iter().map(|e| format!("URL: {e}")));
         self.recompute();
     }
 
@@ -159,7 +160,11 @@ impl IomApp {
         let bg = view_background(ui);
         match self.lesson {
             Some(i) => Emphasis {
-                highlight: Some(lesson::STEPS[i.min(lesson::STEPS.len() - 1)].layers.to_vec()),
+                highlight: Some(
+                    lesson::STEPS[i.min(lesson::STEPS.len() - 1)]
+                        .layers
+                        .to_vec(),
+                ),
                 background: bg,
             },
             None => Emphasis::normal(bg),
@@ -201,7 +206,11 @@ impl IomApp {
                 }
             }
             ui.checkbox(&mut self.lemma, "Lemma 1 construction");
-            if ui.button("Share link").on_hover_text("copy a URL that restores R_m, R_s, κ and the method").clicked() {
+            if ui
+                .button("Share link")
+                .on_hover_text("copy a URL that restores R_m, R_s, κ and the method")
+                .clicked()
+            {
                 let q = model::to_query(&self.inputs);
                 #[cfg(target_arch = "wasm32")]
                 let url = web::share_url(&q);
@@ -222,7 +231,10 @@ impl IomApp {
                 .corner_radius(4.0)
                 .show(ui, |ui| {
                     for m in &self.messages {
-                        ui.colored_label(egui::Color32::from_rgb(0xff, 0xcd, 0xd2), format!("⚠ {m}"));
+                        ui.colored_label(
+                            egui::Color32::from_rgb(0xff, 0xcd, 0xd2),
+                            format!("⚠ {m}"),
+                        );
                     }
                     clear = ui.small_button("Dismiss").clicked();
                 });
@@ -248,17 +260,40 @@ impl IomApp {
                 egui::Rect::from_min_max(egui::pos2(avail.min.x, mid + 3.0), avail.max),
             )
         };
+        self.ball_view_in(ui, a);
+        self.frames_view_in(ui, b);
+        ui.advance_cursor_after_rect(avail);
+    }
+
+    /// The ball view alone, filling the available space (tests, embedding).
+    pub fn ball_view_ui(&mut self, ui: &mut egui::Ui) {
+        let r = ui.available_rect_before_wrap();
+        self.ball_view_in(ui, r);
+        ui.advance_cursor_after_rect(r);
+    }
+
+    /// The frames view alone, filling the available space.
+    pub fn frames_view_ui(&mut self, ui: &mut egui::Ui) {
+        let r = ui.available_rect_before_wrap();
+        self.frames_view_in(ui, r);
+        ui.advance_cursor_after_rect(r);
+    }
+
+    fn ball_view_in(&mut self, ui: &mut egui::Ui, rect: egui::Rect) {
         let e = self.emphasis(ui);
         let title = if self.lemma {
-            "Angle-axis ball of R_mᵀR_s (Lemma 1)"
+            "Angle-axis ball of R_m^TR_s (Lemma 1)"
         } else {
             "Angle-axis ball B_π"
         };
         let ball = ball_view::build(&self.derived, self.lemma, &e);
-        self.view_panel(ui, a, "ball", title, ball, true, &e);
+        self.view_panel(ui, rect, "ball", title, ball, true, &e);
+    }
+
+    fn frames_view_in(&mut self, ui: &mut egui::Ui, rect: egui::Rect) {
+        let e = self.emphasis(ui);
         let frames = frames_view::build(&self.inputs, &self.derived, &e);
-        self.view_panel(ui, b, "frames", "Frames", frames, false, &e);
-        ui.advance_cursor_after_rect(avail);
+        self.view_panel(ui, rect, "frames", "Frames", frames, false, &e);
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -282,9 +317,17 @@ impl IomApp {
                 reset = ui.small_button("Reset camera").clicked();
             });
         });
-        let cam = if is_ball { &mut self.ball_cam } else { &mut self.frames_cam };
+        let cam = if is_ball {
+            &mut self.ball_cam
+        } else {
+            &mut self.frames_cam
+        };
         if reset {
-            *cam = OrbitCamera::new(if is_ball { BALL_CAM_DISTANCE } else { FRAMES_CAM_DISTANCE });
+            *cam = OrbitCamera::new(if is_ball {
+                BALL_CAM_DISTANCE
+            } else {
+                FRAMES_CAM_DISTANCE
+            });
         }
         let resp = ui.interact(view, ui.id().with(id), egui::Sense::click_and_drag());
         let gizmo_active = !is_ball && self.gizmo.is_focused();
@@ -292,7 +335,11 @@ impl IomApp {
             cam.handle(ui, &resp);
         }
         if resp.double_clicked() {
-            *cam = OrbitCamera::new(if is_ball { BALL_CAM_DISTANCE } else { FRAMES_CAM_DISTANCE });
+            *cam = OrbitCamera::new(if is_ball {
+                BALL_CAM_DISTANCE
+            } else {
+                FRAMES_CAM_DISTANCE
+            });
         }
         let cam = *cam;
         if !self.has_renderer {
@@ -305,7 +352,14 @@ impl IomApp {
             );
             return;
         }
-        render3d::show(ui, view, egui::Id::new(("iom_view", id)), &cam, scene, e.background);
+        render3d::show(
+            ui,
+            view,
+            egui::Id::new(("iom_view", id)),
+            &cam,
+            scene,
+            e.background,
+        );
         if !is_ball {
             self.gizmo_ui(ui, view, &cam);
         }
@@ -319,7 +373,12 @@ impl IomApp {
                 z: m[(i, 2)] as f64,
                 w: m[(i, 3)] as f64,
             };
-            mint::RowMatrix4 { x: r(0), y: r(1), z: r(2), w: r(3) }
+            mint::RowMatrix4 {
+                x: r(0),
+                y: r(1),
+                z: r(2),
+                w: r(3),
+            }
         };
         let aspect = view.width() / view.height().max(1.0);
         self.gizmo.update_config(GizmoConfig {
@@ -336,15 +395,35 @@ impl IomApp {
         };
         let q = r.quaternion();
         let t = transform_gizmo_egui::math::Transform::from_scale_rotation_translation(
-            mint::Vector3 { x: 1.0, y: 1.0, z: 1.0 },
-            mint::Quaternion { v: mint::Vector3 { x: q.i, y: q.j, z: q.k }, s: q.w },
-            mint::Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+            mint::Vector3 {
+                x: 1.0,
+                y: 1.0,
+                z: 1.0,
+            },
+            mint::Quaternion {
+                v: mint::Vector3 {
+                    x: q.i,
+                    y: q.j,
+                    z: q.k,
+                },
+                s: q.w,
+            },
+            mint::Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
         );
         let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
         if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
             && let Some(n) = out.first()
         {
-            let nq = nalgebra::Quaternion::new(n.rotation.s, n.rotation.v.x, n.rotation.v.y, n.rotation.v.z);
+            let nq = nalgebra::Quaternion::new(
+                n.rotation.s,
+                n.rotation.v.x,
+                n.rotation.v.y,
+                n.rotation.v.z,
+            );
             if nq.coords.iter().all(|c| c.is_finite()) && nq.norm() > 0.5 {
                 let nr = Rot::from_quaternion(nq);
                 match self.gizmo_target {
@@ -373,7 +452,7 @@ impl eframe::App for IomApp {
         IomApp::ui(self, ui);
         #[cfg(target_arch = "wasm32")]
         if self.frames == 2 {
-            web::signal_ready();
+            web::signal_ready(self.inputs.method.name());
         }
     }
 

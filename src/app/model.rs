@@ -31,8 +31,9 @@ impl KappaSource {
     pub fn axis(&self) -> Axis {
         match *self {
             KappaSource::Q5(q5) => mapping::kappa_from_q5(q5),
-            KappaSource::Free(v) => so3::axis_from("kappa", v)
-                .unwrap_or_else(|_| Axis::new_unchecked(Vector3::x())),
+            KappaSource::Free(v) => {
+                so3::axis_from("kappa", v).unwrap_or_else(|_| Axis::new_unchecked(Vector3::x()))
+            }
         }
     }
 }
@@ -327,7 +328,9 @@ fn percent_decode(s: &str) -> String {
         match b[i] {
             b'+' => out.push(b' '),
             b'%' => {
-                let hex = s.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(h, 16).ok());
+                let hex = s
+                    .get(i + 1..i + 3)
+                    .and_then(|h| u8::from_str_radix(h, 16).ok());
                 match hex {
                     Some(h) => {
                         out.push(h);

@@ -76,18 +76,18 @@ impl Layer {
     pub fn description(self) -> &'static str {
         match self {
             Layer::Ball => "ball B_π (eq 1), kept boundary half, axes",
-            Layer::Excluded => "excluded half-sphere S² (eq 2–3)",
+            Layer::Excluded => "excluded half-sphere S² (eq 2-3)",
             Layer::Master => "R_m, master",
             Layer::Slave => "R_s, slave (current)",
             Layer::Desired => "R_sd, desired slave",
             Layer::Curve => "γ(θ) = R_m exp(θκ) (eq 8), κ",
-            Layer::Fop => "R⊥ at θ_min (eq 10–11)",
-            Layer::Perpendicular => "γ⊥(ζ), R_s → R⊥ (eq 12)",
-            Layer::Kept => "kept part R_s → R_sd",
-            Layer::Discarded => "discarded part R_sd → R_m about κ",
-            Layer::Lemma => "Lemma 1: ω1, ω2, ω̄, R_c (eq 14–17)",
+            Layer::Fop => "R_perp at θ_min (eq 10-11)",
+            Layer::Perpendicular => "γ_perp(ζ), R_s -> R_perp (eq 12)",
+            Layer::Kept => "kept part R_s -> R_sd",
+            Layer::Discarded => "discarded part R_sd -> R_m about κ",
+            Layer::Lemma => "Lemma 1: ω1, ω2, ω_bar, R_c (eq 14-17)",
             Layer::Degenerate => "degenerate set (FOP not unique)",
-            Layer::Boundary => "boundary crossing: A ≡ A′ (antipodes)",
+            Layer::Boundary => "boundary crossing: A = A' (antipodes)",
         }
     }
 }

@@ -17,10 +17,23 @@ pub fn rotation_text(name: &str, r: &Rot) -> String {
     let m = so3::to_matrix(r);
     format!(
         "{name}\nquaternion [w,x,y,z] = [{:.6}, {:.6}, {:.6}, {:.6}]\nrotation vector = [{:.6}, {:.6}, {:.6}] (|ω| = {:.4} rad)\nmatrix =\n  [{:.6}, {:.6}, {:.6}]\n  [{:.6}, {:.6}, {:.6}]\n  [{:.6}, {:.6}, {:.6}]",
-        q[0], q[1], q[2], q[3], w.x, w.y, w.z, w.norm(),
-        m[(0, 0)], m[(0, 1)], m[(0, 2)],
-        m[(1, 0)], m[(1, 1)], m[(1, 2)],
-        m[(2, 0)], m[(2, 1)], m[(2, 2)],
+        q[0],
+        q[1],
+        q[2],
+        q[3],
+        w.x,
+        w.y,
+        w.z,
+        w.norm(),
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(1, 0)],
+        m[(1, 1)],
+        m[(1, 2)],
+        m[(2, 0)],
+        m[(2, 1)],
+        m[(2, 2)],
     )
 }
 
@@ -33,23 +46,26 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
     let d = &app.derived;
     ui.heading("Readouts");
     ui.label(format!("method: {}", app.inputs.method.name()));
-    egui::Grid::new("readouts").num_columns(2).striped(true).show(ui, |ui| {
-        ui.colored_label(Layer::Fop.color(), "θ_min (eq 11)");
-        ui.label(deg(d.fop.theta_min));
-        ui.end_row();
-        ui.label("d∠(R_s, R_sd)");
-        ui.label(deg(d.out.distance));
-        ui.end_row();
-        ui.label("d∠(R_m, R_sd)");
-        ui.label(deg(d.master_to_desired));
-        ui.end_row();
-        ui.label("d∠(R_s, γ) (eq 9)");
-        ui.label(deg(d.fop.distance));
-        ui.end_row();
-        ui.colored_label(Layer::Degenerate.color(), "degenerate margin");
-        ui.label(deg(d.fop.degenerate_margin));
-        ui.end_row();
-    });
+    egui::Grid::new("readouts")
+        .num_columns(2)
+        .striped(true)
+        .show(ui, |ui| {
+            ui.colored_label(Layer::Fop.color(), "θ_min (eq 11)");
+            ui.label(deg(d.fop.theta_min));
+            ui.end_row();
+            ui.label("d(R_s, R_sd)");
+            ui.label(deg(d.out.distance));
+            ui.end_row();
+            ui.label("d(R_m, R_sd)");
+            ui.label(deg(d.master_to_desired));
+            ui.end_row();
+            ui.label("d(R_s, γ) (eq 9)");
+            ui.label(deg(d.fop.distance));
+            ui.end_row();
+            ui.colored_label(Layer::Degenerate.color(), "degenerate margin");
+            ui.label(deg(d.fop.degenerate_margin));
+            ui.end_row();
+        });
     match d.fop.status {
         Degeneracy::Regular => {
             ui.label("FOP unique and well conditioned.");
@@ -77,14 +93,17 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         egui::CollapsingHeader::new(egui::RichText::new(name).color(l.color()))
             .default_open(name == "R_sd")
             .show(ui, |ui| {
-                ui.add(egui::Label::new(egui::RichText::new(&text).monospace().size(10.5)).wrap_mode(egui::TextWrapMode::Extend));
+                ui.add(
+                    egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
+                        .wrap_mode(egui::TextWrapMode::Extend),
+                );
                 if ui.small_button(format!("Copy {name}")).clicked() {
                     ui.ctx().copy_text(text.clone());
                 }
             });
     }
     ui.separator();
-    ui.label("d∠(R_s, R_m exp(θκ)) over θ");
+    ui.label("d(R_s, R_m exp(θκ)) over θ");
     let pts: PlotPoints = d.distance_profile.iter().copied().collect();
     Plot::new("distance_profile")
         .height(150.0)
@@ -93,7 +112,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         .allow_scroll(false)
         .x_axis_label("θ (rad)")
         .show(ui, |p| {
-            p.line(Line::new("d∠", pts).color(Layer::Curve.color()));
+            p.line(Line::new("d", pts).color(Layer::Curve.color()));
             p.vline(VLine::new("θ_min", d.fop.theta_min).color(Layer::Fop.color()));
         });
 }

@@ -48,6 +48,8 @@ pub struct Label3d {
     pub text: String,
     /// Colour.
     pub color: Color32,
+    /// Screen offset of the text's bottom-left corner from the anchor, points.
+    pub offset: [f32; 2],
 }
 
 /// Marker styles.
@@ -66,6 +68,7 @@ pub struct Scene3d {
     tris: Vec<TriVertex>,
     /// Labels drawn with egui's painter on top of the 3D image.
     pub labels: Vec<Label3d>,
+    overlay: bool,
 }
 
 fn v3(p: &Vector3<f64>) -> [f32; 3] {
@@ -87,8 +90,16 @@ impl Scene3d {
         (self.lines.len(), self.tris.len())
     }
 
+    /// Draw the following lines as an overlay: pulled slightly toward the camera so they
+    /// win the depth test against lines at the same place (a part of a curve drawn over
+    /// the whole curve).
+    pub fn set_overlay(&mut self, on: bool) {
+        self.overlay = on;
+    }
+
     fn quad(&mut self, a: [f32; 3], b: [f32; 3], color: Color32, width_px: f32, style: f32) {
         let c = rgba(color);
+        let style = style + if self.overlay { 2.0 } else { 0.0 };
         let mk = |end: f32, side: f32| LineVertex {
             a,
             b,
@@ -126,10 +137,19 @@ impl Scene3d {
             let mut t = 0.0;
             while t < len {
                 let phase = (s + t) % (2.0 * dash);
-                let step = if phase < dash { dash - phase } else { 2.0 * dash - phase };
+                let step = if phase < dash {
+                    dash - phase
+                } else {
+                    2.0 * dash - phase
+                };
                 let t1 = (t + step).min(len);
                 if phase < dash && len > 0.0 {
-                    self.segment(&(a + (b - a) * (t / len)), &(a + (b - a) * (t1 / len)), color, width_px);
+                    self.segment(
+                        &(a + (b - a) * (t / len)),
+                        &(a + (b - a) * (t1 / len)),
+                        color,
+                        width_px,
+                    );
                 }
                 t = t1 + 1e-12;
             }
@@ -148,7 +168,14 @@ impl Scene3d {
     }
 
     /// An arrow from `a` to `b` with a cone head of `head` world units.
-    pub fn arrow(&mut self, a: &Vector3<f64>, b: &Vector3<f64>, color: Color32, width_px: f32, head: f64) {
+    pub fn arrow(
+        &mut self,
+        a: &Vector3<f64>,
+        b: &Vector3<f64>,
+        color: Color32,
+        width_px: f32,
+        head: f64,
+    ) {
         let d = b - a;
         let len = d.norm();
         if len == 0.0 {
@@ -163,7 +190,11 @@ impl Scene3d {
     /// A solid cone from the disc at `base` (radius `r`) to `tip`.
     pub fn cone(&mut self, base: &Vector3<f64>, tip: &Vector3<f64>, r: f64, color: Color32) {
         let axis = (tip - base).normalize();
-        let helper = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let helper = if axis.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
         let e1 = axis.cross(&helper).normalize();
         let e2 = axis.cross(&e1);
         let n = 16;
@@ -175,7 +206,11 @@ impl Scene3d {
             let p1 = base + r * (e1 * a1.cos() + e2 * a1.sin());
             let nrm = (p0 - base).normalize();
             for p in [p0, p1, *tip] {
-                self.tris.push(TriVertex { pos: v3(&p), normal: v3(&nrm), color: c });
+                self.tris.push(TriVertex {
+                    pos: v3(&p),
+                    normal: v3(&nrm),
+                    color: c,
+                });
             }
         }
     }
@@ -186,7 +221,11 @@ impl Scene3d {
         let n = if n.norm() > 0.0 { n.normalize() } else { n };
         let c = rgba(color);
         for q in p {
-            self.tris.push(TriVertex { pos: v3(&q), normal: v3(&n), color: c });
+            self.tris.push(TriVertex {
+                pos: v3(&q),
+                normal: v3(&n),
+                color: c,
+            });
         }
     }
 
@@ -208,7 +247,11 @@ impl Scene3d {
                     continue;
                 }
                 for q in [a, b, cc, a, cc, d] {
-                    self.tris.push(TriVertex { pos: v3(&(q * r)), normal: v3(&q), color: c });
+                    self.tris.push(TriVertex {
+                        pos: v3(&(q * r)),
+                        normal: v3(&q),
+                        color: c,
+                    });
                 }
             }
         }
@@ -235,7 +278,23 @@ impl Scene3d {
 
     /// A text label at a 3D point.
     pub fn label(&mut self, p: &Vector3<f64>, text: impl Into<String>, color: Color32) {
-        self.labels.push(Label3d { pos: v3(p), text: text.into(), color });
+        self.label_at(p, text, color, [7.0, -7.0]);
+    }
+
+    /// A text label with its bottom-left corner at `offset` points from the anchor.
+    pub fn label_at(
+        &mut self,
+        p: &Vector3<f64>,
+        text: impl Into<String>,
+        color: Color32,
+        offset: [f32; 2],
+    ) {
+        self.labels.push(Label3d {
+            pos: v3(p),
+            text: text.into(),
+            color,
+            offset,
+        });
     }
 }
 
@@ -263,6 +322,7 @@ struct Target {
 
 /// GPU state shared by all views (pipelines), plus one target per view.
 pub struct Resources {
+    line_core_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     tri_pipeline: wgpu::RenderPipeline,
     blit_pipeline: wgpu::RenderPipeline,
@@ -366,19 +426,22 @@ pub fn install(rs: &egui_wgpu::RenderState) {
             cache: None,
         })
     };
-    let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x4];
+    let line_attrs =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32x4];
     let tri_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4];
-    let line_pipeline = scene_pipeline(
-        "iom lines",
+    let line_layout = [wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<LineVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &line_attrs,
+    }];
+    let line_core_pipeline = scene_pipeline(
+        "iom line cores",
         "vs_line",
-        "fs_line",
-        &[wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<LineVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &line_attrs,
-        }],
+        "fs_line_core",
+        &line_layout,
         true,
     );
+    let line_pipeline = scene_pipeline("iom lines", "vs_line", "fs_line", &line_layout, false);
     let tri_pipeline = scene_pipeline(
         "iom surfaces",
         "vs_tri",
@@ -426,6 +489,7 @@ pub fn install(rs: &egui_wgpu::RenderState) {
         ..Default::default()
     });
     rs.renderer.write().callback_resources.insert(Resources {
+        line_core_pipeline,
         line_pipeline,
         tri_pipeline,
         blit_pipeline,
@@ -437,7 +501,7 @@ pub fn install(rs: &egui_wgpu::RenderState) {
 }
 
 impl Resources {
-    fn target(&mut self, device: &wgpu::Device, id: u64, size: [u32; 2]) -> &mut Target {
+    fn ensure_target(&mut self, device: &wgpu::Device, id: u64, size: [u32; 2]) {
         let stale = self.targets.get(&id).is_none_or(|t| t.size != size);
         if stale {
             let tex = |format, usage, label| {
@@ -462,8 +526,12 @@ impl Resources {
                 "iom color",
             )
             .create_view(&Default::default());
-            let depth = tex(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, "iom depth")
-                .create_view(&Default::default());
+            let depth = tex(
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+                "iom depth",
+            )
+            .create_view(&Default::default());
             let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("iom blit"),
                 layout: &self.blit_layout,
@@ -508,15 +576,7 @@ impl Resources {
                 },
             );
         }
-        // The entry exists now (inserted above when stale).
-        self.targets.entry(id).or_insert_with(unreachable_target)
     }
-}
-
-#[cold]
-fn unreachable_target() -> Target {
-    // `target` always inserts before looking up; reaching this is a logic error.
-    panic!("render3d target missing after insert")
 }
 
 fn upload(
@@ -567,9 +627,17 @@ impl egui_wgpu::CallbackTrait for SceneCallback {
         let Some(res) = resources.get_mut::<Resources>() else {
             return Vec::new();
         };
-        let t = res.target(device, self.id, self.size);
+        res.ensure_target(device, self.id, self.size);
+        let Some(t) = res.targets.get_mut(&self.id) else {
+            return Vec::new();
+        };
         queue.write_buffer(&t.uniform, 0, bytemuck::bytes_of(&self.uniforms));
-        upload(device, queue, &mut t.lines, bytemuck::cast_slice(&self.lines));
+        upload(
+            device,
+            queue,
+            &mut t.lines,
+            bytemuck::cast_slice(&self.lines),
+        );
         upload(device, queue, &mut t.tris, bytemuck::cast_slice(&self.tris));
         t.counts = (self.lines.len() as u32, self.tris.len() as u32);
         let t = &res.targets[&self.id];
@@ -600,8 +668,10 @@ impl egui_wgpu::CallbackTrait for SceneCallback {
         if let (Some((buf, _)), n) = (&t.lines, t.counts.0)
             && n > 0
         {
-            pass.set_pipeline(&res.line_pipeline);
             pass.set_vertex_buffer(0, buf.slice(..));
+            pass.set_pipeline(&res.line_core_pipeline);
+            pass.draw(0..n, 0..1);
+            pass.set_pipeline(&res.line_pipeline);
             pass.draw(0..n, 0..1);
         }
         if let (Some((buf, _)), n) = (&t.tris, t.counts.1)
@@ -656,9 +726,7 @@ pub fn show(
     let w = (rect.width() * ppp).round().max(1.0) as u32;
     let h = (rect.height() * ppp).round().max(1.0) as u32;
     let m = cam.clip_from_world(rect.width() / rect.height().max(1.0));
-    let bg = egui::Rgba::from(background);
     let [r, g, b, _] = background.to_array();
-    let _ = bg;
     let cb = SceneCallback {
         id: id.value(),
         size: [w, h],
@@ -678,15 +746,38 @@ pub fn show(
     let painter = ui.painter_at(rect);
     painter.add(egui_wgpu::Callback::new_paint_callback(rect, cb));
     let font = egui::FontId::proportional(13.0);
+    // Greedy placement: try the requested offset, then below / left / below-left, and
+    // keep the first spot that overlaps no label placed before.
+    let mut placed: Vec<egui::Rect> = Vec::new();
     for l in &scene.labels {
-        if let Some(p) = camera::project(&m, rect, l.pos) {
-            let p = p + egui::vec2(7.0, -7.0);
-            let galley = painter.layout_no_wrap(l.text.clone(), font.clone(), l.color);
-            let r = egui::Rect::from_min_size(p - egui::vec2(0.0, galley.size().y), galley.size())
-                .expand(2.0);
-            painter.rect_filled(r, 3.0, background.gamma_multiply(0.75));
-            painter.galley(r.min + egui::vec2(2.0, 2.0), galley, l.color);
-        }
+        let Some(anchor) = camera::project(&m, rect, l.pos) else {
+            continue;
+        };
+        let galley = painter.layout_no_wrap(l.text.clone(), font.clone(), l.color);
+        let size = galley.size();
+        let at = |dx: f32, dy: f32| {
+            egui::Rect::from_min_size(anchor + egui::vec2(dx, dy - size.y), size).expand(2.0)
+        };
+        let (dx, dy) = (l.offset[0], l.offset[1]);
+        let candidates = [
+            at(dx, dy),
+            at(dx, dy + size.y + 10.0),
+            at(-dx - size.x, dy),
+            at(-dx - size.x, dy + size.y + 10.0),
+            at(dx, dy - size.y - 6.0),
+            at(-dx - size.x, dy - size.y - 6.0),
+            at(dx, dy + 2.0 * size.y + 14.0),
+        ];
+        let free = |c: &egui::Rect| !placed.iter().any(|p| p.intersects(*c));
+        let r = candidates
+            .iter()
+            .copied()
+            .find(|c| free(c) && rect.contains_rect(*c))
+            .or_else(|| candidates.iter().copied().find(free))
+            .unwrap_or(candidates[0]);
+        placed.push(r);
+        painter.rect_filled(r, 3.0, background.gamma_multiply(0.75));
+        painter.galley(r.min + egui::vec2(2.0, 2.0), galley, l.color);
     }
     m
 }

@@ -12,7 +12,9 @@ struct LineIn {
     @location(0) a: vec3<f32>,
     @location(1) b: vec3<f32>,
     @location(2) color: vec4<f32>,
-    // x: which end (0 = a, 1 = b), y: side (-1 / +1), z: width in px, w: style (0 solid, 1 ring)
+    // x: which end (0 = a, 1 = b), y: side (-1 / +1), z: width in px,
+    // w: style bits (1: ring, 2: overlay, drawn a little toward the camera so that it wins
+    // against a line at the same place, e.g. a highlighted part of a curve)
     @location(3) params: vec4<f32>,
 };
 
@@ -54,16 +56,20 @@ fn vs_line(v: LineIn) -> LineOut {
     }
     let across = v.params.y * ext;
     let offs = dir * ext_dir + nrm * across;
+    let style = u32(v.params.w + 0.5);
+    var z = c.z;
+    if ((style & 2u) != 0u) {
+        z = z - 0.002 * c.w;
+    }
     var out: LineOut;
-    out.pos = vec4<f32>(c.xy + offs / half * c.w, c.z, c.w);
+    out.pos = vec4<f32>(c.xy + offs / half * c.w, z, c.w);
     out.color = v.color;
     out.local = vec2<f32>(along, across);
-    out.info = vec4<f32>(len, hw, v.params.w, 0.0);
+    out.info = vec4<f32>(len, hw, f32(style & 1u), 0.0);
     return out;
 }
 
-@fragment
-fn fs_line(i: LineOut) -> @location(0) vec4<f32> {
+fn line_coverage(i: LineOut) -> f32 {
     let len = i.info.x;
     let hw = i.info.y;
     let t = clamp(i.local.x, 0.0, len);
@@ -73,7 +79,25 @@ fn fs_line(i: LineOut) -> @location(0) vec4<f32> {
         // ring: keep an annulus 2.5 px wide
         cov = cov * clamp(dist - (hw - 2.5) + 0.5, 0.0, 1.0);
     }
-    let a = i.color.a * cov;
+    return cov;
+}
+
+// Pass 1: the opaque core of lines and markers, with depth writes. Keeping the
+// anti-aliased fringe out of the depth buffer stops it from occluding the next segment
+// of the same polyline (beads on receding curves).
+@fragment
+fn fs_line_core(i: LineOut) -> @location(0) vec4<f32> {
+    if (line_coverage(i) < 0.5) {
+        discard;
+    }
+    return i.color;
+}
+
+// Pass 2: the same quads blended with their analytic coverage, depth-tested against the
+// cores but not writing depth.
+@fragment
+fn fs_line(i: LineOut) -> @location(0) vec4<f32> {
+    let a = i.color.a * line_coverage(i);
     if (a < 0.01) {
         discard;
     }

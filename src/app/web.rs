@@ -28,7 +28,10 @@ pub fn start() {
             .and_then(|d| d.get_element_by_id("the_canvas_id"))
             .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
         else {
-            set_status("iom-viz: no <canvas id=\"the_canvas_id\"> in the page", true);
+            set_status(
+                "iom-viz: no <canvas id=\"the_canvas_id\"> in the page",
+                true,
+            );
             return;
         };
         let result = eframe::WebRunner::new()
@@ -69,12 +72,13 @@ pub fn share_url(query: &str) -> String {
     format!("{base}?{query}")
 }
 
-/// Tell the page (and tests) that the first frames are drawn: sets `document.title` and
-/// `data-iom-ready="1"` on `<body>`.
-pub fn signal_ready() {
+/// Tell the page (and tests) that the first frames are drawn: sets `document.title`,
+/// `data-iom-ready="1"` and `data-iom-method` (the method in use) on `<body>`.
+pub fn signal_ready(method: &str) {
     if let Some(d) = document() {
         d.set_title("iom-viz (ready)");
         if let Some(b) = d.body() {
+            let _ = b.set_attribute("data-iom-method", method);
             let _ = b.set_attribute("data-iom-ready", "1");
         }
     }

@@ -1,0 +1,156 @@
+//! The app under egui_kittest on lavapipe: one snapshot per view, and UI-driving tests
+//! that check the state the clicks produce. Create/refresh snapshots with
+//! `UPDATE_SNAPSHOTS=1 cargo test --test app_ui` and look at them before committing.
+#![cfg(feature = "app")]
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
+use egui_kittest::{Harness, SnapshotResults};
+use iom_viz::app::IomApp;
+use iom_viz::app::model::KappaSource;
+use iom_viz::geometry::{EpdmAxis, Method};
+
+fn app_harness(size: [f32; 2]) -> Harness<'static, IomApp> {
+    Harness::builder()
+        .with_size(size)
+        .wgpu()
+        .build_eframe(|cc| IomApp::new(cc))
+}
+
+/// A harness showing one view of the app, with the 3D renderer installed.
+fn view_harness(
+    app: IomApp,
+    view: fn(&mut IomApp, &mut eframe::egui::Ui),
+) -> Harness<'static, IomApp> {
+    let rs = create_render_state(default_wgpu_setup());
+    iom_viz::app::render3d::install(&rs);
+    let mut app = app;
+    app.has_renderer = true;
+    Harness::builder()
+        .with_size([640.0, 560.0])
+        .renderer(WgpuTestRenderer::from_render_state(rs))
+        .build_ui_state(
+            move |ui, app: &mut IomApp| {
+                eframe::egui::CentralPanel::default().show_inside(ui, |ui| view(app, ui));
+            },
+            app,
+        )
+}
+
+#[test]
+fn snapshot_whole_app() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.run_steps(3);
+    assert!(
+        h.state().has_renderer,
+        "the harness provides a wgpu render state"
+    );
+    h.snapshot("app_default");
+}
+
+#[test]
+fn snapshot_ball_view() {
+    let mut h = view_harness(IomApp::default(), IomApp::ball_view_ui);
+    h.run_steps(2);
+    h.snapshot("ball_view");
+}
+
+#[test]
+fn snapshot_ball_view_lemma() {
+    let mut app = IomApp::default();
+    app.lemma = true;
+    let mut h = view_harness(app, IomApp::ball_view_ui);
+    h.run_steps(2);
+    h.snapshot("ball_view_lemma");
+}
+
+#[test]
+fn snapshot_frames_view() {
+    let mut h = view_harness(IomApp::default(), IomApp::frames_view_ui);
+    h.run_steps(2);
+    h.snapshot("frames_view");
+}
+
+#[test]
+fn snapshot_lesson_mode() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.run_steps(2);
+    h.get_by_label("Lesson mode").click();
+    h.run_steps(2);
+    h.get_by_label("Next ▶").click();
+    h.run_steps(2);
+    assert_eq!(h.state().lesson, Some(1));
+    h.get_by_label("Next ▶").click();
+    h.run_steps(3);
+    assert_eq!(h.state().lesson, Some(2));
+    h.snapshot("lesson_step3");
+    // Stepping to Lemma 1 switches the ball view to R_mᵀR_s.
+    for _ in 0..3 {
+        h.get_by_label("Next ▶").click();
+        h.run_steps(2);
+    }
+    assert_eq!(h.state().lesson, Some(5));
+    assert!(h.state().lemma);
+    h.get_by_label("◀ Previous").click();
+    h.run_steps(2);
+    assert_eq!(h.state().lesson, Some(4));
+    assert!(!h.state().lemma);
+}
+
+#[test]
+fn driving_the_ui_changes_the_mapping() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.run_steps(2);
+    let iom_sd = h.state().derived.out.r_sd;
+    // Change the method through the combo box.
+    h.get_by_label("Method").click();
+    h.run_steps(2);
+    h.get_by_label("EPDM-y").click();
+    h.run_steps(2);
+    let st = h.state();
+    assert_eq!(st.inputs.method, Method::Epdm(EpdmAxis::Y));
+    let expect = iom_viz::geometry::mapping::epdm(&st.inputs.r_m, &st.inputs.r_s, EpdmAxis::Y);
+    assert!(iom_viz::geometry::so3::distance(&st.derived.out.r_sd, &expect) < 1e-12);
+    assert!(iom_viz::geometry::so3::distance(&st.derived.out.r_sd, &iom_sd) > 1e-3);
+
+    // Back to IOM, then move κ with the keyboard on the q5 slider.
+    h.get_by_label("Method").click();
+    h.run_steps(2);
+    h.get_by_label("IOM (swing-twist)").click();
+    h.run_steps(2);
+    let before = match h.state().inputs.kappa {
+        KappaSource::Q5(q) => q,
+        k => panic!("default κ comes from q5, got {k:?}"),
+    };
+    let slider = h.get_by_label("q5");
+    slider.focus();
+    h.run_steps(1);
+    for _ in 0..5 {
+        h.key_press(eframe::egui::Key::ArrowRight);
+        h.run_steps(1);
+    }
+    let st = h.state();
+    let KappaSource::Q5(after) = st.inputs.kappa else {
+        panic!("κ source changed unexpectedly");
+    };
+    assert!(after > before + 0.01, "q5 {before} -> {after}");
+    // The derived state follows: κ is eq 27 of the new q5 and R_sd is on the new curve.
+    let k = iom_viz::geometry::mapping::kappa_from_q5(after);
+    assert!((st.derived.kappa.into_inner() - k.into_inner()).norm() < 1e-15);
+    let on_curve = iom_viz::geometry::fop::on_curve(&st.inputs.r_m, &k, st.derived.fop.theta_min);
+    assert!(iom_viz::geometry::so3::distance(&on_curve, &st.derived.out.r_sd) < 1e-12);
+}
+
+#[test]
+fn malformed_url_is_reported_not_fatal() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.state_mut().apply_query("rm=1,2,3&method=nope&q5=0.3");
+    h.run_steps(2);
+    assert_eq!(h.state().messages.len(), 2, "{:?}", h.state().messages);
+    assert_eq!(h.state().inputs.kappa, KappaSource::Q5(0.3));
+    // The banner shows them and can be dismissed.
+    h.get_by_label("Dismiss").click();
+    h.run_steps(2);
+    assert!(h.state().messages.is_empty());
+    let _ = SnapshotResults::new();
+}

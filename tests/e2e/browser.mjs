@@ -1,0 +1,109 @@
+// Browser end-to-end test of the web bundle (run by .ci/test.sh after web/build.sh):
+// serve target/web on loopback, load it in headless Chromium (WebGL2 via SwiftShader),
+// wait until the app says it is ready, check the console is clean, the URL parameters
+// were applied and the canvas is not blank, and save the screenshot to target/e2e/.
+import { spawn } from "node:child_process";
+import { mkdirSync, writeFileSync, mkdtempSync } from "node:fs";
+import { createRequire } from "node:module";
+import { tmpdir } from "node:os";
+import { join, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import { inflateSync } from "node:zlib";
+import net from "node:net";
+
+const root = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+const require = createRequire(join(root, "web", "tools", "package.json"));
+const { chromium } = require("playwright-core");
+
+function freePort() {
+  return new Promise((res, rej) => {
+    const s = net.createServer();
+    s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => res(p)); });
+    s.on("error", rej);
+  });
+}
+
+// Minimal PNG decoder (8-bit RGB/RGBA, non-interlaced: what Chromium writes).
+function decodePng(buf) {
+  let off = 8, w = 0, h = 0, ct = 0; const idat = [];
+  while (off < buf.length) {
+    const len = buf.readUInt32BE(off); const type = buf.toString("ascii", off + 4, off + 8);
+    const data = buf.subarray(off + 8, off + 8 + len);
+    if (type === "IHDR") { w = data.readUInt32BE(0); h = data.readUInt32BE(4); ct = data[9];
+      if (data[8] !== 8 || data[12] !== 0) throw new Error("unsupported PNG"); }
+    if (type === "IDAT") idat.push(data);
+    off += 12 + len;
+  }
+  const bpp = ct === 6 ? 4 : ct === 2 ? 3 : (() => { throw new Error("PNG colour type " + ct); })();
+  const raw = inflateSync(Buffer.concat(idat)); const stride = w * bpp;
+  const px = Buffer.alloc(h * stride);
+  for (let y = 0; y < h; y++) {
+    const f = raw[y * (stride + 1)]; const line = raw.subarray(y * (stride + 1) + 1, (y + 1) * (stride + 1));
+    for (let x = 0; x < stride; x++) {
+      const a = x >= bpp ? px[y * stride + x - bpp] : 0; const b = y > 0 ? px[(y - 1) * stride + x] : 0;
+      const c = x >= bpp && y > 0 ? px[(y - 1) * stride + x - bpp] : 0; let v = line[x];
+      if (f === 1) v += a; else if (f === 2) v += b; else if (f === 3) v += (a + b) >> 1;
+      else if (f === 4) { const p = a + b - c, pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c);
+        v += pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
+      px[y * stride + x] = v & 255;
+    }
+  }
+  return { w, h, bpp, px };
+}
+
+function distinctColours(img, x0, y0, x1, y1) {
+  const set = new Set();
+  for (let y = y0; y < y1; y++) for (let x = x0; x < x1; x++) {
+    const i = (y * img.w + x) * img.bpp; set.add((img.px[i] << 16) | (img.px[i + 1] << 8) | img.px[i + 2]);
+  }
+  return set.size;
+}
+
+const failures = [];
+const check = (ok, msg) => { if (!ok) failures.push(msg); console.log((ok ? "ok   " : "FAIL ") + msg); };
+
+const port = await freePort();
+const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1",
+  "--directory", join(root, "target", "web")], { stdio: "ignore" });
+const outDir = join(root, "target", "e2e"); mkdirSync(outDir, { recursive: true });
+let browser;
+try {
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+    headless: true,
+    args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+      "--disable-background-networking", "--disable-component-update", "--disable-sync",
+      "--enable-unsafe-swiftshader", `--user-data-dir=${mkdtempSync(join(tmpdir(), "iom-e2e-"))}`],
+  });
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  const url = `http://127.0.0.1:${port}/?method=epdm-x&q5=0.3`;
+  for (let i = 0; ; i++) { // the server may need a moment to bind
+    try { await page.goto(url, { timeout: 10000 }); break; } catch (e) { if (i > 20) throw e; await new Promise((r) => setTimeout(r, 250)); }
+  }
+  const t0 = Date.now();
+  await page.waitForSelector("body[data-iom-ready='1']", { timeout: 90000 });
+  console.log(`ready after ${Date.now() - t0} ms`);
+  await page.waitForTimeout(1500);
+  check((await page.title()) === "iom-viz (ready)", "document.title says ready");
+  check((await page.getAttribute("body", "data-iom-method")) === "epdm-x", "URL parameter method=epdm-x applied");
+  check((await page.$("#loading_text")) === null, "loading text removed");
+  const png = await page.screenshot({ path: join(outDir, "browser.png") });
+  const img = decodePng(png);
+  const whole = distinctColours(img, 0, 0, img.w, img.h);
+  const centre = distinctColours(img, Math.floor(img.w * 0.3), Math.floor(img.h * 0.3), Math.floor(img.w * 0.7), Math.floor(img.h * 0.7));
+  check(whole > 200, `canvas not blank (${whole} distinct colours)`);
+  check(centre > 40, `3D views drawn in the centre (${centre} distinct colours)`);
+  check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  writeFileSync(join(outDir, "console-errors.txt"), errors.join("\n"));
+} catch (e) {
+  failures.push(String(e && e.stack ? e.stack : e));
+  console.log("FAIL " + e);
+} finally {
+  if (browser) await browser.close();
+  server.kill();
+}
+console.log(failures.length ? `browser e2e: ${failures.length} failure(s)` : "browser e2e: all checks passed (screenshot target/e2e/browser.png)");
+process.exit(failures.length ? 1 : 0);

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Build the web bundle into target/web/: index.html, iom-viz.js (wasm-bindgen glue),
+# iom-viz_bg.wasm. Installs the wasm32 target and wasm-bindgen-cli (version locked to
+# Cargo.lock's wasm-bindgen) if missing; runs wasm-opt from npm's binaryen when present
+# (web/tools, installed by `npm ci --prefix web/tools`), never Debian's binaryen 108
+# (it produces a module that fails to load).
+#   WEB_PROFILE=web (default, size-optimised) | release
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PROFILE="${WEB_PROFILE:-web}"
+OUT=target/web
+BG_VERSION=$(awk '/^name = "wasm-bindgen"$/{getline; gsub(/version = |"/, ""); print; exit}' Cargo.lock)
+
+rustup target list --installed 2>/dev/null | grep -q wasm32-unknown-unknown \
+  || rustup target add wasm32-unknown-unknown
+if ! command -v wasm-bindgen >/dev/null || [ "$(wasm-bindgen --version | awk '{print $2}')" != "$BG_VERSION" ]; then
+  echo "installing wasm-bindgen-cli $BG_VERSION"
+  cargo install wasm-bindgen-cli --version "$BG_VERSION"
+fi
+
+cargo build --target wasm32-unknown-unknown --profile "$PROFILE" \
+  --no-default-features --features app --bin iom-viz
+WASM=target/wasm32-unknown-unknown/$PROFILE/iom-viz.wasm
+
+rm -rf "$OUT" && mkdir -p "$OUT"
+wasm-bindgen "$WASM" --out-dir "$OUT" --target web --no-typescript --out-name iom-viz
+WASM_OPT=web/tools/node_modules/.bin/wasm-opt
+if [ -x "$WASM_OPT" ] && [ "${WASM_OPT_LEVEL:-Oz}" != "none" ]; then
+  "$WASM_OPT" "-${WASM_OPT_LEVEL:-Oz}" --enable-bulk-memory --enable-nontrapping-float-to-int \
+    --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
+    "$OUT/iom-viz_bg.wasm" -o "$OUT/iom-viz_bg.opt.wasm"
+  mv "$OUT/iom-viz_bg.opt.wasm" "$OUT/iom-viz_bg.wasm"
+else
+  echo "note: wasm-opt not found at $WASM_OPT (npm ci --prefix web/tools); bundle not optimised"
+fi
+cp web/index.html "$OUT/"
+raw=$(stat -c %s "$OUT/iom-viz_bg.wasm")
+gz=$(gzip -9 -c "$OUT/iom-viz_bg.wasm" | wc -c)
+total_gz=$(cat "$OUT"/* | gzip -9 -c | wc -c)
+echo "bundle: $OUT  wasm raw ${raw} B, wasm gzip ${gz} B, whole bundle gzip ${total_gz} B"
