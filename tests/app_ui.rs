@@ -122,7 +122,10 @@ fn driving_the_ui_changes_the_mapping() {
         KappaSource::Q5(q) => q,
         k => panic!("default κ comes from q5, got {k:?}"),
     };
-    let slider = h.get_by_label("q5");
+    let slider = h
+        .get_all_by_label("q5")
+        .next()
+        .expect("the q5 slider is shown");
     slider.focus();
     h.run_steps(1);
     for _ in 0..5 {
@@ -153,4 +156,32 @@ fn malformed_url_is_reported_not_fatal() {
     h.run_steps(2);
     assert!(h.state().messages.is_empty());
     let _ = SnapshotResults::new();
+}
+
+/// Every character the UI writes must exist in egui's default fonts (otherwise it shows
+/// as a box, which is how "∠", "⊥" and "ᵀ" first appeared).
+#[test]
+fn ui_texts_have_glyphs() {
+    use iom_viz::app::{lesson, palette::Layer};
+    let ctx = eframe::egui::Context::default();
+    let _ = ctx.run_ui(Default::default(), |_| {});
+    let mut texts: Vec<String> = Vec::new();
+    for s in lesson::STEPS {
+        texts.push(s.title.into());
+        texts.push(s.text.into());
+    }
+    for l in Layer::ALL {
+        texts.push(l.description().into());
+    }
+    let app = IomApp::default();
+    texts.push(iom_viz::app::readouts::rotation_text("R_sd", &app.derived.out.r_sd));
+    let font = eframe::egui::FontId::proportional(13.0);
+    let missing: Vec<(char, String)> = ctx.fonts_mut(|f| {
+        texts
+            .iter()
+            .flat_map(|t| t.chars().map(move |c| (c, t.clone())))
+            .filter(|(c, _)| !c.is_whitespace() && !f.has_glyph(&font, *c))
+            .collect()
+    });
+    assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }

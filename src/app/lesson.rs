@@ -25,15 +25,15 @@ pub const STEPS: [Step; 7] = [
     Step {
         title: "1. The angle-axis ball (eq 1-3)",
         text: "Every rotation is a vector ω in the ball B_π of radius π (eq 1): direction = axis, length = angle. \
-               On the boundary ω and −ω are the same rotation, so the half-sphere S² (eq 2–3: ωx < 0, then ωy < 0 on ωx = 0, …) \
+               On the boundary ω and −ω are the same rotation, so the half-sphere S² (eq 2-3: ωx < 0, then ωy < 0 on ωx = 0, ...) \
                is excluded; the shaded red half is S², the rest of the boundary is kept.",
         layers: &[Layer::Ball, Layer::Excluded, Layer::Boundary],
         lemma: false,
     },
     Step {
         title: "2. Distance and geodesic (eq 4-7)",
-        text: "The distance d(R1, R2) = ‖log(R1^TR2)‖ (eq 4) is the angle between two orientations; the geodesic \
-               R1 exp(ζ log(R1ᵀR2)) (eq 7) is the shortest rotation from one to the other. In the frames view the \
+        text: "The distance d(R1, R2) = |log(R1^TR2)| (eq 4) is the angle between two orientations; the geodesic \
+               R1 exp(ζ log(R1^TR2)) (eq 7) is the shortest rotation from one to the other. In the frames view the \
                teal arcs are the axis tips travelling along the geodesic from R_s to R_sd.",
         layers: &[
             Layer::Slave,
@@ -45,7 +45,7 @@ pub const STEPS: [Step; 7] = [
     },
     Step {
         title: "3. The curve of the missing DoF (eq 8)",
-        text: "The slave cannot rotate about κ, so every R_m exp(θκ), θ ∈ (−π, π], is as good as R_m (eq 8). This curve \
+        text: "The slave cannot rotate about κ, so every R_m exp(θκ), θ in (−π, π], is as good as R_m (eq 8). This curve \
                is a geodesic; in the ball it leaves through the boundary and comes back at the antipode: the ring \
                markers A and A' are one and the same rotation.",
         layers: &[Layer::Master, Layer::Curve, Layer::Boundary],
@@ -54,7 +54,7 @@ pub const STEPS: [Step; 7] = [
     Step {
         title: "4. The foot of perpendicular (eq 9-11)",
         text: "IOM picks the point of the curve closest to the current slave orientation: θ_min minimises \
-               d∠(R_s, R_m exp(θκ)) (eq 11), and R⊥ = R_m exp(θ_min κ) (eq 10) is the foot of perpendicular. The plot \
+               d(R_s, R_m exp(θκ)) (eq 11), and R_perp = R_m exp(θ_min κ) (eq 10) is the foot of perpendicular. The plot \
                on the right shows that distance over θ.",
         layers: &[Layer::Slave, Layer::Curve, Layer::Fop, Layer::Desired],
         lemma: false,
@@ -62,7 +62,7 @@ pub const STEPS: [Step; 7] = [
     Step {
         title: "5. The perpendicular curve (eq 12, 26)",
         text: "γ_perp(ζ) = R_s exp(ζ log(R_s^TR_perp)) (eq 12) is the shortest path from R_s to the curve (Corollary 1.2). IOM \
-               keeps this part of the motion and discards the rotation along the curve (R_sd → R_m about κ, dashed \
+               keeps this part of the motion and discards the rotation along the curve (R_sd -> R_m about κ, dashed \
                magenta) - like splitting a vector into its parts along and perpendicular to a line.",
         layers: &[
             Layer::Slave,
@@ -76,7 +76,7 @@ pub const STEPS: [Step; 7] = [
     Step {
         title: "6. Lemma 1's construction (eq 13-17, 24)",
         text: "Seen from R_m, the curve is the diameter θκ. ω1 = log(R_m^TR_s) (eq 14) and its mirror ω2 about that \
-               diameter (eq 15) are equally far from every point of it (eq 23). ω̄ joins exp(ω1) to exp(ω2) (eq 16); the \
+               diameter (eq 15) are equally far from every point of it (eq 23). ω_bar joins exp(ω1) to exp(ω2) (eq 16); the \
                midpoint R_c (eq 17) is the foot of perpendicular if it lies on the diameter, else the midpoint of \
                the longer arc is (eq 24).",
         layers: &[
@@ -92,7 +92,7 @@ pub const STEPS: [Step; 7] = [
     Step {
         title: "7. The degenerate set",
         text: "When R_m^TR_s is a rotation by π about an axis perpendicular to κ (the red circle), every point of the \
-               curve is at distance π: the foot of perpendicular is not unique (ω̄ = 0 in eq 13). Near it θ_min jumps; \
+               curve is at distance π: the foot of perpendicular is not unique (ω_bar = 0 in eq 13). Near it θ_min jumps; \
                the readouts show the margin and warn, and the mapper keeps the previous θ.",
         layers: &[Layer::Degenerate, Layer::Slave, Layer::Curve],
         lemma: true,
