@@ -43,7 +43,9 @@ cargo check --lib --no-default-features --target wasm32-unknown-unknown
 
 # --- app (issue 3): web bundle (wasm32 build of the app) and the browser test ---
 step "web bundle (web/build.sh)"
-bash web/build.sh
+# wasm-opt (binaryen's JS build) needs ~8 min on 2 cores; CI checks the unoptimised bundle,
+# which is already under the 3 MB gzip goal (README). Releases use the default (Oz).
+WASM_OPT_LEVEL="${WASM_OPT_LEVEL:-none}" bash web/build.sh
 
 step "browser end-to-end (headless chromium, WebGL2 via SwiftShader)"
 node tests/e2e/browser.mjs

@@ -174,7 +174,10 @@ fn ui_texts_have_glyphs() {
         texts.push(l.description().into());
     }
     let app = IomApp::default();
-    texts.push(iom_viz::app::readouts::rotation_text("R_sd", &app.derived.out.r_sd));
+    texts.push(iom_viz::app::readouts::rotation_text(
+        "R_sd",
+        &app.derived.out.r_sd,
+    ));
     let font = eframe::egui::FontId::proportional(13.0);
     let missing: Vec<(char, String)> = ctx.fonts_mut(|f| {
         texts
@@ -184,4 +187,40 @@ fn ui_texts_have_glyphs() {
             .collect()
     });
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
+}
+
+/// Dragging the gizmo's view ring in the frames view rotates R_m (and only R_m); the
+/// derived mapping follows.
+#[test]
+fn gizmo_drag_rotates_master() {
+    let app = IomApp::default();
+    let (r_m0, r_s0) = (app.inputs.r_m, app.inputs.r_s);
+    let mut h = view_harness(app, IomApp::frames_view_ui);
+    h.run_steps(2);
+    // The frames view fills the central panel below its 24-point header; the gizmo sits
+    // at the origin, which the default camera puts at the view's centre.
+    let view = eframe::egui::Rect::from_min_max(
+        eframe::egui::pos2(8.0, 32.0),
+        eframe::egui::pos2(632.0, 552.0),
+    );
+    let c = view.center();
+    let r = 85.0;
+    let p0 = c + eframe::egui::vec2(r, 0.0);
+    h.hover_at(p0);
+    h.run_steps(2);
+    h.drag_at(p0);
+    h.run_steps(1);
+    for k in 1..=12 {
+        let a = k as f32 / 12.0 * 1.2;
+        h.hover_at(c + r * eframe::egui::vec2(a.cos(), a.sin()));
+        h.run_steps(1);
+    }
+    h.drop_at(c + r * eframe::egui::vec2(1.2f32.cos(), 1.2f32.sin()));
+    h.run_steps(2);
+    let st = h.state();
+    let moved = iom_viz::geometry::so3::distance(&st.inputs.r_m, &r_m0);
+    assert!(moved > 0.2, "R_m moved by {moved} rad");
+    assert_eq!(st.inputs.r_s, r_s0, "the gizmo edits R_m only");
+    let fresh = iom_viz::app::model::Derived::compute(&st.inputs, &st.opts, None);
+    assert!(iom_viz::geometry::so3::distance(&fresh.out.r_sd, &st.derived.out.r_sd) < 1e-9);
 }

@@ -4,10 +4,10 @@
 # Cargo.lock's wasm-bindgen) if missing; runs wasm-opt from npm's binaryen when present
 # (web/tools, installed by `npm ci --prefix web/tools`), never Debian's binaryen 108
 # (it produces a module that fails to load).
-#   WEB_PROFILE=web (default, size-optimised) | release
+#   WEB_PROFILE=web-release (default, size-optimised) | release; WASM_OPT_LEVEL=Oz (default) | O2 | none
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PROFILE="${WEB_PROFILE:-web}"
+PROFILE="${WEB_PROFILE:-web-release}"
 OUT=target/web
 BG_VERSION=$(awk '/^name = "wasm-bindgen"$/{getline; gsub(/version = |"/, ""); print; exit}' Cargo.lock)
 

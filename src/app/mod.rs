@@ -104,6 +104,9 @@ impl IomApp {
     /// URL parameters (web). Problems are kept in [`IomApp::messages`].
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
         let mut app = Self::default();
+        // The palette is chosen for a dark background (white Lemma 1 / boundary markers):
+        // use the dark theme everywhere, also where the browser prefers light.
+        cc.egui_ctx.set_theme(egui::Theme::Dark);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             render3d::install(rs);
             app.has_renderer = true;

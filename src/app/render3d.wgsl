@@ -21,8 +21,10 @@ struct LineIn {
 struct LineOut {
     @builtin(position) pos: vec4<f32>,
     @location(0) color: vec4<f32>,
-    // x: px along the segment from a, y: px across
-    @location(1) @interpolate(linear) local: vec2<f32>,
+    // (px along the segment from a, px across) times clip w, and clip w: dividing in the
+    // fragment shader undoes perspective interpolation (GLSL ES 3.0 / WebGL2 has no
+    // `noperspective`), giving coordinates linear in screen space.
+    @location(1) local_w: vec3<f32>,
     // x: segment length px, y: half width px, z: style
     @location(2) @interpolate(flat) info: vec4<f32>,
 };
@@ -64,7 +66,7 @@ fn vs_line(v: LineIn) -> LineOut {
     var out: LineOut;
     out.pos = vec4<f32>(c.xy + offs / half * c.w, z, c.w);
     out.color = v.color;
-    out.local = vec2<f32>(along, across);
+    out.local_w = vec3<f32>(along * c.w, across * c.w, c.w);
     out.info = vec4<f32>(len, hw, f32(style & 1u), 0.0);
     return out;
 }
@@ -72,8 +74,9 @@ fn vs_line(v: LineIn) -> LineOut {
 fn line_coverage(i: LineOut) -> f32 {
     let len = i.info.x;
     let hw = i.info.y;
-    let t = clamp(i.local.x, 0.0, len);
-    let dist = length(vec2<f32>(i.local.x - t, i.local.y));
+    let local = i.local_w.xy / i.local_w.z;
+    let t = clamp(local.x, 0.0, len);
+    let dist = length(vec2<f32>(local.x - t, local.y));
     var cov = clamp(hw + 0.5 - dist, 0.0, 1.0);
     if (i.info.z > 0.5) {
         // ring: keep an annulus 2.5 px wide

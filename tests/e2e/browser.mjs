@@ -3,9 +3,8 @@
 // wait until the app says it is ready, check the console is clean, the URL parameters
 // were applied and the canvas is not blank, and save the screenshot to target/e2e/.
 import { spawn } from "node:child_process";
-import { mkdirSync, writeFileSync, mkdtempSync } from "node:fs";
+import { mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
-import { tmpdir } from "node:os";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
 import { inflateSync } from "node:zlib";
@@ -73,18 +72,25 @@ try {
     headless: true,
     args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
       "--disable-background-networking", "--disable-component-update", "--disable-sync",
-      "--enable-unsafe-swiftshader", `--user-data-dir=${mkdtempSync(join(tmpdir(), "iom-e2e-"))}`],
+      "--enable-unsafe-swiftshader"],
   });
   const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   const errors = [];
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  const log = [];
+  page.on("console", (m) => { log.push(`[${m.type()}] ${m.text()}`); if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
   const url = `http://127.0.0.1:${port}/?method=epdm-x&q5=0.3`;
   for (let i = 0; ; i++) { // the server may need a moment to bind
     try { await page.goto(url, { timeout: 10000 }); break; } catch (e) { if (i > 20) throw e; await new Promise((r) => setTimeout(r, 250)); }
   }
   const t0 = Date.now();
-  await page.waitForSelector("body[data-iom-ready='1']", { timeout: 90000 });
+  try {
+    await page.waitForSelector("body[data-iom-ready='1']", { state: "attached", timeout: 90000 });
+  } catch (e) {
+    await page.screenshot({ path: join(outDir, "browser-not-ready.png") });
+    console.log("console:\n" + log.join("\n"));
+    throw e;
+  }
   console.log(`ready after ${Date.now() - t0} ms`);
   await page.waitForTimeout(1500);
   check((await page.title()) === "iom-viz (ready)", "document.title says ready");
