@@ -1,7 +1,9 @@
 //! CPU cost of one app frame, headless: geometry (`Derived::compute`), building each
-//! view's 3D scene, and the whole UI laid out and tessellated by egui (no GPU). Read every
+//! view's 3D scene, and the whole UI (panels, plot, 3D labels, gizmo) laid out and
+//! tessellated by egui; no GPU, so the paint callbacks are emitted but not executed. Read every
 //! number against `baseline/empty_frame` (an egui frame with an empty panel) measured in
-//! the same run. Run: `cargo bench --bench frame`.
+//! the same run. Run: `cargo bench --bench frame`, then
+//! `python3 benches/table.py frame baseline/empty_frame`.
 
 use std::hint::black_box;
 
@@ -34,8 +36,11 @@ fn benches(c: &mut Criterion) {
     let d = Derived::compute(&inputs, &opts, None);
     let e = Emphasis::normal(egui::Color32::BLACK);
 
+    let mut g = c.benchmark_group("frame");
+    g.sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(4));
     let ctx = egui::Context::default();
-    c.bench_function("baseline/empty_frame", |b| {
+    g.bench_function("baseline/empty_frame", |b| {
         b.iter(|| {
             frame(&ctx, |ui| {
                 egui::CentralPanel::default().show_inside(ui, |ui| {
@@ -44,28 +49,32 @@ fn benches(c: &mut Criterion) {
             })
         })
     });
-    c.bench_function("geometry/derived", |b| {
+    g.bench_function("geometry/derived", |b| {
         b.iter(|| Derived::compute(black_box(&inputs), &opts, None))
     });
-    c.bench_function("scene/ball", |b| {
+    g.bench_function("scene/ball", |b| {
         b.iter(|| ball_view::build(black_box(&d), false, &e))
     });
-    c.bench_function("scene/ball_lemma", |b| {
+    g.bench_function("scene/ball_lemma", |b| {
         b.iter(|| ball_view::build(black_box(&d), true, &e))
     });
-    c.bench_function("scene/frames", |b| {
+    g.bench_function("scene/frames", |b| {
         b.iter(|| frames_view::build(black_box(&inputs), &d, &e))
     });
     for (name, lesson_step) in [("frame/app", None), ("frame/app_lesson", Some(5))] {
         let ctx = egui::Context::default();
         let mut app = IomApp::default();
+        // As if a renderer were installed: the views then also emit their paint
+        // callbacks, lay out their labels and run the gizmo (the GPU work itself is not
+        // measured: there is no GPU here).
+        app.has_renderer = true;
         app.lesson = lesson_step;
         lesson::apply_step(&mut app);
         // Warm up fonts and layout caches like a running app.
         for _ in 0..3 {
             frame(&ctx, |ui| app.ui(ui));
         }
-        c.bench_function(name, |b| {
+        g.bench_function(name, |b| {
             b.iter(|| {
                 // Recompute the geometry each frame, as a drag of R_m would.
                 app.recompute();
@@ -73,6 +82,7 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
 }
 
 criterion_group!(frame_benches, benches);

@@ -20,6 +20,7 @@ pub mod render3d;
 pub mod web;
 
 use eframe::egui;
+use transform_gizmo_egui::mint;
 use transform_gizmo_egui::prelude::*;
 
 use crate::geometry::so3::Rot;
@@ -438,8 +439,6 @@ impl IomApp {
         }
     }
 }
-
-use transform_gizmo_egui::mint;
 
 /// Background of the 3D views (a little darker/lighter than the panels).
 pub fn view_background(ui: &egui::Ui) -> egui::Color32 {

@@ -63,7 +63,7 @@ const check = (ok, msg) => { if (!ok) failures.push(msg); console.log((ok ? "ok 
 
 const port = await freePort();
 const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1",
-  "--directory", join(root, "target", "web")], { stdio: "ignore" });
+  "--directory", process.env.IOM_WEB_DIR || join(root, "target", "web")], { stdio: "ignore" });
 const outDir = join(root, "target", "e2e"); mkdirSync(outDir, { recursive: true });
 let browser;
 try {
