@@ -9,5 +9,11 @@
 pub mod app;
 #[cfg(feature = "cli")]
 pub mod cli;
+pub mod experiment;
 pub mod geometry;
 pub mod jsonl;
+// --- net (issue 6) ---
+pub mod net;
+// --- end net ---
+pub mod robot;
+pub mod session;

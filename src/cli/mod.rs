@@ -10,6 +10,14 @@ use clap::{Parser, Subcommand};
 use crate::geometry::{FopOptions, Method};
 use crate::jsonl;
 
+pub mod experiment;
+// --- net (issue 6) ---
+#[cfg(feature = "net")]
+pub mod master_sim;
+#[cfg(feature = "net")]
+pub mod serve;
+// --- end net ---
+
 /// iom-viz: Incomplete Orientation Mapping visualiser, tools and mapping node.
 #[derive(Debug, Parser)]
 #[command(name = "iom-viz", version, about)]
@@ -24,6 +32,16 @@ pub struct Cli {
 pub enum Command {
     /// Map JSON Lines cases (one per line) with a mapping method, streaming.
     Map(MapArgs),
+    /// Reproduce the paper's Section VI experiments headless (CSV, PNG/SVG, summary).
+    Experiment(experiment::ExperimentArgs),
+    // --- net (issue 6) ---
+    /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
+    #[cfg(feature = "net")]
+    Serve(serve::ServeArgs),
+    /// Publish an operator motion as master poses to a rosbridge server.
+    #[cfg(feature = "net")]
+    MasterSim(master_sim::MasterSimArgs),
+    // --- end net ---
 }
 
 /// Arguments of `iom-viz map`.
@@ -82,6 +100,13 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
+        Some(Command::Experiment(a)) => experiment::run_experiment(&a),
+        // --- net (issue 6) ---
+        #[cfg(feature = "net")]
+        Some(Command::Serve(a)) => serve::run_serve(&a),
+        #[cfg(feature = "net")]
+        Some(Command::MasterSim(a)) => master_sim::run_master_sim(&a),
+        // --- end net ---
         // --- app (issue 3): no subcommand opens the visualiser ---
         #[cfg(feature = "app")]
         None => crate::app::run_native()
