@@ -18,7 +18,11 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-#[cfg(all(not(target_arch = "wasm32"), not(feature = "cli"), not(feature = "app")))]
+#[cfg(all(
+    not(target_arch = "wasm32"),
+    not(feature = "cli"),
+    not(feature = "app")
+))]
 fn main() -> std::process::ExitCode {
     eprintln!("iom-viz was built without the `cli` and `app` features");
     std::process::ExitCode::FAILURE
