@@ -107,6 +107,13 @@ pub fn main() -> ExitCode {
         #[cfg(feature = "net")]
         Some(Command::MasterSim(a)) => master_sim::run_master_sim(&a),
         // --- end net ---
+        // --- app (issue 3): no subcommand opens the visualiser ---
+        #[cfg(feature = "app")]
+        None => crate::app::run_native()
+            .map(|()| ExitCode::SUCCESS)
+            .map_err(|e| anyhow::anyhow!("cannot open the app: {e}")),
+        // --- end app ---
+        #[cfg(not(feature = "app"))]
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
             Ok(ExitCode::from(2))
