@@ -54,8 +54,7 @@ step "tests"
 cargo test
 
 # --- net (issue 6) ---
-step "net: ws-client (ewebsock) clippy, test and wasm32 build"
-cargo clippy --all-targets --features ws-client -- -D warnings
+step "net: ws-client (ewebsock) test and wasm32 build (clippy: --all-features above)"
 cargo test --features ws-client --test net_client
 cargo check --lib --no-default-features --features ws-client --target wasm32-unknown-unknown
 # --- end net ---
