@@ -13,6 +13,8 @@ pub mod controls;
 pub mod frames_view;
 pub mod lesson;
 pub mod model;
+#[cfg(feature = "ws-client")]
+pub mod net_panel;
 pub mod palette;
 pub mod readouts;
 pub mod render3d;
@@ -65,6 +67,9 @@ pub struct IomApp {
     pub has_renderer: bool,
     /// Frames drawn so far.
     pub frames: u64,
+    /// The network panel (rosbridge client; embedded server natively).
+    #[cfg(feature = "ws-client")]
+    pub net: net_panel::NetPanel,
     gizmo: Gizmo,
     last_theta: Option<f64>,
 }
@@ -96,6 +101,8 @@ impl IomApp {
             messages: Vec::new(),
             has_renderer: false,
             frames: 0,
+            #[cfg(feature = "ws-client")]
+            net: net_panel::NetPanel::default(),
             gizmo: Gizmo::default(),
             last_theta: None,
         }
@@ -132,6 +139,17 @@ impl IomApp {
 
     /// Apply a URL query; errors are reported in the UI.
     pub fn apply_query(&mut self, q: &str) {
+        // `ws=URL`: connect the rosbridge client at start (the web's live-pose entry).
+        #[cfg(feature = "ws-client")]
+        let q = &{
+            let (ws, rest) = net_panel::split_ws_param(q);
+            if let Some(url) = ws {
+                self.net.url = url;
+                self.net.open = true;
+                self.net.connect();
+            }
+            rest
+        };
         let errs = model::apply_query(&mut self.inputs, q);
         self.messages
             .extend(errs.into_iter().map(|e| format!("URL: {e}")));
@@ -177,6 +195,8 @@ impl IomApp {
 
     /// The whole UI.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
+        #[cfg(feature = "ws-client")]
+        self.net_frame(ui);
         egui::Panel::top("iom_top").show_inside(ui, |ui| self.top_bar(ui));
         if self.lesson.is_some() {
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| lesson::ui(self, ui));
@@ -197,6 +217,28 @@ impl IomApp {
         self.frames += 1;
     }
 
+    /// Live master poses (client or embedded server) drive R_m; R_sd goes back out; the
+    /// network panel sits at the bottom when open.
+    #[cfg(feature = "ws-client")]
+    fn net_frame(&mut self, ui: &mut egui::Ui) {
+        let now = ui.input(|i| i.time);
+        if let Some(r) = self.net.poll(now) {
+            self.inputs.r_m = r;
+            self.recompute();
+            let (r_sd, p_sd) = (self.derived.out.r_sd, self.derived.out.p_sd);
+            self.net.publish_sd(&r_sd, &p_sd);
+        }
+        if self.net.active() {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(16));
+        }
+        if self.net.open {
+            let method = self.inputs.method;
+            egui::Panel::bottom("iom_net")
+                .show_inside(ui, |ui| net_panel::ui(&mut self.net, ui, method, now));
+        }
+    }
+
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.heading("iom-viz");
@@ -210,6 +252,11 @@ impl IomApp {
                 }
             }
             ui.checkbox(&mut self.lemma, "Lemma 1 construction");
+            #[cfg(feature = "ws-client")]
+            ui.toggle_value(&mut self.net.open, "Network")
+                .on_hover_text(
+                    "live master poses over rosbridge (client; embedded server natively)",
+                );
             if ui
                 .button("Share link")
                 .on_hover_text("copy a URL that restores R_m, R_s, κ and the method")
@@ -455,6 +502,15 @@ impl eframe::App for IomApp {
         #[cfg(target_arch = "wasm32")]
         if self.frames == 2 {
             web::signal_ready(self.inputs.method.name());
+        }
+        // Every 10th frame is plenty for a test hook and keeps DOM writes off the hot path.
+        #[cfg(all(target_arch = "wasm32", feature = "ws-client"))]
+        if self.net.state != net_panel::ClientState::Off && self.frames.is_multiple_of(10) {
+            web::signal_live(
+                self.net.state.name(),
+                self.net.live.count,
+                crate::geometry::so3::rot_to_wxyz(&self.inputs.r_m),
+            );
         }
     }
 

@@ -320,7 +320,7 @@ fn parse_floats<const N: usize>(key: &str, v: &str) -> Result<[f64; N], String> 
     Ok(out)
 }
 
-fn percent_decode(s: &str) -> String {
+pub(crate) fn percent_decode(s: &str) -> String {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;

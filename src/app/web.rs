@@ -83,3 +83,14 @@ pub fn signal_ready(method: &str) {
         }
     }
 }
+
+/// Tell tests what the network client sees: `data-iom-ws` (connection state),
+/// `data-iom-live` (master poses received) and `data-iom-rm` (R_m as w,x,y,z) on `<body>`.
+pub fn signal_live(state: &str, count: u64, r_m: [f64; 4]) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute("data-iom-ws", state);
+        let _ = b.set_attribute("data-iom-live", &count.to_string());
+        let rm = format!("{:.6},{:.6},{:.6},{:.6}", r_m[0], r_m[1], r_m[2], r_m[3]);
+        let _ = b.set_attribute("data-iom-rm", &rm);
+    }
+}
