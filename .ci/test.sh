@@ -69,6 +69,8 @@ step "web bundle (web/build.sh)"
 WASM_OPT_LEVEL="${WASM_OPT_LEVEL:-none}" bash web/build.sh
 
 step "browser end-to-end (headless chromium, WebGL2 via SwiftShader)"
+# The live-pose scenario runs target/debug/iom-viz (serve, master-sim), which `cargo test`
+# above already built; no extra build.
 node tests/e2e/browser.mjs
 # --- end app ---
 

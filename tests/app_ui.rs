@@ -224,3 +224,26 @@ fn gizmo_drag_rotates_master() {
     let fresh = iom_viz::app::model::Derived::compute(&st.inputs, &st.opts, None);
     assert!(iom_viz::geometry::so3::distance(&fresh.out.r_sd, &st.derived.out.r_sd) < 1e-9);
 }
+
+/// The network panel: a snapshot with everything off, then the embedded server started
+/// from its button on an ephemeral loopback port, reported running, and stopped again.
+#[cfg(feature = "net")]
+#[test]
+fn network_panel_starts_and_stops_the_embedded_server() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.state_mut().net.open = true;
+    h.state_mut().net.bind = "127.0.0.1:0".into();
+    h.run_steps(3);
+    h.snapshot("app_network");
+    assert!(!h.state().net.server_running());
+    h.get_by_label("Start").click();
+    h.run_steps(2);
+    assert!(
+        h.state().net.server_running(),
+        "server did not start: {:?}",
+        h.state().net.server_error
+    );
+    h.get_by_label("Stop").click();
+    h.run_steps(2);
+    assert!(!h.state().net.server_running());
+}

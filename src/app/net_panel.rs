@@ -428,7 +428,7 @@ pub fn ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Method, 
             ClientState::Closed => egui::Color32::from_rgb(0xe5, 0x73, 0x73),
             ClientState::Off => ui.visuals().weak_text_color(),
         };
-        ui.colored_label(colour, format!("● {}", p.state.name()));
+        ui.colored_label(colour, format!("[{}]", p.state.name()));
         ui.label(format!(
             "poses {}  {:.0} Hz  last stamp {}  invalid {}  published {}",
             p.live.count,
@@ -478,7 +478,7 @@ fn server_ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Metho
         ui.horizontal_wrapped(|ui| {
             ui.colored_label(
                 egui::Color32::from_rgb(0x81, 0xc7, 0x84),
-                format!("● on {}", st.local_addr),
+                format!("[on] {}", st.local_addr),
             );
             ui.label(format!(
                 "clients {} ({} total, {} refused)  input {}  master {:.0} Hz  in {:.0} Hz  out {:.0} Hz",
@@ -503,7 +503,7 @@ fn server_ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Metho
             ));
         }
     } else {
-        ui.label("● off");
+        ui.label("[off]");
     }
 }
 

@@ -2,6 +2,9 @@
 // serve target/web on loopback, load it in headless Chromium (WebGL2 via SwiftShader),
 // wait until the app says it is ready, check the console is clean, the URL parameters
 // were applied and the canvas is not blank, and save the screenshot to target/e2e/.
+// Second scenario (live poses): start `iom-viz serve` and `iom-viz master-sim` on a free
+// loopback port, load the page with `?ws=ws://127.0.0.1:PORT`, and check that the app's
+// rosbridge client reports live master poses and that R_m moves (target/e2e/browser-live.png).
 import { spawn } from "node:child_process";
 import { mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -61,6 +64,64 @@ function distinctColours(img, x0, y0, x1, y1) {
 const failures = [];
 const check = (ok, msg) => { if (!ok) failures.push(msg); console.log((ok ? "ok   " : "FAIL ") + msg); };
 
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const bin = process.env.IOM_VIZ_BIN || join(root, "target", "debug", "iom-viz");
+
+function waitForPort(port, ms) {
+  const until = Date.now() + ms;
+  return new Promise((res, rej) => {
+    const tryOnce = () => {
+      const s = net.connect(port, "127.0.0.1", () => { s.destroy(); res(); });
+      s.on("error", () => { s.destroy(); if (Date.now() > until) rej(new Error(`port ${port} not open`)); else setTimeout(tryOnce, 100); });
+    };
+    tryOnce();
+  });
+}
+
+async function liveScenario(browser) {
+  const wsPort = await freePort();
+  const procs = [];
+  const plog = [];
+  const start = (args) => {
+    const p = spawn(bin, args, { stdio: ["ignore", "pipe", "pipe"] });
+    p.stdout.on("data", (d) => plog.push(d.toString())); p.stderr.on("data", (d) => plog.push(d.toString()));
+    procs.push(p); return p;
+  };
+  try {
+    start(["serve", "--bind", `127.0.0.1:${wsPort}`]);
+    await waitForPort(wsPort, 15000);
+    // Bounded: master-sim stops by itself after 60 s even if this script dies.
+    start(["master-sim", "--url", `ws://127.0.0.1:${wsPort}`, "--rate", "200", "--script", "smooth", "--duration", "60"]);
+    const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    const errors = [];
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+    await page.goto(`http://127.0.0.1:${port}/?ws=ws://127.0.0.1:${wsPort}`, { timeout: 10000 });
+    let live = 0, state = null;
+    try {
+      await page.waitForFunction(() => Number(document.body.getAttribute("data-iom-live") || 0) > 50, null, { timeout: 60000 });
+    } catch (e) {
+      await page.screenshot({ path: join(outDir, "browser-live-failed.png") });
+      console.log("serve/master-sim output:\n" + plog.join(""));
+    }
+    state = await page.getAttribute("body", "data-iom-ws");
+    live = Number(await page.getAttribute("body", "data-iom-live") || 0);
+    check(state === "connected", `web client connected to iom-viz serve (state ${state})`);
+    check(live > 50, `live master poses received (${live})`);
+    const rm1 = await page.getAttribute("body", "data-iom-rm");
+    await page.waitForTimeout(700);
+    const rm2 = await page.getAttribute("body", "data-iom-rm");
+    const live2 = Number(await page.getAttribute("body", "data-iom-live") || 0);
+    check(live2 > live, `poses keep arriving (${live} -> ${live2})`);
+    check(rm1 !== null && rm1 !== rm2, `R_m follows the stream (${rm1} -> ${rm2})`);
+    await page.screenshot({ path: join(outDir, "browser-live.png") });
+    check(errors.length === 0, `live: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+    await page.close();
+  } finally {
+    for (const p of procs) p.kill();
+  }
+}
+
 const port = await freePort();
 const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1",
   "--directory", process.env.IOM_WEB_DIR || join(root, "target", "web")], { stdio: "ignore" });
@@ -104,6 +165,7 @@ try {
   check(centre > 40, `3D views drawn in the centre (${centre} distinct colours)`);
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   writeFileSync(join(outDir, "console-errors.txt"), errors.join("\n"));
+  await liveScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);
