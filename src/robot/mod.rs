@@ -186,33 +186,8 @@ impl TeleopMan {
 
     /// The geometric Jacobian (base frame): ṗ = J[0..3] q̇, ω = J[3..6] q̇.
     pub fn jacobian(&self, q: &Joints) -> Jacobian {
-        let (rho, _) = self.arm_plane(q);
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
-        let (l2, l3) = (self.upper_arm, self.forearm);
-        let drho2 = -l2 * s2 - l3 * s23;
-        let dz2 = l2 * c2 + l3 * c23;
-        let drho3 = -l3 * s23;
-        let dz3 = l3 * c23;
-        let (sp, cp) = (q[0] + q[3]).sin_cos();
-        let mut j = Jacobian::zeros();
-        // Linear part: q4, q5 do not move the wrist centre.
-        j[(0, 0)] = -rho * s1;
-        j[(1, 0)] = rho * c1;
-        j[(0, 1)] = drho2 * c1;
-        j[(1, 1)] = drho2 * s1;
-        j[(2, 1)] = dz2;
-        j[(0, 2)] = drho3 * c1;
-        j[(1, 2)] = drho3 * s1;
-        j[(2, 2)] = dz3;
-        // Angular part: the parallelogram keeps q2, q3 from tilting the wrist.
-        j[(5, 0)] = 1.0;
-        j[(5, 3)] = 1.0;
-        // Joint 5 axis −y after Rz(q1 + q4).
-        j[(3, 4)] = sp;
-        j[(4, 4)] = -cp;
-        j
+        // One formula for the Jacobian: the combined pass below (hot path) owns it.
+        self.kinematics(q).jacobian
     }
 
     /// [`TeleopMan::fk`] and [`TeleopMan::jacobian`] in one pass (what the controller
@@ -242,6 +217,7 @@ impl TeleopMan {
         let drho3 = -l3 * s23;
         let dz3 = l3 * c23;
         let mut j = Jacobian::zeros();
+        // Linear part: q4, q5 do not move the wrist centre.
         j[(0, 0)] = -rho * s1;
         j[(1, 0)] = rho * c1;
         j[(0, 1)] = drho2 * c1;
@@ -250,8 +226,10 @@ impl TeleopMan {
         j[(0, 2)] = drho3 * c1;
         j[(1, 2)] = drho3 * s1;
         j[(2, 2)] = dz3;
+        // Angular part: the parallelogram keeps q2, q3 from tilting the wrist.
         j[(5, 0)] = 1.0;
         j[(5, 3)] = 1.0;
+        // Joint 5 axis −y after Rz(q1 + q4).
         j[(3, 4)] = sp;
         j[(4, 4)] = -cp;
         Kinematics {
