@@ -50,9 +50,28 @@ fn bench(c: &mut Criterion) {
             qq = if i == 0 { q } else { qn };
         })
     });
-    for method in [Method::Iom, Method::Dmm, Method::Epdm(EpdmAxis::X)] {
-        g.bench_function(format!("session_step_1_lane_{method}"), |b| {
-            let mut s = Session::new(SessionConfig::default(), &[method], q).unwrap();
+    // One loop for every lane set: 1 lane per method, then the three methods side by side.
+    let lane_sets: [(String, Vec<Method>); 4] = [
+        (
+            format!("session_step_1_lane_{}", Method::Iom),
+            vec![Method::Iom],
+        ),
+        (
+            format!("session_step_1_lane_{}", Method::Dmm),
+            vec![Method::Dmm],
+        ),
+        (
+            format!("session_step_1_lane_{}", Method::Epdm(EpdmAxis::X)),
+            vec![Method::Epdm(EpdmAxis::X)],
+        ),
+        (
+            "session_step_3_lanes_dmm_epdm_iom".to_string(),
+            vec![Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom],
+        ),
+    ];
+    for (name, methods) in &lane_sets {
+        g.bench_function(name.as_str(), |b| {
+            let mut s = Session::new(SessionConfig::default(), methods, q).unwrap();
             let mut i = 0;
             b.iter(|| {
                 i = (i + 1) % samples.len();
@@ -63,22 +82,6 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    g.bench_function("session_step_3_lanes_dmm_epdm_iom", |b| {
-        let mut s = Session::new(
-            SessionConfig::default(),
-            &[Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom],
-            q,
-        )
-        .unwrap();
-        let mut i = 0;
-        b.iter(|| {
-            i = (i + 1) % samples.len();
-            if i == 0 {
-                s.reset(q).unwrap();
-            }
-            s.step(black_box(&samples[i])).unwrap();
-        })
-    });
     g.finish();
 }
 
