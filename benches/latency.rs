@@ -4,9 +4,13 @@
 //! the same frame on a plain topic (no decoding into a pose, no mapping), so the ratio is
 //! the node's own cost.
 //!
-//! `cargo bench --bench latency` (`IOM_BENCH_QUICK=1` for a short run). Publisher and
-//! subscriber are blocking tungstenite clients on their own threads; the server runs on
-//! its own 2-thread tokio runtime, as `iom-viz serve` does.
+//! `cargo bench --bench latency` (`IOM_BENCH_QUICK=1` for a short run,
+//! `IOM_BENCH_MODES=threads|busy` for one server mode, `IOM_BENCH_RATES=1000,...`).
+//! Publisher and subscriber are tungstenite clients on their own threads; the server runs
+//! on its own runtime, either 2 sleeping worker threads (`iom-viz serve`) or one
+//! busy-polling thread (`iom-viz serve --busy-poll`). The subscriber either blocks in
+//! `read` (it pays a wake-up per frame, like the node) or polls a non-blocking socket (as
+//! a real-time slave loop polls its inputs), which leaves the node's own latency.
 
 use std::net::TcpStream;
 use std::sync::Arc;
@@ -19,7 +23,7 @@ use iom_viz::net::engine::SessionEngine;
 use iom_viz::net::motion::Script;
 use iom_viz::net::pace::Pacer;
 use iom_viz::net::protocol::{Flavour, Header, Stamp, pose_stamped_frame};
-use iom_viz::net::server::{RunningServer, ServerConfig};
+use iom_viz::net::server::{RunningServer, RuntimeMode, ServerConfig};
 use iom_viz::robot::TeleopMan;
 use iom_viz::session::SessionConfig;
 use serde::Deserialize;
@@ -78,6 +82,7 @@ fn one_run(
     server: &RunningServer,
     rate: f64,
     n: usize,
+    spin_sub: bool,
 ) -> Run {
     let dropped0 = server.handle().stats().dropped;
     // Subscriber.
@@ -101,7 +106,11 @@ fn one_run(
             let mut recv: Vec<Option<Instant>> = vec![None; n];
             let mut got = 0usize;
             if let MaybeTlsStream::Plain(s) = sub.get_mut() {
-                s.set_read_timeout(Some(Duration::from_millis(500))).ok();
+                if spin_sub {
+                    s.set_nonblocking(true).ok();
+                } else {
+                    s.set_read_timeout(Some(Duration::from_millis(500))).ok();
+                }
             }
             let mut idle_since: Option<Instant> = None;
             loop {
@@ -132,6 +141,9 @@ fn one_run(
                         if e.kind() == std::io::ErrorKind::WouldBlock
                             || e.kind() == std::io::ErrorKind::TimedOut =>
                     {
+                        if spin_sub {
+                            std::hint::spin_loop();
+                        }
                         let t = *idle_since.get_or_insert_with(Instant::now);
                         if ready.load(Ordering::Acquire) && t.elapsed() > Duration::from_secs(2) {
                             break;
@@ -333,9 +345,8 @@ static ENGINE_AT: std::sync::OnceLock<Arrivals> = std::sync::OnceLock::new();
 const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
 const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
 
-fn main() {
-    let quick = std::env::var("IOM_BENCH_QUICK").is_ok_and(|v| v == "1");
-    let secs = if quick { 0.5 } else { 3.0 };
+/// One server configuration of the run.
+fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: &mut Vec<String>) {
     let engine = SessionEngine::new(
         SessionConfig::default(),
         Method::Iom,
@@ -353,25 +364,15 @@ fn main() {
         },
         ..Default::default()
     };
-    let threads: usize = std::env::var("IOM_BENCH_THREADS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2);
-    processing_cost();
     let at = ENGINE_AT.get_or_init(Default::default).clone();
     let engine = Probe { inner: engine, at };
-    let server = RunningServer::spawn(cfg, Box::new(engine), threads).expect("server");
-    println!("server runtime: {threads} worker thread(s)");
+    let server = RunningServer::spawn_with(cfg, Box::new(engine), mode).expect("server");
     let url = format!("ws://{}", server.handle().local_addr());
-    println!("latency: send of a master sample -> its frame at a subscriber, loopback");
-    println!("node = /iom/master_pose -> session engine (IOM) -> /iom/slave_pose_desired");
-    println!("relay = same frame published on a plain topic and relayed (baseline)\n");
-    println!(
-        "| path | rate (Hz) | achieved (Hz) | samples | received | dropped | p50 (µs) | p99 (µs) | max (µs) |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    let tail = std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1");
-    let show = |name: &str, r: &Run| {
+    let server_name = match mode {
+        RuntimeMode::Threads(n) => format!("{n} thread(s)"),
+        RuntimeMode::BusyPoll => "busy-poll".to_string(),
+    };
+    let show = |name: &str, sub: &str, r: &Run| {
         if tail {
             let big: Vec<String> = r
                 .lat_us
@@ -383,7 +384,7 @@ fn main() {
             println!("  slowest 40 (µs): {}", big.join(" "));
         }
         println!(
-            "| {name} | {} | {:.0} | {} | {} | {} | {:.1} | {:.1} | {:.1} |",
+            "| {server_name} | {sub} | {name} | {} | {:.0} | {} | {} | {} | {:.1} | {:.1} | {:.1} |",
             r.rate,
             r.achieved_hz,
             r.sent,
@@ -394,35 +395,27 @@ fn main() {
             r.lat_us.last().copied().unwrap_or(f64::NAN)
         );
     };
-    let mut results = Vec::new();
-    let rates: Vec<f64> = std::env::var("IOM_BENCH_RATES")
-        .ok()
-        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
-        .unwrap_or_else(|| vec![1000.0, 10_000.0]);
-    for &rate in &rates {
-        let n = (rate * secs) as usize;
-        let relay = one_run(&url, RELAY, &server, rate, n);
-        show("relay", &relay);
-        let node = one_run(&url, NODE, &server, rate, n);
-        show("node", &node);
-        results.push((rate, relay, node));
-    }
-    println!();
-    for (rate, relay, node) in &results {
-        println!(
-            "ratio node/relay at {rate} Hz: p50 {:.2}, p99 {:.2}",
-            node.pct(0.5) / relay.pct(0.5),
-            node.pct(0.99) / relay.pct(0.99)
-        );
+    for (spin_sub, sub) in [(false, "blocking"), (true, "polling")] {
+        for &rate in rates {
+            let n = (rate * secs) as usize;
+            let relay = one_run(&url, RELAY, &server, rate, n, spin_sub);
+            show("relay", sub, &relay);
+            let node = one_run(&url, NODE, &server, rate, n, spin_sub);
+            show("node", sub, &node);
+            results.push(format!(
+                "{server_name}, {sub} subscriber, {rate} Hz: node/relay p50 {:.2}, p99 {:.2}",
+                node.pct(0.5) / relay.pct(0.5),
+                node.pct(0.99) / relay.pct(0.99)
+            ));
+        }
     }
     // Highest sustained rate with no drops: double until a run loses something.
-    println!("\nsustained-rate sweep (node path, {secs} s each):");
     let mut best = None;
     let mut rate = 10_000.0;
     while rate <= 100_000.0 {
         let n = (rate * secs) as usize;
-        let r = one_run(&url, NODE, &server, rate, n);
-        show("node", &r);
+        let r = one_run(&url, NODE, &server, rate, n, false);
+        show("node (sweep)", "blocking", &r);
         // "Sustained" also means the publisher really reached the rate.
         if r.clean() && r.achieved_hz >= 0.95 * rate {
             best = Some(rate);
@@ -431,9 +424,47 @@ fn main() {
             break;
         }
     }
-    match best {
-        Some(b) => println!("highest sustained rate with no drops: {b} Hz"),
-        None => println!("highest sustained rate with no drops: below 10000 Hz"),
-    }
+    results.push(match best {
+        Some(b) => format!("{server_name}: highest sustained rate with no drops: {b} Hz"),
+        None => format!("{server_name}: highest sustained rate with no drops: below 10000 Hz"),
+    });
     server.stop();
+}
+
+fn main() {
+    let quick = std::env::var("IOM_BENCH_QUICK").is_ok_and(|v| v == "1");
+    let secs = if quick { 0.5 } else { 3.0 };
+    let threads: usize = std::env::var("IOM_BENCH_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
+    // `threads`, `busy` or both (default).
+    let modes: Vec<RuntimeMode> = match std::env::var("IOM_BENCH_MODES").as_deref() {
+        Ok("threads") => vec![RuntimeMode::Threads(threads)],
+        Ok("busy") => vec![RuntimeMode::BusyPoll],
+        _ => vec![RuntimeMode::Threads(threads), RuntimeMode::BusyPoll],
+    };
+    let tail = std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1");
+    let rates: Vec<f64> = std::env::var("IOM_BENCH_RATES")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1000.0, 10_000.0]);
+    processing_cost();
+    println!("latency: send of a master sample -> its frame at a subscriber, loopback");
+    println!("node = /iom/master_pose -> session engine (IOM) -> /iom/slave_pose_desired");
+    println!("relay = same frame published on a plain topic and relayed (baseline)");
+    println!("server: `serve --threads N` (sleeps when idle) or `serve --busy-poll`");
+    println!("subscriber: blocking read (sleeps) or polling (non-blocking reads, spins)\n");
+    println!(
+        "| server | subscriber | path | rate (Hz) | achieved (Hz) | samples | received | dropped | p50 (µs) | p99 (µs) | max (µs) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut results = Vec::new();
+    for mode in modes {
+        bench_mode(mode, secs, tail, &rates, &mut results);
+    }
+    println!();
+    for r in &results {
+        println!("{r}");
+    }
 }

@@ -101,6 +101,49 @@ async fn token_by_auth_op() {
     srv.stop().await;
 }
 
+/// A client that never authenticates is told why and closed (1008) after the auth
+/// timeout; an authenticated one on the same server is not affected.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn unauthenticated_clients_time_out() {
+    let cfg = ServerConfig {
+        auth_timeout: Duration::from_millis(300),
+        ..with_token()
+    };
+    let srv = start(cfg, default_engine()).await;
+    let mut good = TestClient::connect(&srv.url()).await;
+    good.send_json(json!({"op":"auth","token":"s3cret token"}))
+        .await;
+    good.subscribe("/iom/slave_pose_desired", None).await;
+    let mut idle = TestClient::connect(&srv.url()).await;
+    let t0 = Instant::now();
+    let st = idle.next_status().await;
+    assert!(
+        st["msg"].as_str().unwrap().contains("not authenticated within"),
+        "{st}"
+    );
+    assert!(t0.elapsed() >= Duration::from_millis(250));
+    let mut code = None;
+    for _ in 0..10 {
+        match tokio::time::timeout(WAIT, idle.ws.next()).await {
+            Ok(Some(Ok(Message::Close(Some(f))))) => {
+                code = Some(f.code);
+                break;
+            }
+            Ok(Some(Ok(_))) => {}
+            _ => break,
+        }
+    }
+    assert_eq!(code, Some(CloseCode::Policy));
+    // Past the deadline, the authenticated client still works.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    good.send_json(good_pose(7)).await;
+    assert_eq!(
+        good.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        7
+    );
+    srv.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn token_by_query_parameter() {
     let srv = start(with_token(), default_engine()).await;

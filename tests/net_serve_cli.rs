@@ -15,6 +15,17 @@ const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn serve_master_sim_and_ctrl_c() {
+    serve_and_feed(&[]).await;
+}
+
+/// The single busy-polling thread serves the same stream, in order, and stops on Ctrl-C
+/// like the sleeping runtime.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn serve_busy_poll_master_sim_and_ctrl_c() {
+    serve_and_feed(&["--busy-poll"]).await;
+}
+
+async fn serve_and_feed(extra: &[&str]) {
     let mut serve = Command::new(BIN)
         .args([
             "serve",
@@ -25,6 +36,7 @@ async fn serve_master_sim_and_ctrl_c() {
             "--engine",
             "session",
         ])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

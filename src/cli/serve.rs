@@ -9,7 +9,7 @@ use crate::geometry::so3::axis_from;
 use crate::net::engine::{KappaSource, NodeEngine, SessionEngine, SimEngine, SimEngineConfig};
 use crate::net::node::{NodeConfig, Topics};
 use crate::net::protocol::Flavour;
-use crate::net::server::{Server, ServerConfig};
+use crate::net::server::{RuntimeMode, Server, ServerConfig};
 use crate::net::stats::Rates;
 use crate::robot::{Configuration, TeleopMan};
 use crate::session::{KappaMode, SessionConfig};
@@ -40,6 +40,9 @@ pub struct ServeArgs {
     /// or connect with ws://HOST:PORT/?token=T.
     #[arg(long)]
     pub token: Option<String>,
+    /// With --token: seconds a client may stay unauthenticated before it is closed.
+    #[arg(long, default_value_t = 10.0)]
+    pub auth_timeout_s: f64,
     /// Allow a non-loopback --bind without a token.
     #[arg(long)]
     pub insecure: bool,
@@ -77,6 +80,10 @@ pub struct ServeArgs {
     /// Runtime worker threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Serve from one thread that never sleeps (polls the sockets continuously): lowest
+    /// latency, at the price of one CPU core at 100 % (ignores --threads).
+    #[arg(long)]
+    pub busy_poll: bool,
     /// Topic of the master pose (in).
     #[arg(long, default_value = "/iom/master_pose")]
     pub master_topic: String,
@@ -114,6 +121,9 @@ impl ServeArgs {
     pub fn config(&self) -> anyhow::Result<(ServerConfig, Box<dyn NodeEngine>)> {
         if !(self.stale_ms.is_finite() && self.stale_ms > 0.0) {
             anyhow::bail!("--stale-ms must be > 0");
+        }
+        if !(self.auth_timeout_s.is_finite() && self.auth_timeout_s > 0.0) {
+            anyhow::bail!("--auth-timeout-s must be > 0");
         }
         let token = self.token.clone().or_else(|| {
             std::env::var("IOM_VIZ_TOKEN")
@@ -183,6 +193,7 @@ impl ServeArgs {
                 stale_timeout_ns: (self.stale_ms * 1e6) as u64,
                 ..Default::default()
             },
+            auth_timeout: Duration::from_secs_f64(self.auth_timeout_s),
             ..Default::default()
         };
         Ok((cfg, engine))
@@ -192,12 +203,15 @@ impl ServeArgs {
 /// Run `iom-viz serve` until Ctrl-C.
 pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let (cfg, engine) = args.config()?;
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(args.threads.max(1))
-        .enable_all()
-        .build()?;
+    let mode = if args.busy_poll {
+        RuntimeMode::BusyPoll
+    } else {
+        RuntimeMode::Threads(args.threads)
+    };
+    let rt = mode.build()?;
     let stats_every = args.stats_every;
     rt.block_on(async move {
+        mode.start();
         let server = Server::bind(cfg, engine).await?;
         let handle = server.handle();
         // The address line goes to stdout (flushed) so scripts and tests can read the port.

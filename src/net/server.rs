@@ -66,6 +66,9 @@ pub struct ServerConfig {
     pub node: NodeConfig,
     /// Time allowed for the websocket handshake.
     pub handshake_timeout: Duration,
+    /// With a token: time a connection may stay unauthenticated before it is closed
+    /// (1008), so idle unauthenticated sockets cannot pile up.
+    pub auth_timeout: Duration,
     /// Minimum time between two "dropped N frames" warnings to one client.
     pub drop_report_interval: Duration,
 }
@@ -84,6 +87,7 @@ impl Default for ServerConfig {
             default_flavour: Flavour::Ros1,
             node: NodeConfig::default(),
             handshake_timeout: Duration::from_secs(5),
+            auth_timeout: Duration::from_secs(10),
             drop_report_interval: Duration::from_secs(1),
         }
     }
@@ -137,6 +141,9 @@ impl ServerConfig {
         }
         if self.node.stale_timeout_ns == 0 {
             return Err(ServerError::Config("stale timeout must be > 0".into()));
+        }
+        if self.auth_timeout.is_zero() {
+            return Err(ServerError::Config("auth timeout must be > 0".into()));
         }
         Ok(())
     }
@@ -725,6 +732,57 @@ impl Server {
     }
 }
 
+/// How the server's tokio runtime waits for work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RuntimeMode {
+    /// A multi-threaded runtime with this many workers that sleep in `epoll_wait` when
+    /// idle. Costs no CPU at rest, but every sample that arrives after a pause pays the
+    /// kernel's wake-up of a sleeping thread (tens to hundreds of µs on a VM), once for
+    /// the reader and once for the subscriber's writer.
+    Threads(usize),
+    /// One thread that never sleeps: a task that only yields keeps the scheduler polling
+    /// the sockets with a zero timeout, so a sample is read within microseconds of its
+    /// arrival and the subscriber's writer runs on the same thread right after the
+    /// mapping (no cross-thread hand-off). Costs one CPU core, always; meant for the real
+    /// loop on a machine with a core to spare.
+    BusyPoll,
+}
+
+impl RuntimeMode {
+    /// Build the runtime.
+    pub fn build(self) -> std::io::Result<tokio::runtime::Runtime> {
+        match self {
+            RuntimeMode::Threads(n) => tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(n.max(1))
+                .thread_name("iom-net")
+                .enable_all()
+                .build(),
+            RuntimeMode::BusyPoll => tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                // Check the I/O driver on every scheduler tick, not every 61st.
+                .event_interval(1)
+                .build(),
+        }
+    }
+
+    /// Start what the mode needs inside the runtime (call from within it, before
+    /// serving): the spinning task of [`RuntimeMode::BusyPoll`], nothing otherwise.
+    pub fn start(self) {
+        if self == RuntimeMode::BusyPoll {
+            tokio::spawn(spin());
+        }
+    }
+}
+
+/// Yield forever. `yield_now` defers the task, and a current-thread scheduler with
+/// deferred tasks parks with a zero timeout, i.e. polls epoll and the timers without
+/// sleeping: the busy-poll of [`RuntimeMode::BusyPoll`].
+async fn spin() {
+    loop {
+        tokio::task::yield_now().await;
+    }
+}
+
 /// A server on its own runtime thread, for callers that are not async (the app, benches).
 pub struct RunningServer {
     handle: ServerHandle,
@@ -738,17 +796,26 @@ impl RunningServer {
         engine: Box<dyn NodeEngine>,
         worker_threads: usize,
     ) -> Result<RunningServer, ServerError> {
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(worker_threads.max(1))
-            .thread_name("iom-net")
-            .enable_all()
-            .build()
-            .map_err(ServerError::Runtime)?;
+        Self::spawn_with(cfg, engine, RuntimeMode::Threads(worker_threads))
+    }
+
+    /// Bind and start on a new thread with a runtime of the given mode.
+    pub fn spawn_with(
+        cfg: ServerConfig,
+        engine: Box<dyn NodeEngine>,
+        mode: RuntimeMode,
+    ) -> Result<RunningServer, ServerError> {
+        let rt = mode.build().map_err(ServerError::Runtime)?;
         let server = rt.block_on(Server::bind(cfg, engine))?;
         let handle = server.handle();
         let thread = std::thread::Builder::new()
             .name("iom-net-main".into())
-            .spawn(move || rt.block_on(server.run(std::future::pending())))
+            .spawn(move || {
+                rt.block_on(async move {
+                    mode.start();
+                    server.run(std::future::pending()).await
+                })
+            })
             .map_err(ServerError::Runtime)?;
         Ok(RunningServer {
             handle,
@@ -938,7 +1005,34 @@ async fn reader_loop(shared: Arc<Shared>, client: Arc<Client>, mut stream: WsStr
         failed_auth: false,
         advertised: HashMap::new(),
     };
-    while let Some(msg) = stream.next().await {
+    let auth_deadline = tokio::time::Instant::now() + shared.cfg.auth_timeout;
+    loop {
+        let next = if conn.authed {
+            stream.next().await
+        } else {
+            match tokio::time::timeout_at(auth_deadline, stream.next()).await {
+                Ok(next) => next,
+                Err(_) => {
+                    reply_error(
+                        &shared,
+                        &client,
+                        &ProtocolError::new(
+                            ErrorKind::Refused,
+                            format!(
+                                "not authenticated within {:.1} s: closing",
+                                shared.cfg.auth_timeout.as_secs_f64()
+                            ),
+                        ),
+                    );
+                    client.request_close(CloseFrame {
+                        code: CloseCode::Policy,
+                        reason: "authentication timeout".into(),
+                    });
+                    return;
+                }
+            }
+        };
+        let Some(msg) = next else { return };
         match msg {
             Ok(Message::Text(t)) => {
                 client.msgs_in.fetch_add(1, Relaxed);
