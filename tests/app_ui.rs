@@ -232,7 +232,7 @@ fn gizmo_drag_rotates_master() {
 fn network_panel_starts_and_stops_the_embedded_server() {
     let mut h = app_harness([1280.0, 800.0]);
     h.state_mut().net.open = true;
-    h.state_mut().net.bind = "127.0.0.1:0".into();
+    h.state_mut().net.server_opts.bind = "127.0.0.1:0".into();
     h.run_steps(3);
     h.snapshot("app_network");
     assert!(!h.state().net.server_running());
@@ -246,4 +246,37 @@ fn network_panel_starts_and_stops_the_embedded_server() {
     h.get_by_label("Stop").click();
     h.run_steps(2);
     assert!(!h.state().net.server_running());
+    // Not loopback and no token: refused with the reason, nothing bound.
+    h.state_mut().net.server_opts.bind = "0.0.0.0:0".into();
+    h.get_by_label("Start").click();
+    h.run_steps(2);
+    assert!(!h.state().net.server_running());
+    let err = h.state().net.server_error.clone().unwrap_or_default();
+    assert!(err.contains("without a token"), "{err}");
+    // Loopback with a token and the Teleop-Man engine.
+    {
+        let o = &mut h.state_mut().net.server_opts;
+        o.bind = "127.0.0.1:0".into();
+        o.token = "s3cret".into();
+        o.engine = iom_viz::app::net_panel::embedded::EngineKind::TeleopMan;
+    }
+    // A few frames between the clicks: a third quick click at the same spot was not
+    // registered as a click (likely egui's multi-click handling).
+    h.run_steps(2);
+    h.get_by_label("Start").click();
+    h.run_steps(2);
+    let engine = h
+        .state()
+        .net
+        .server_stats()
+        .map(|s| s.engine.clone())
+        .unwrap_or_default();
+    assert!(
+        engine.contains("session engine (Teleop-Man"),
+        "{engine:?} {:?} {:?}",
+        h.state().net.server_error,
+        h.state().net.server_opts
+    );
+    h.get_by_label("Stop").click();
+    h.run_steps(2);
 }

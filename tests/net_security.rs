@@ -118,7 +118,10 @@ async fn unauthenticated_clients_time_out() {
     let t0 = Instant::now();
     let st = idle.next_status().await;
     assert!(
-        st["msg"].as_str().unwrap().contains("not authenticated within"),
+        st["msg"]
+            .as_str()
+            .unwrap()
+            .contains("not authenticated within"),
         "{st}"
     );
     assert!(t0.elapsed() >= Duration::from_millis(250));

@@ -222,8 +222,8 @@ impl IomApp {
     #[cfg(feature = "ws-client")]
     fn net_frame(&mut self, ui: &mut egui::Ui) {
         let now = ui.input(|i| i.time);
-        if let Some(r) = self.net.poll(now) {
-            self.inputs.r_m = r;
+        if let Some(m) = self.net.poll(now) {
+            self.inputs.r_m = m.r;
             self.recompute();
             let (r_sd, p_sd) = (self.derived.out.r_sd, self.derived.out.p_sd);
             self.net.publish_sd(&r_sd, &p_sd);

@@ -20,6 +20,15 @@ use crate::net::protocol::{Flavour, Header, Stamp};
 /// Default topic the client publishes R_sd on.
 pub const DEFAULT_SD_TOPIC: &str = "/iom/app/slave_pose_desired";
 
+/// A live master pose (position and orientation in the master's base frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MasterPose {
+    /// p_m, m.
+    pub p: nalgebra::Vector3<f64>,
+    /// R_m.
+    pub r: Rot,
+}
+
 /// Counts of a stream of samples and its rate, measured over windows of [`LiveStats::WINDOW`].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LiveStats {
@@ -107,20 +116,58 @@ pub fn split_ws_param(query: &str) -> (Option<String>, String) {
 }
 
 #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
-mod embedded {
+pub mod embedded {
     //! The embedded server and an engine wrapper that hands the app each master pose.
     use std::sync::{Arc, Mutex};
 
-    use crate::geometry::{Method, Rot};
-    use crate::net::engine::{EngineOutput, MasterSample, NodeEngine, SimEngine, SimEngineConfig};
+    use super::MasterPose;
+    use crate::geometry::Method;
+    use crate::net::engine::{
+        EngineOutput, MasterSample, NodeEngine, SessionEngine, SimEngine, SimEngineConfig,
+    };
     use crate::net::protocol::JointState;
     use crate::net::server::{RunningServer, ServerConfig};
     use crate::net::stats::{Rates, StatsSnapshot};
+    use crate::robot::TeleopMan;
+    use crate::session::SessionConfig;
 
-    /// The node's own engine, plus a copy of the latest valid master orientation.
+    /// Which engine the embedded node runs.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum EngineKind {
+        /// An ideal slave that reaches R_sd at once (`serve --engine ideal`).
+        #[default]
+        Ideal,
+        /// The simulated Teleop-Man with its controller (`serve --engine session`).
+        TeleopMan,
+    }
+
+    impl EngineKind {
+        /// A label for the UI.
+        pub fn label(self) -> &'static str {
+            match self {
+                EngineKind::Ideal => "ideal slave",
+                EngineKind::TeleopMan => "Teleop-Man (simulated)",
+            }
+        }
+    }
+
+    /// What the panel sets before starting the server.
+    #[derive(Debug, Clone, PartialEq, Default)]
+    pub struct EmbeddedOptions {
+        /// Bind address.
+        pub bind: String,
+        /// Shared token (empty: none; required for a non-loopback bind).
+        pub token: String,
+        /// Browser origins accepted besides loopback, comma separated.
+        pub origins: String,
+        /// The node's engine.
+        pub engine: EngineKind,
+    }
+
+    /// The node's own engine, plus a copy of the latest valid master pose.
     struct TapEngine {
-        inner: SimEngine,
-        last: Arc<Mutex<Option<Rot>>>,
+        inner: Box<dyn NodeEngine>,
+        last: Arc<Mutex<Option<MasterPose>>>,
     }
 
     impl NodeEngine for TapEngine {
@@ -130,7 +177,7 @@ mod embedded {
         fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
             let out = self.inner.step(s)?;
             if let Ok(mut g) = self.last.lock() {
-                *g = Some(s.r_m);
+                *g = Some(MasterPose { p: s.p_m, r: s.r_m });
             }
             Ok(out)
         }
@@ -148,7 +195,7 @@ mod embedded {
     /// A running embedded server and its latest stats.
     pub struct Embedded {
         server: RunningServer,
-        last: Arc<Mutex<Option<Rot>>>,
+        last: Arc<Mutex<Option<MasterPose>>>,
         /// Latest snapshot.
         pub stats: StatsSnapshot,
         prev: StatsSnapshot,
@@ -160,21 +207,43 @@ mod embedded {
 
     impl Embedded {
         /// Bind and start (two runtime threads: the app's frame loop is the other user).
-        pub fn start(bind: &str, method: Method, now: f64) -> Result<Self, String> {
-            let bind = bind
+        pub fn start(opts: &EmbeddedOptions, method: Method, now: f64) -> Result<Self, String> {
+            let bind = opts
+                .bind
                 .trim()
                 .parse()
-                .map_err(|e| format!("bind address {bind:?}: {e}"))?;
+                .map_err(|e| format!("bind address {:?}: {e}", opts.bind))?;
+            let token = opts.token.trim();
             let cfg = ServerConfig {
                 bind,
+                token: (!token.is_empty()).then(|| token.to_string()),
+                allowed_origins: opts
+                    .origins
+                    .split(',')
+                    .map(str::trim)
+                    .filter(|o| !o.is_empty())
+                    .map(String::from)
+                    .collect(),
                 ..Default::default()
+            };
+            let inner: Box<dyn NodeEngine> = match opts.engine {
+                EngineKind::Ideal => Box::new(SimEngine::new(SimEngineConfig {
+                    method,
+                    ..Default::default()
+                })),
+                EngineKind::TeleopMan => Box::new(
+                    SessionEngine::new(
+                        SessionConfig::default(),
+                        method,
+                        TeleopMan::HOME,
+                        SessionEngine::default_joint_names(),
+                    )
+                    .map_err(|e| e.to_string())?,
+                ),
             };
             let last = Arc::new(Mutex::new(None));
             let engine = TapEngine {
-                inner: SimEngine::new(SimEngineConfig {
-                    method,
-                    ..Default::default()
-                }),
+                inner,
                 last: last.clone(),
             };
             let server =
@@ -192,7 +261,7 @@ mod embedded {
         }
 
         /// Refresh stats every half second; the newest master pose if a new one arrived.
-        pub fn poll(&mut self, now: f64) -> Option<Rot> {
+        pub fn poll(&mut self, now: f64) -> Option<MasterPose> {
             if now - self.taken_at >= super::LiveStats::WINDOW {
                 let s = self.server.handle().stats();
                 self.prev = std::mem::replace(&mut self.stats, s);
@@ -233,9 +302,9 @@ pub struct NetPanel {
     /// R_sd frames published.
     pub published: u64,
     client: Option<RosbridgeClient>,
-    /// Bind address of the embedded server.
+    /// Settings of the embedded server.
     #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
-    pub bind: String,
+    pub server_opts: embedded::EmbeddedOptions,
     /// Why the embedded server did not start.
     #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
     pub server_error: Option<String>,
@@ -257,7 +326,10 @@ impl Default for NetPanel {
             published: 0,
             client: None,
             #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
-            bind: "127.0.0.1:9090".into(),
+            server_opts: embedded::EmbeddedOptions {
+                bind: "127.0.0.1:9090".into(),
+                ..Default::default()
+            },
             #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
             server_error: None,
             #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
@@ -305,13 +377,16 @@ impl NetPanel {
     }
 
     /// Feed a client event into the state (separate from the socket so it can be tested).
-    /// Returns the master orientation if the event carried one.
-    pub fn on_event(&mut self, ev: ClientEvent, now: f64) -> Option<Rot> {
+    /// Returns the master pose if the event carried one.
+    pub fn on_event(&mut self, ev: ClientEvent, now: f64) -> Option<MasterPose> {
         match ev {
             ClientEvent::Connected => self.state = ClientState::Connected,
             ClientEvent::Master(p) => {
                 self.live.sample(now, p.header.stamp);
-                return Some(p.orientation);
+                return Some(MasterPose {
+                    p: p.position,
+                    r: p.orientation,
+                });
             }
             ClientEvent::Pose { .. } | ClientEvent::Message { .. } => {}
             ClientEvent::Status { level, msg } => {
@@ -330,8 +405,8 @@ impl NetPanel {
         None
     }
 
-    /// Poll the client and the embedded server; the newest master orientation, if any.
-    pub fn poll(&mut self, now: f64) -> Option<Rot> {
+    /// Poll the client and the embedded server; the newest master pose, if any.
+    pub fn poll(&mut self, now: f64) -> Option<MasterPose> {
         let mut latest = None;
         if let Some(c) = self.client.as_mut() {
             for ev in c.poll() {
@@ -371,7 +446,7 @@ impl NetPanel {
     #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
     pub fn start_server(&mut self, method: crate::geometry::Method, now: f64) {
         self.stop_server();
-        match embedded::Embedded::start(&self.bind, method, now) {
+        match embedded::Embedded::start(&self.server_opts, method, now) {
             Ok(s) => {
                 self.server = Some(s);
                 self.server_error = None;
@@ -392,6 +467,12 @@ impl NetPanel {
     #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
     pub fn server_running(&self) -> bool {
         self.server.is_some()
+    }
+
+    /// The embedded server's latest stats (refreshed every half second), if it runs.
+    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    pub fn server_stats(&self) -> Option<&crate::net::stats::StatsSnapshot> {
+        self.server.as_ref().map(|s| &s.stats)
     }
 }
 
@@ -452,11 +533,31 @@ fn server_ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Metho
     ui.horizontal_wrapped(|ui| {
         ui.strong("Embedded server");
         let running = p.server_running();
-        ui.label("bind");
-        ui.add_enabled(
-            !running,
-            egui::TextEdit::singleline(&mut p.bind).desired_width(130.0),
-        );
+        let o = &mut p.server_opts;
+        ui.add_enabled_ui(!running, |ui| {
+            ui.label("bind");
+            ui.add(egui::TextEdit::singleline(&mut o.bind).desired_width(130.0))
+                .on_hover_text("anything but loopback needs a token");
+            ui.label("token");
+            ui.add(
+                egui::TextEdit::singleline(&mut o.token)
+                    .password(true)
+                    .desired_width(90.0),
+            )
+            .on_hover_text(
+                "shared token: clients send {\"op\":\"auth\",\"token\":T} or use ?token=T",
+            );
+            ui.label("origins");
+            ui.add(egui::TextEdit::singleline(&mut o.origins).desired_width(110.0))
+                .on_hover_text("browser origins accepted besides loopback, comma separated");
+            egui::ComboBox::from_id_salt("iom_embedded_engine")
+                .selected_text(o.engine.label())
+                .show_ui(ui, |ui| {
+                    for k in [embedded::EngineKind::Ideal, embedded::EngineKind::TeleopMan] {
+                        ui.selectable_value(&mut o.engine, k, k.label());
+                    }
+                });
+        });
         if running {
             if ui.button("Stop").clicked() {
                 p.stop_server();
@@ -558,7 +659,10 @@ mod tests {
             position: nalgebra::Vector3::zeros(),
             orientation: r,
         };
-        assert_eq!(p.on_event(ClientEvent::Master(pose), 0.1), Some(r));
+        assert_eq!(
+            p.on_event(ClientEvent::Master(pose), 0.1).map(|m| m.r),
+            Some(r)
+        );
         assert_eq!(p.live.count, 1);
         assert_eq!(p.live.last_stamp, Some(Stamp { sec: 5, nanosec: 7 }));
         p.on_event(ClientEvent::Invalid("bad".into()), 0.2);
