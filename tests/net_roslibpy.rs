@@ -32,11 +32,29 @@ fn python() -> Option<String> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn roslibpy_publishes_and_subscribes_unchanged() {
+    roslibpy_round_trip(None).await;
+}
+
+/// roslibpy's own `Ros.authenticate` (rosauth's MAC scheme) against a node with a token.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn roslibpy_authenticates_with_the_rosauth_mac() {
+    roslibpy_round_trip(Some("py-s3cret")).await;
+}
+
+async fn roslibpy_round_trip(secret: Option<&'static str>) {
     let Some(py) = python() else { return };
     const N: usize = 50;
-    let srv = start(loopback_config(), default_engine()).await;
+    let cfg = iom_viz::net::server::ServerConfig {
+        token: secret.map(String::from),
+        ..loopback_config()
+    };
+    let srv = start(cfg, default_engine()).await;
     // Our own subscriber, to compare what roslibpy decoded with what was sent.
-    let mut mine = TestClient::connect(&srv.url()).await;
+    let url = match secret {
+        Some(s) => format!("{}/?token={s}", srv.url()),
+        None => srv.url(),
+    };
+    let mut mine = TestClient::connect(&url).await;
     mine.subscribe("/iom/slave_pose_desired", None).await;
     mine.sync().await;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/roslibpy_check.py");
@@ -44,6 +62,7 @@ async fn roslibpy_publishes_and_subscribes_unchanged() {
     let child = tokio::task::spawn_blocking(move || {
         let mut child = Command::new(py)
             .args([script, &port, &N.to_string()])
+            .args(secret)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()

@@ -101,6 +101,74 @@ async fn token_by_auth_op() {
     srv.stop().await;
 }
 
+/// rosauth's MAC (what roslibpy's / roslibjs's `authenticate()` send): a good MAC
+/// authenticates; a MAC made with another secret, or too old, is refused and closed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn token_by_rosauth_mac() {
+    use iom_viz::net::auth::rosauth_mac;
+    use iom_viz::net::protocol::MacAuth;
+    let srv = start(with_token(), default_engine()).await;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs() as i64;
+    let fields = |t: i64| MacAuth {
+        mac: String::new(),
+        client: "10.0.0.7".into(),
+        dest: "10.0.0.1".into(),
+        rand: "abc123".into(),
+        t,
+        level: "admin".into(),
+        end: t + 600,
+    };
+    let frame = |secret: &str, t: i64| {
+        let f = fields(t);
+        json!({"op":"auth","id":"m","mac":rosauth_mac(secret, &f),"client":f.client,
+               "dest":f.dest,"rand":f.rand,"t":f.t,"level":f.level,"end":f.end})
+    };
+    let mut good = TestClient::connect(&srv.url()).await;
+    // Success is an `info` status, below the default status level: the proof is that
+    // the next requests are served.
+    good.send_json(frame("s3cret token", now)).await;
+    good.subscribe("/iom/slave_pose_desired", None).await;
+    good.send_json(good_pose(3)).await;
+    assert_eq!(
+        good.next_on("/iom/slave_pose_desired").await["header"]["seq"],
+        3
+    );
+    for (secret, t, why) in [
+        ("guess", now, "wrong MAC"),
+        ("s3cret token", now - 60, "server's clock"),
+    ] {
+        let mut bad = TestClient::connect(&srv.url()).await;
+        bad.send_json(frame(secret, t)).await;
+        let st = bad.next_status().await;
+        assert!(st["msg"].as_str().unwrap().contains(why), "{st}");
+        let mut code = None;
+        for _ in 0..10 {
+            match tokio::time::timeout(WAIT, bad.ws.next()).await {
+                Ok(Some(Ok(Message::Close(Some(f))))) => {
+                    code = Some(f.code);
+                    break;
+                }
+                Ok(Some(Ok(_))) => {}
+                _ => break,
+            }
+        }
+        assert_eq!(code, Some(CloseCode::Policy));
+    }
+    // Half a MAC request is a clear field error, not a crash.
+    let mut half = TestClient::connect(&srv.url()).await;
+    half.send_json(json!({"op":"auth","mac":"00","client":"c"}))
+        .await;
+    let st = half.next_status().await;
+    assert!(
+        st["msg"].as_str().unwrap().contains("auth.dest: missing"),
+        "{st}"
+    );
+    srv.stop().await;
+}
+
 /// A client that never authenticates is told why and closed (1008) after the auth
 /// timeout; an authenticated one on the same server is not affected.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

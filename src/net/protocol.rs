@@ -326,13 +326,67 @@ pub enum Request {
         /// The threshold.
         level: Level,
     },
-    /// `auth{token}`: this node's token authentication (not rosauth's MAC scheme).
+    /// `auth`: a plain shared token, or rosauth's MAC as rosbridge_server takes it.
     Auth {
         /// Request id.
         id: Option<String>,
-        /// The shared token.
-        token: String,
+        /// What the client proves itself with.
+        credential: AuthCredential,
     },
+}
+
+/// The credentials of an `auth` request.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AuthCredential {
+    /// `{"op":"auth","token":T}`: this node's plain shared token.
+    Token(String),
+    /// rosauth's scheme (`{"op":"auth","mac":…,"client":…,"dest":…,"rand":…,"t":…,
+    /// "level":…,"end":…}`), what roslibpy's and roslibjs's `authenticate()` send.
+    Mac(MacAuth),
+}
+
+/// The fields of a rosauth MAC request. `t` and `end` are whole seconds (rosauth hashes
+/// `t.sec` and `end.sec`); a fractional number or a `{secs, nsecs}` / `{sec, nanosec}`
+/// time is truncated to its seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MacAuth {
+    /// sha512 hex digest claimed by the client.
+    pub mac: String,
+    /// Client identity (usually its IP).
+    pub client: String,
+    /// Destination identity (usually the server's IP).
+    pub dest: String,
+    /// Random string.
+    pub rand: String,
+    /// Time of the request, s since the Unix epoch.
+    pub t: i64,
+    /// User level (e.g. "admin").
+    pub level: String,
+    /// End of the session, s since the Unix epoch.
+    pub end: i64,
+}
+
+/// Whole seconds of a rosbridge time value: a number, or `{secs, nsecs}` / `{sec, nanosec}`.
+fn time_secs(v: &Value, what: &str) -> Result<i64, ProtocolError> {
+    let bad = || {
+        ProtocolError::new(
+            ErrorKind::BadField,
+            format!("auth.{what}: expected seconds (a number or {{secs, nsecs}})"),
+        )
+    };
+    let n = match v {
+        Value::Number(n) => n.as_f64().ok_or_else(bad)?,
+        Value::Object(o) => o
+            .get("secs")
+            .or_else(|| o.get("sec"))
+            .and_then(Value::as_f64)
+            .ok_or_else(bad)?,
+        _ => return Err(bad()),
+    };
+    if !n.is_finite() || n.abs() > 1e15 {
+        return Err(bad());
+    }
+    Ok(n.trunc() as i64)
 }
 
 impl Request {
@@ -486,7 +540,22 @@ fn parse_op(op: &str, obj: Value) -> Result<Request, ProtocolError> {
     struct Auth {
         #[serde(default)]
         id: Option<Value>,
-        token: String,
+        #[serde(default)]
+        token: Option<String>,
+        #[serde(default)]
+        mac: Option<String>,
+        #[serde(default)]
+        client: Option<String>,
+        #[serde(default)]
+        dest: Option<String>,
+        #[serde(default)]
+        rand: Option<String>,
+        #[serde(default)]
+        t: Option<Value>,
+        #[serde(default)]
+        level: Option<String>,
+        #[serde(default)]
+        end: Option<Value>,
     }
     let id = |v: &Option<Value>| v.as_ref().and_then(id_to_string);
     match op {
@@ -553,9 +622,44 @@ fn parse_op(op: &str, obj: Value) -> Result<Request, ProtocolError> {
         }
         "auth" => {
             let a: Auth = from_value(obj, "auth")?;
+            let credential = match (a.token, a.mac) {
+                (Some(t), _) => AuthCredential::Token(t),
+                (None, Some(mac)) => {
+                    let missing = |f: &str| {
+                        ProtocolError::new(
+                            ErrorKind::BadField,
+                            format!(
+                                "auth.{f}: missing (rosauth's MAC needs mac, client, dest, \
+                                 rand, t, level, end)"
+                            ),
+                        )
+                    };
+                    let client = a.client.ok_or_else(|| missing("client"))?;
+                    let dest = a.dest.ok_or_else(|| missing("dest"))?;
+                    let rand = a.rand.ok_or_else(|| missing("rand"))?;
+                    let level = a.level.ok_or_else(|| missing("level"))?;
+                    let t = time_secs(&a.t.ok_or_else(|| missing("t"))?, "t")?;
+                    let end = time_secs(&a.end.ok_or_else(|| missing("end"))?, "end")?;
+                    AuthCredential::Mac(MacAuth {
+                        mac,
+                        client,
+                        dest,
+                        rand,
+                        t,
+                        level,
+                        end,
+                    })
+                }
+                (None, None) => {
+                    return Err(ProtocolError::new(
+                        ErrorKind::BadField,
+                        "auth: needs \"token\" or rosauth's \"mac\" fields",
+                    ));
+                }
+            };
             Ok(Request::Auth {
                 id: id(&a.id),
-                token: a.token,
+                credential,
             })
         }
         other if UNSUPPORTED_OPS.contains(&other) => Err(ProtocolError::new(

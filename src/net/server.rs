@@ -33,8 +33,8 @@ use tokio_tungstenite::tungstenite::{self, Message, Utf8Bytes};
 use super::engine::{MasterSample, NodeEngine};
 use super::node::{InputState, Node, NodeConfig, OutputSet, TopicRole};
 use super::protocol::{
-    self, ErrorKind, Flavour, Level, MsgKind, ProtocolError, Request as RbRequest, Stamp,
-    parse_request, parse_type, status_frame,
+    self, AuthCredential, ErrorKind, Flavour, Level, MsgKind, ProtocolError, Request as RbRequest,
+    Stamp, parse_request, parse_type, status_frame,
 };
 use super::stats::{ClientSnapshot, StatsSnapshot};
 
@@ -537,11 +537,7 @@ fn wall_stamp() -> Stamp {
 
 /// Compare two secrets in time independent of where they differ.
 fn ct_eq(a: &str, b: &str) -> bool {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+    super::auth::constant_time_eq(a.as_bytes(), b.as_bytes())
 }
 
 fn percent_decode(s: &str) -> String {
@@ -1113,9 +1109,28 @@ fn handle_text(
     let ctx = |e: ProtocolError| e.with_request(Some(op), id.as_deref());
     if !conn.authed {
         return match req {
-            RbRequest::Auth { token, .. } => {
+            RbRequest::Auth { credential, .. } => {
                 let expected = shared.cfg.token.as_deref().unwrap_or("");
-                if ct_eq(&token, expected) {
+                let verdict = match &credential {
+                    AuthCredential::Token(token) => {
+                        if ct_eq(token, expected) {
+                            Ok(())
+                        } else {
+                            Err("wrong token".to_string())
+                        }
+                    }
+                    AuthCredential::Mac(m) => {
+                        let now = SystemTime::now()
+                            .duration_since(UNIX_EPOCH)
+                            .map(|d| d.as_secs_f64())
+                            .unwrap_or(0.0);
+                        super::auth::check_mac(expected, m, now).map_err(|e| e.to_string())
+                    }
+                };
+                if let Err(why) = verdict {
+                    conn.failed_auth = true;
+                    Err(ctx(refused(why)))
+                } else {
                     conn.authed = true;
                     client.status(
                         Level::Info,
@@ -1124,9 +1139,6 @@ fn handle_text(
                         &shared.counters.dropped,
                     );
                     Ok(())
-                } else {
-                    conn.failed_auth = true;
-                    Err(ctx(refused("wrong token")))
                 }
             }
             _ => Err(ctx(refused(

@@ -1,8 +1,12 @@
 """roslibpy, unchanged, against `iom-viz serve`: publish master poses, subscribe to the
 node's outputs, print one JSON summary line. Used by tests/net_roslibpy.rs.
 
-usage: python roslibpy_check.py PORT N
+usage: python roslibpy_check.py PORT N [SECRET]
+
+With SECRET the client first authenticates with rosauth's MAC scheme through roslibpy's
+own `Ros.authenticate` (the MAC computed here with hashlib, as a trusted source would).
 """
+import hashlib
 import json
 import sys
 import threading
@@ -12,6 +16,15 @@ import roslibpy
 
 port, n = int(sys.argv[1]), int(sys.argv[2])
 ros = roslibpy.Ros(host="127.0.0.1", port=port)
+if len(sys.argv) > 3:
+    secret = sys.argv[3]
+    client, dest, rand, level = "127.0.0.1", "127.0.0.1", "xyzzy-%d" % time.time_ns(), "admin"
+    t = int(time.time())
+    end = t + 3600
+    mac = hashlib.sha512(
+        (secret + client + dest + rand + str(t) + level + str(end)).encode()
+    ).hexdigest()
+    ros.authenticate(mac, client, dest, rand, t, level, end)
 ros.run(timeout=10)
 
 desired, mapping = [], []
