@@ -18,6 +18,10 @@ pub mod net_panel;
 pub mod palette;
 pub mod readouts;
 pub mod render3d;
+// --- robot (issue 5, helper ROBOT) ---
+pub mod robot_view;
+pub mod sim;
+// --- end robot ---
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 

@@ -1,0 +1,308 @@
+//! The robot view: the simulated Teleop-Man drawn from its kinematics (paper Section V,
+//! Fig. 3; the chain of `robot`'s module docs), with the wrist frame R_s, κ at the wrist
+//! (eq 27, drawn as R_s κ in the world), the master after eq 30 as a ghost frame and R_sd
+//! as a second (dashed) ghost, a floor grid and the base frame.
+//!
+//! Side by side, the other lanes' slaves are overlaid as dimmer ghost arms in their
+//! method's colour (one view, so the arms can be compared in place).
+//!
+//! Joints turn amber within [`LIMIT_WARN`] of a limit and red within [`LIMIT_HIT`], with
+//! a label saying which joint and how far.
+
+use eframe::egui::Color32;
+use nalgebra::Vector3;
+
+use super::palette::{AXIS_COLORS, Emphasis, Layer, mix};
+use super::render3d::{MarkerStyle, Scene3d};
+use super::sim::Sim;
+use crate::geometry::{Method, Rot};
+use crate::robot::{Joints, N_JOINTS, TeleopMan};
+
+/// Margin to a joint limit (rad) below which a joint is drawn amber.
+pub const LIMIT_WARN: f64 = 0.25;
+/// Margin (rad) below which it is drawn red.
+pub const LIMIT_HIT: f64 = 0.02;
+/// Length of the wrist and ghost triads, m.
+pub const TRIAD_LEN: f64 = 0.12;
+/// Height of the drawn wrist-yaw housing above the wrist centre, m.
+const WRIST_STUB: f64 = 0.05;
+
+/// Default orbit distance of the robot camera, m.
+pub const CAM_DISTANCE: f32 = 2.1;
+/// Point the robot camera looks at (between base and the home wrist).
+pub const CAM_TARGET: [f32; 3] = [0.28, 0.0, 0.28];
+
+const JOINT_COLOR: Color32 = Color32::from_rgb(0xcf, 0xd8, 0xdc);
+const WARN_COLOR: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
+const HIT_COLOR: Color32 = Color32::from_rgb(0xff, 0x17, 0x44);
+
+/// The colour of a method's arm (IOM in the slave colour).
+pub fn method_color(m: Method) -> Color32 {
+    match m {
+        Method::Iom | Method::IomPaper => Layer::Slave.color(),
+        Method::Dmm => Color32::from_rgb(0xf4, 0x8f, 0xb1),
+        Method::Epdm(_) => Color32::from_rgb(0xff, 0xf1, 0x76),
+    }
+}
+
+/// Where the joints of the chain are, from the model's link lengths (the same formulas
+/// as `TeleopMan::fk`, split at each joint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmGeometry {
+    /// Base (joint 1 at the floor), shoulder (joints 2), elbow (joint 3), wrist centre
+    /// (joints 4 and 5).
+    pub points: [Vector3<f64>; 4],
+    /// Where each joint is drawn.
+    pub joint_pos: [Vector3<f64>; N_JOINTS],
+    /// Each joint's axis in the world (unit).
+    pub joint_axis: [Vector3<f64>; N_JOINTS],
+}
+
+impl ArmGeometry {
+    /// The geometry at `q`.
+    pub fn new(m: &TeleopMan, q: &Joints) -> Self {
+        let (s1, c1) = q[0].sin_cos();
+        let u = Vector3::new(c1, s1, 0.0);
+        let z = Vector3::z();
+        let base = Vector3::zeros();
+        let shoulder = Vector3::new(0.0, 0.0, m.shoulder_height);
+        let elbow = shoulder + m.upper_arm * (q[1].cos() * u + q[1].sin() * z);
+        let a23 = q[1] + q[2];
+        let wrist = elbow + m.forearm * (a23.cos() * u + a23.sin() * z);
+        let pitch = Vector3::new(-s1, c1, 0.0);
+        let phi = q[0] + q[3];
+        let j5 = Vector3::new(phi.sin(), -phi.cos(), 0.0);
+        Self {
+            points: [base, shoulder, elbow, wrist],
+            joint_pos: [
+                base + 0.5 * (shoulder - base),
+                shoulder,
+                elbow,
+                wrist + WRIST_STUB * z,
+                wrist,
+            ],
+            joint_axis: [z, pitch, pitch, z, j5],
+        }
+    }
+}
+
+fn triad(
+    s: &mut Scene3d,
+    p: &Vector3<f64>,
+    r: &Rot,
+    len: f64,
+    width: f32,
+    dashed: bool,
+    dim: Option<Color32>,
+) {
+    let m = r.to_rotation_matrix();
+    for (i, c) in AXIS_COLORS.iter().enumerate() {
+        let tip = p + m.matrix().column(i) * len;
+        let col = dim.map_or(*c, |bg| mix(*c, bg, 0.45));
+        if dashed {
+            s.dashed(&[*p, tip], col, width, 0.012);
+        } else {
+            s.segment(p, &tip, col, width);
+        }
+    }
+}
+
+fn floor_grid(s: &mut Scene3d, e: &Emphasis) {
+    let c = mix(Layer::Ball.color(), e.background, 0.78);
+    let (lo, hi, step) = (-0.8, 1.0, 0.1);
+    let n = ((hi - lo) / step as f64).round() as i32;
+    for i in 0..=n {
+        let v = lo + i as f64 * step;
+        let w = if v.abs() < 1e-9 { 1.6 } else { 1.0 };
+        s.segment(&Vector3::new(v, lo, 0.0), &Vector3::new(v, hi, 0.0), c, w);
+        s.segment(&Vector3::new(lo, v, 0.0), &Vector3::new(hi, v, 0.0), c, w);
+    }
+}
+
+/// One arm. `ghost` = another lane: thinner, dimmer, no limit labels.
+fn arm(s: &mut Scene3d, model: &TeleopMan, q: &Joints, color: Color32, ghost: bool, e: &Emphasis) {
+    let g = ArmGeometry::new(model, q);
+    let col = if ghost {
+        mix(color, e.background, 0.5)
+    } else {
+        color
+    };
+    let w = if ghost { 4.0 } else { 9.0 };
+    s.polyline(&g.points, col, w);
+    s.segment(
+        &g.points[3],
+        &(g.points[3] + WRIST_STUB * Vector3::z()),
+        col,
+        w * 0.7,
+    );
+    if ghost {
+        return;
+    }
+    // The parallelogram's passive bar (it keeps the wrist level): a thin line.
+    let bar = 0.06;
+    s.polyline(
+        &[
+            g.points[1] - bar * Vector3::z(),
+            g.points[2] - bar * Vector3::z(),
+        ],
+        mix(color, e.background, 0.6),
+        2.0,
+    );
+    for j in 0..N_JOINTS {
+        let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
+        let jc = if margin <= LIMIT_HIT {
+            HIT_COLOR
+        } else if margin <= LIMIT_WARN {
+            WARN_COLOR
+        } else {
+            JOINT_COLOR
+        };
+        let p = g.joint_pos[j];
+        let a = g.joint_axis[j];
+        let half = if j == 0 { 0.09 } else { 0.06 };
+        s.segment(&(p - half * a), &(p + half * a), jc, 4.0);
+        s.marker(&p, jc, 6.5, MarkerStyle::Disc);
+        if margin <= LIMIT_WARN {
+            let which = if q[j] - model.q_min[j] < model.q_max[j] - q[j] {
+                "min"
+            } else {
+                "max"
+            };
+            s.label(
+                &(p + half * a),
+                format!("q{} {:.2} rad from {which}", j + 1, margin.max(0.0)),
+                jc,
+            );
+        }
+    }
+}
+
+/// Build the robot view's scene from the simulation's current state.
+pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
+    let mut s = Scene3d::new();
+    let model = sim.config().model;
+    floor_grid(&mut s, e);
+    // Base frame and pedestal.
+    triad(
+        &mut s,
+        &Vector3::zeros(),
+        &Rot::identity(),
+        0.18,
+        2.5,
+        false,
+        None,
+    );
+    s.label(&Vector3::new(0.0, 0.0, -0.02), "base", Layer::Ball.color());
+    s.circle(
+        &Vector3::zeros(),
+        &Vector3::x(),
+        &Vector3::y(),
+        0.07,
+        JOINT_COLOR,
+        2.0,
+    );
+    let lanes = sim.session().lanes();
+    let sel = sim.selected().min(lanes.len().saturating_sub(1));
+    for (i, l) in lanes.iter().enumerate() {
+        if i != sel {
+            arm(
+                &mut s,
+                &model,
+                &l.joints(),
+                method_color(l.method()),
+                true,
+                e,
+            );
+            let pose = l.pose();
+            s.label(
+                &pose.p,
+                l.method().name(),
+                mix(method_color(l.method()), e.background, 0.3),
+            );
+        }
+    }
+    let Some(lane) = lanes.get(sel) else {
+        return s;
+    };
+    arm(
+        &mut s,
+        &model,
+        &lane.joints(),
+        method_color(lane.method()),
+        false,
+        e,
+    );
+    let pose = lane.pose();
+    // Wrist frame R_s and κ at the wrist.
+    triad(&mut s, &pose.p, &pose.r, TRIAD_LEN, 3.5, false, None);
+    s.marker(&pose.p, e.color(Layer::Slave), 5.0, MarkerStyle::Disc);
+    s.label(
+        &(pose.p + pose.r * Vector3::z() * TRIAD_LEN),
+        "R_s",
+        e.color(Layer::Slave),
+    );
+    let kappa = match lane.last() {
+        Some(r) => r.kappa,
+        None => match sim.session().config().kappa {
+            crate::session::KappaMode::FromJoints => model.kappa(&lane.joints()),
+            crate::session::KappaMode::Fixed(k) => k,
+        },
+    };
+    let kw = pose.r * kappa.into_inner();
+    let kc = e.color(Layer::Curve);
+    s.arrow(
+        &(pose.p - 0.05 * kw),
+        &(pose.p + 0.2 * kw),
+        kc,
+        e.width(Layer::Curve, 3.0),
+        0.035,
+    );
+    s.label(&(pose.p + 0.2 * kw), "κ", kc);
+    // Ghosts: the master after eq 30, and R_sd (dashed).
+    let (p_m, r_m) = sim.master_world();
+    s.set_overlay(true);
+    triad(
+        &mut s,
+        &p_m,
+        &r_m,
+        TRIAD_LEN * 1.25,
+        2.0,
+        false,
+        Some(e.background),
+    );
+    s.marker(&p_m, e.color(Layer::Master), 7.0, MarkerStyle::Ring);
+    s.label_at(&p_m, "R_m (master)", e.color(Layer::Master), [8.0, 18.0]);
+    if let Some(r) = lane.last() {
+        triad(&mut s, &r.p_sd, &r.r_sd, TRIAD_LEN * 1.1, 2.5, true, None);
+        let tip = r.p_sd + r.r_sd * Vector3::x() * TRIAD_LEN * 1.1;
+        s.marker(&tip, e.color(Layer::Desired), 4.0, MarkerStyle::Disc);
+        s.label(&tip, "R_sd", e.color(Layer::Desired));
+    }
+    s.set_overlay(false);
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn geometry_ends_at_the_forward_kinematics() {
+        let m = TeleopMan::default();
+        for q in [
+            TeleopMan::HOME,
+            Joints::from([0.7, -0.3, -2.0, 1.1, -0.4]),
+            Joints::from([-2.5, 1.4, -0.2, -2.0, 1.9]),
+        ] {
+            let g = ArmGeometry::new(&m, &q);
+            let fk = m.fk(&q);
+            assert!((g.points[3] - fk.p).norm() < 1e-14);
+            // Joint 5's axis is the wrist's −y (module docs of `robot`).
+            let y = fk.r * Vector3::y();
+            assert!((g.joint_axis[4] + y).norm() < 1e-14);
+            // Joints 2 and 3 turn about the normal of the arm plane.
+            let arm = g.points[3] - g.points[1];
+            assert!(arm.dot(&g.joint_axis[1]).abs() < 1e-14);
+        }
+    }
+}
