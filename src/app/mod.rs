@@ -19,6 +19,7 @@ pub mod palette;
 pub mod readouts;
 pub mod render3d;
 // --- robot (issue 5, helper ROBOT) ---
+pub mod robot_panel;
 pub mod robot_view;
 pub mod sim;
 // --- end robot ---
@@ -76,6 +77,10 @@ pub struct IomApp {
     pub net: net_panel::NetPanel,
     gizmo: Gizmo,
     last_theta: Option<f64>,
+    // --- robot (issue 5) ---
+    /// Robot mode: the simulated Teleop-Man, its view and panel.
+    pub robot: robot_panel::RobotState,
+    // --- end robot ---
 }
 
 impl Default for IomApp {
@@ -109,6 +114,9 @@ impl IomApp {
             net: net_panel::NetPanel::default(),
             gizmo: Gizmo::default(),
             last_theta: None,
+            // --- robot (issue 5) ---
+            robot: robot_panel::RobotState::default(),
+            // --- end robot ---
         }
     }
 
@@ -201,6 +209,11 @@ impl IomApp {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         #[cfg(feature = "ws-client")]
         self.net_frame(ui);
+        // --- robot (issue 5) ---
+        if self.robot.on {
+            self.robot_frame(ui);
+        }
+        // --- end robot ---
         egui::Panel::top("iom_top").show_inside(ui, |ui| self.top_bar(ui));
         if self.lesson.is_some() {
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| lesson::ui(self, ui));
@@ -209,7 +222,15 @@ impl IomApp {
             .resizable(true)
             .default_size(250.0)
             .show_inside(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| controls::ui(self, ui));
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    // --- robot (issue 5) ---
+                    if self.robot.on {
+                        robot_panel::ui(self, ui);
+                        return;
+                    }
+                    // --- end robot ---
+                    controls::ui(self, ui)
+                });
             });
         egui::Panel::right("iom_readouts")
             .resizable(true)
@@ -217,7 +238,15 @@ impl IomApp {
             .show_inside(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| readouts::ui(self, ui));
             });
-        egui::CentralPanel::default().show_inside(ui, |ui| self.views(ui));
+        egui::CentralPanel::default().show_inside(ui, |ui| {
+            // --- robot (issue 5) ---
+            if self.robot.on {
+                self.robot_views(ui);
+                return;
+            }
+            // --- end robot ---
+            self.views(ui)
+        });
         self.frames += 1;
     }
 
@@ -248,6 +277,13 @@ impl IomApp {
             ui.heading("iom-viz");
             ui.label("Incomplete Orientation Mapping, Li et al. RA-L 2020");
             ui.separator();
+            // --- robot (issue 5) ---
+            ui.selectable_value(&mut self.robot.on, false, "Geometry")
+                .on_hover_text("the first version: R_m, R_s and κ set by hand");
+            ui.selectable_value(&mut self.robot.on, true, "Robot")
+                .on_hover_text("drive the simulated Teleop-Man; the geometry views follow it");
+            ui.separator();
+            // --- end robot ---
             let mut on = self.lesson.is_some();
             if ui.toggle_value(&mut on, "Lesson mode").changed() {
                 self.lesson = on.then_some(0);
@@ -415,7 +451,8 @@ impl IomApp {
             scene,
             e.background,
         );
-        if !is_ball {
+        // In robot mode R_m comes from the simulation: the frames view only shows it.
+        if !is_ball && !self.robot.on {
             self.gizmo_ui(ui, view, &cam);
         }
     }

@@ -23,14 +23,16 @@ pub const LIMIT_WARN: f64 = 0.25;
 /// Margin (rad) below which it is drawn red.
 pub const LIMIT_HIT: f64 = 0.02;
 /// Length of the wrist and ghost triads, m.
-pub const TRIAD_LEN: f64 = 0.12;
+pub const TRIAD_LEN: f64 = 0.16;
 /// Height of the drawn wrist-yaw housing above the wrist centre, m.
 const WRIST_STUB: f64 = 0.05;
 
 /// Default orbit distance of the robot camera, m.
-pub const CAM_DISTANCE: f32 = 2.1;
+pub const CAM_DISTANCE: f32 = 1.35;
 /// Point the robot camera looks at (between base and the home wrist).
-pub const CAM_TARGET: [f32; 3] = [0.28, 0.0, 0.28];
+pub const CAM_TARGET: [f32; 3] = [0.32, 0.0, 0.3];
+/// Length of the drawn tool (along the wrist x axis), m.
+const TOOL_LEN: f64 = 0.11;
 
 const JOINT_COLOR: Color32 = Color32::from_rgb(0xcf, 0xd8, 0xdc);
 const WARN_COLOR: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
@@ -109,8 +111,8 @@ fn triad(
 
 fn floor_grid(s: &mut Scene3d, e: &Emphasis) {
     let c = mix(Layer::Ball.color(), e.background, 0.78);
-    let (lo, hi, step) = (-0.8, 1.0, 0.1);
-    let n = ((hi - lo) / step as f64).round() as i32;
+    let (lo, hi, step): (f64, f64, f64) = (-0.8, 1.0, 0.1);
+    let n = ((hi - lo) / step).round() as i32;
     for i in 0..=n {
         let v = lo + i as f64 * step;
         let w = if v.abs() < 1e-9 { 1.6 } else { 1.0 };
@@ -119,35 +121,59 @@ fn floor_grid(s: &mut Scene3d, e: &Emphasis) {
     }
 }
 
-/// One arm. `ghost` = another lane: thinner, dimmer, no limit labels.
-fn arm(s: &mut Scene3d, model: &TeleopMan, q: &Joints, color: Color32, ghost: bool, e: &Emphasis) {
+/// One arm. `ghost` = another lane: thinner, dimmer, no joints or limit labels, and
+/// no link drawn where it coincides with the selected arm's (`over`): only where the
+/// arms part does a ghost show.
+fn arm(
+    s: &mut Scene3d,
+    model: &TeleopMan,
+    q: &Joints,
+    color: Color32,
+    ghost: bool,
+    over: Option<&ArmGeometry>,
+    e: &Emphasis,
+) {
     let g = ArmGeometry::new(model, q);
     let col = if ghost {
-        mix(color, e.background, 0.5)
+        mix(color, e.background, 0.35)
     } else {
         color
     };
     let w = if ghost { 4.0 } else { 9.0 };
-    s.polyline(&g.points, col, w);
+    for k in 0..3 {
+        let same = over.is_some_and(|o| {
+            (o.points[k] - g.points[k]).norm() < 1e-4
+                && (o.points[k + 1] - g.points[k + 1]).norm() < 1e-4
+        });
+        if !same {
+            s.segment(&g.points[k], &g.points[k + 1], col, w);
+        }
+    }
     s.segment(
         &g.points[3],
         &(g.points[3] + WRIST_STUB * Vector3::z()),
         col,
         w * 0.7,
     );
+    // A tool along the wrist x axis with a fork across y, so that the wrist's
+    // orientation (q4, q5) shows on every arm, ghosts included.
+    let r = model.fk(q).r;
+    let (x, y) = (r * Vector3::x(), r * Vector3::y());
+    let tip = g.points[3] + TOOL_LEN * x;
+    s.segment(&g.points[3], &tip, col, w * 0.6);
+    s.polyline(
+        &[
+            tip + 0.03 * x + 0.025 * y,
+            tip + 0.025 * y,
+            tip - 0.025 * y,
+            tip + 0.03 * x - 0.025 * y,
+        ],
+        col,
+        w * 0.45,
+    );
     if ghost {
         return;
     }
-    // The parallelogram's passive bar (it keeps the wrist level): a thin line.
-    let bar = 0.06;
-    s.polyline(
-        &[
-            g.points[1] - bar * Vector3::z(),
-            g.points[2] - bar * Vector3::z(),
-        ],
-        mix(color, e.background, 0.6),
-        2.0,
-    );
     for j in 0..N_JOINTS {
         let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
         let jc = if margin <= LIMIT_HIT {
@@ -168,10 +194,12 @@ fn arm(s: &mut Scene3d, model: &TeleopMan, q: &Joints, color: Color32, ghost: bo
             } else {
                 "max"
             };
-            s.label(
-                &(p + half * a),
+            // Offset clear of the gizmo, which sits on the wrist when tracking.
+            s.label_at(
+                &p,
                 format!("q{} {:.2} rad from {which}", j + 1, margin.max(0.0)),
                 jc,
+                [-120.0, -56.0],
             );
         }
     }
@@ -205,19 +233,24 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let sel = sim.selected().min(lanes.len().saturating_sub(1));
     for (i, l) in lanes.iter().enumerate() {
         if i != sel {
+            let over = lanes
+                .get(sel)
+                .map(|x| ArmGeometry::new(&model, &x.joints()));
             arm(
                 &mut s,
                 &model,
                 &l.joints(),
                 method_color(l.method()),
                 true,
+                over.as_ref(),
                 e,
             );
             let pose = l.pose();
+            let tip = pose.p + pose.r * Vector3::x() * (TOOL_LEN + 0.03);
             s.label(
-                &pose.p,
+                &tip,
                 l.method().name(),
-                mix(method_color(l.method()), e.background, 0.3),
+                mix(method_color(l.method()), e.background, 0.2),
             );
         }
     }
@@ -230,6 +263,7 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
         &lane.joints(),
         method_color(lane.method()),
         false,
+        None,
         e,
     );
     let pose = lane.pose();
@@ -251,7 +285,7 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let kw = pose.r * kappa.into_inner();
     let kc = e.color(Layer::Curve);
     s.arrow(
-        &(pose.p - 0.05 * kw),
+        &(pose.p - 0.06 * kw),
         &(pose.p + 0.2 * kw),
         kc,
         e.width(Layer::Curve, 3.0),

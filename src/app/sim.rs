@@ -109,6 +109,8 @@ pub struct LaneSummary {
     pub kappa_now: Option<f64>,
     /// The largest such angle over the steps where it is defined, rad.
     pub kappa_max: f64,
+    /// Steps where it was defined (DMM never discards anything: 0).
+    pub kappa_steps: u64,
 }
 
 impl LaneSummary {
@@ -121,6 +123,7 @@ impl LaneSummary {
         self.kappa_now = r.kappa_misalignment();
         if let Some(a) = self.kappa_now {
             self.kappa_max = self.kappa_max.max(a);
+            self.kappa_steps += 1;
         }
     }
 
@@ -704,26 +707,27 @@ mod tests {
         let mut s = sim(&SIDE_BY_SIDE);
         s.set_drive(Drive::Script(ScriptChoice::Rotations(Configuration::Two)));
         s.paused = false;
-        let mut raw: Vec<Vec<(f64, Rot)>> = vec![Vec::new(); 3];
+        let mut raw: Vec<Vec<(f64, Vector3<f64>, Rot)>> = vec![Vec::new(); 3];
         let mut biases = Vec::new();
         for _ in 0..30 {
             s.advance(0.05, &mut |lane: usize, r: &StepRecord| {
-                raw[lane].push((r.t, r.r_m))
+                raw[lane].push((r.t, r.p_m, r.r_m))
             });
         }
         for l in s.session().lanes() {
             biases.push(*l.bias());
         }
         assert_eq!(raw[0].len(), 1500);
-        // Undo each lane's eq 30 offsets: every lane saw the same raw master at each t.
-        for k in 0..raw[0].len() {
-            let (t0, r0) = raw[0][k];
-            let (_, raw0) = raw_from_compensated(&biases[0], &Vector3::zeros(), &r0);
-            for lane in 1..3 {
-                let (t, r) = raw[lane][k];
-                assert_eq!(t, t0);
-                let (_, rawl) = raw_from_compensated(&biases[lane], &Vector3::zeros(), &r);
-                assert!(so3::distance(&raw0, &rawl) < 1e-12, "k {k} lane {lane}");
+        // Undo each lane's eq 30 offsets: every lane saw the script's raw master at
+        // each t.
+        let script = ScriptChoice::Rotations(Configuration::Two).script();
+        for (lane, recs) in raw.iter().enumerate() {
+            for (k, (t, p, r)) in recs.iter().enumerate() {
+                assert_eq!(*t, k as f64 * 1e-3);
+                let m = script.sample(*t);
+                let (pr, rr) = raw_from_compensated(&biases[lane], p, r);
+                assert!((pr - m.p).norm() < 1e-12, "k {k} lane {lane}");
+                assert!(so3::distance(&rr, &m.r) < 1e-12, "k {k} lane {lane}");
             }
         }
         // ... and the slaves differ (each its own).
@@ -773,6 +777,8 @@ mod tests {
             "{:?}",
             s.summaries()[1]
         );
+        assert_eq!(s.summaries()[1].kappa_steps, 0, "DMM discards nothing");
+        assert!(s.summaries()[0].kappa_steps > 0);
     }
 
     #[test]

@@ -1,0 +1,484 @@
+//! Robot mode: the simulated Teleop-Man driven from the app.
+//!
+//! Each frame [`IomApp::robot_frame`] advances the [`Sim`] by the frame's wall time
+//! (× speed, in 1 ms control steps), then copies the selected lane's last record into the
+//! app's [`Inputs`] so that the geometry views of the first version (ball, frames,
+//! readouts) show the live R_m, R_s, R_sd and κ. The robot view's gizmo moves the master
+//! (translation and rotation of the eq 30 image drawn next to the slave); C or the button
+//! re-clutches (eq 30). The panel holds the drive (manual or one of the paper's scripts
+//! with play/pause/seek), pause/step/speed, joint sliders, reset, the methods (one or
+//! IOM, DMM, EPDM-x side by side) and the per-method summary.
+
+use eframe::egui;
+use nalgebra::Vector3;
+use transform_gizmo_egui::mint;
+use transform_gizmo_egui::prelude::*;
+
+use super::camera::OrbitCamera;
+use super::model::{Inputs, KappaSource};
+use super::sim::{Drive, SIDE_BY_SIDE, SPEED_RANGE, ScriptChoice, Sim};
+use super::{IomApp, robot_view};
+use crate::geometry::{EpdmAxis, Method, Rot};
+use crate::robot::Joints;
+use crate::session::{KappaMode, SessionConfig};
+
+/// The app's robot-mode state.
+pub struct RobotState {
+    /// Robot mode on (off: the geometry-only first version).
+    pub on: bool,
+    /// The simulation.
+    pub sim: Sim,
+    /// The robot view's camera.
+    pub cam: OrbitCamera,
+    /// The method of the single-lane mode.
+    pub method: Method,
+    /// IOM, DMM and EPDM-x side by side instead of [`RobotState::method`] alone.
+    pub side_by_side: bool,
+    /// Set by the UI when the master was moved by the gizmo this frame (tests).
+    pub gizmo_moves: u64,
+    gizmo: Gizmo,
+}
+
+/// Gizmo size in points (smaller than the frames view's: the wrist sits under it). Its
+/// view ring, the rotation handle, has radius `GIZMO_SIZE + 9` (stroke 4 + 5).
+pub const GIZMO_SIZE: f32 = 42.0;
+
+/// The robot camera at its default place.
+pub fn default_camera() -> OrbitCamera {
+    let mut c = OrbitCamera::new(robot_view::CAM_DISTANCE);
+    c.target = robot_view::CAM_TARGET;
+    c.yaw = -0.75;
+    c.pitch = 0.42;
+    c
+}
+
+impl Default for RobotState {
+    fn default() -> Self {
+        let method = Method::Iom;
+        Self {
+            on: false,
+            // One lane with the default configuration: always valid.
+            sim: Sim::new(SessionConfig::default(), &[method])
+                .expect("the default session configuration is valid"),
+            cam: default_camera(),
+            method,
+            side_by_side: false,
+            gizmo_moves: 0,
+            gizmo: Gizmo::default(),
+        }
+    }
+}
+
+impl RobotState {
+    /// The lanes' methods as the UI asks for them.
+    pub fn wanted_methods(&self) -> Vec<Method> {
+        if self.side_by_side {
+            SIDE_BY_SIDE.to_vec()
+        } else {
+            vec![self.method]
+        }
+    }
+
+    /// Rebuild the lanes after a method or side-by-side change (configuration kept).
+    pub fn apply_methods(&mut self) {
+        let cfg = *self.sim.config();
+        let m = self.wanted_methods();
+        // A non-empty method list and a configuration that was valid before.
+        let _ = self.sim.set_config(cfg, &m);
+        if let Some(i) = m.iter().position(|x| *x == self.method) {
+            self.sim.select(i);
+        }
+    }
+}
+
+fn method_label(m: Method) -> &'static str {
+    match m {
+        Method::Iom => "IOM",
+        Method::IomPaper => "IOM-paper",
+        Method::Dmm => "DMM",
+        Method::Epdm(EpdmAxis::X) => "EPDM-x",
+        Method::Epdm(EpdmAxis::Y) => "EPDM-y",
+        Method::Epdm(EpdmAxis::Z) => "EPDM-z",
+    }
+}
+
+fn drive_label(d: Drive) -> &'static str {
+    match d {
+        Drive::Manual => "manual (gizmo)",
+        Drive::Script(c) => c.label(),
+    }
+}
+
+fn to_mint(m: nalgebra::Matrix4<f32>) -> mint::RowMatrix4<f64> {
+    let r = |i: usize| mint::Vector4 {
+        x: m[(i, 0)] as f64,
+        y: m[(i, 1)] as f64,
+        z: m[(i, 2)] as f64,
+        w: m[(i, 3)] as f64,
+    };
+    mint::RowMatrix4 {
+        x: r(0),
+        y: r(1),
+        z: r(2),
+        w: r(3),
+    }
+}
+
+impl IomApp {
+    /// One frame of robot mode before drawing: re-clutch key, advance the simulation by
+    /// the frame's time, link the geometry views to the selected lane.
+    pub fn robot_frame(&mut self, ui: &egui::Ui) {
+        let (dt, clutch) = ui.input(|i| (i.stable_dt as f64, i.key_pressed(egui::Key::C)));
+        if clutch && !ui.ctx().egui_wants_keyboard_input() {
+            self.robot.sim.reclutch();
+        }
+        let running = !self.robot.sim.paused;
+        self.robot.sim.advance(dt, &mut ());
+        self.sync_inputs_from_sim();
+        if running {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// Set [`IomApp::inputs`] from the selected lane's last step: R_m and R_s, κ in the
+    /// wrist frame (from q5 when the session takes κ from the joints), the method.
+    pub fn sync_inputs_from_sim(&mut self) {
+        let sim = &self.robot.sim;
+        let Some(r) = sim.last() else {
+            return;
+        };
+        let kappa = match sim.session().config().kappa {
+            KappaMode::FromJoints => KappaSource::Q5(r.q[4]),
+            KappaMode::Fixed(k) => KappaSource::Free([k.x, k.y, k.z]),
+        };
+        let inputs = Inputs {
+            r_m: r.r_m,
+            r_s: r.r_s,
+            kappa,
+            method: sim.methods()[sim.selected()],
+        };
+        if inputs != self.inputs {
+            self.set_inputs(inputs);
+        }
+    }
+
+    /// The robot view alone, filling the available space (tests, embedding); runs the
+    /// frame's simulation step first.
+    pub fn robot_view_ui(&mut self, ui: &mut egui::Ui) {
+        self.robot_frame(ui);
+        let r = ui.available_rect_before_wrap();
+        self.robot_view_in(ui, r);
+        ui.advance_cursor_after_rect(r);
+    }
+
+    /// Where the robot view's 3D area is inside `rect` (below the header).
+    pub fn robot_view_area(rect: egui::Rect) -> egui::Rect {
+        egui::Rect::from_min_max(rect.min + egui::vec2(0.0, 24.0), rect.max)
+    }
+
+    /// The robot view with its header in `rect`.
+    pub fn robot_view_in(&mut self, ui: &mut egui::Ui, rect: egui::Rect) {
+        let header = egui::Rect::from_min_size(rect.min, egui::vec2(rect.width(), 24.0));
+        let view = Self::robot_view_area(rect);
+        let mut reset = false;
+        ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
+            ui.horizontal(|ui| {
+                ui.strong("Teleop-Man");
+                reset = ui.small_button("Reset camera").clicked();
+                let s = &self.robot.sim;
+                ui.small(format!(
+                    "t = {:.3} s{}",
+                    s.time(),
+                    if s.paused { "  (paused)" } else { "" }
+                ));
+            });
+        });
+        if reset {
+            self.robot.cam = default_camera();
+        }
+        let resp = ui.interact(view, ui.id().with("robot"), egui::Sense::click_and_drag());
+        if !self.robot.gizmo.is_focused() {
+            self.robot.cam.handle(ui, &resp);
+        }
+        if resp.double_clicked() {
+            self.robot.cam = default_camera();
+        }
+        if !self.has_renderer {
+            ui.painter_at(view).text(
+                view.center(),
+                egui::Align2::CENTER_CENTER,
+                "3D view needs the wgpu renderer",
+                egui::FontId::proportional(14.0),
+                ui.visuals().warn_fg_color,
+            );
+            return;
+        }
+        let e = self.emphasis(ui);
+        let scene = robot_view::build(&self.robot.sim, &e);
+        let cam = self.robot.cam;
+        super::render3d::show(
+            ui,
+            view,
+            egui::Id::new(("iom_view", "robot")),
+            &cam,
+            scene,
+            e.background,
+        );
+        if self.robot.sim.script().is_none() {
+            self.robot_gizmo(ui, view, &cam);
+        }
+    }
+
+    fn robot_gizmo(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
+        let aspect = view.width() / view.height().max(1.0);
+        self.robot.gizmo.update_config(GizmoConfig {
+            view_matrix: to_mint(cam.view_from_world()),
+            projection_matrix: to_mint(cam.clip_from_view(aspect)),
+            viewport: view,
+            modes: GizmoMode::all_rotate() | GizmoMode::all_translate(),
+            orientation: GizmoOrientation::Global,
+            visuals: GizmoVisuals {
+                gizmo_size: GIZMO_SIZE,
+                inactive_alpha: 0.55,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        let (p, r) = self.robot.sim.master_world();
+        let q = r.quaternion();
+        let t = transform_gizmo_egui::math::Transform::from_scale_rotation_translation(
+            mint::Vector3 {
+                x: 1.0,
+                y: 1.0,
+                z: 1.0,
+            },
+            mint::Quaternion {
+                v: mint::Vector3 {
+                    x: q.i,
+                    y: q.j,
+                    z: q.k,
+                },
+                s: q.w,
+            },
+            mint::Vector3 {
+                x: p.x,
+                y: p.y,
+                z: p.z,
+            },
+        );
+        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+        if let Some((_, out)) = self.robot.gizmo.interact(&sub, &[t])
+            && let Some(n) = out.first()
+        {
+            let nq = nalgebra::Quaternion::new(
+                n.rotation.s,
+                n.rotation.v.x,
+                n.rotation.v.y,
+                n.rotation.v.z,
+            );
+            let np = Vector3::new(n.translation.x, n.translation.y, n.translation.z);
+            if nq.coords.iter().all(|c| c.is_finite()) && nq.norm() > 0.5 {
+                self.robot
+                    .sim
+                    .set_master_world(np, Rot::from_quaternion(nq));
+                self.robot.gizmo_moves += 1;
+            }
+        }
+    }
+
+    /// The robot-mode central area: the robot view on top, the geometry views of the
+    /// selected lane side by side below it.
+    pub fn robot_views(&mut self, ui: &mut egui::Ui) {
+        let avail = ui.available_rect_before_wrap();
+        let ysplit = avail.min.y + avail.height() * 0.6;
+        let top = egui::Rect::from_min_max(avail.min, egui::pos2(avail.max.x, ysplit - 3.0));
+        let xmid = avail.center().x;
+        let left = egui::Rect::from_min_max(
+            egui::pos2(avail.min.x, ysplit + 3.0),
+            egui::pos2(xmid - 3.0, avail.max.y),
+        );
+        let right = egui::Rect::from_min_max(egui::pos2(xmid + 3.0, ysplit + 3.0), avail.max);
+        self.robot_view_in(ui, top);
+        self.ball_view_in(ui, left);
+        self.frames_view_in(ui, right);
+        ui.advance_cursor_after_rect(avail);
+    }
+}
+
+/// The robot-mode side panel.
+pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
+    let st = &mut app.robot;
+    ui.heading("Robot");
+    // --- master source and timeline ---
+    let mut drive = st.sim.drive();
+    egui::ComboBox::from_label("Master")
+        .selected_text(drive_label(drive))
+        .width(200.0)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut drive, Drive::Manual, drive_label(Drive::Manual));
+            for c in ScriptChoice::ALL {
+                ui.selectable_value(&mut drive, Drive::Script(c), c.label());
+            }
+        });
+    if drive != st.sim.drive() {
+        st.sim.set_drive(drive);
+    }
+    ui.horizontal(|ui| {
+        let label = if st.sim.paused {
+            "▶ Play"
+        } else {
+            "⏸ Pause"
+        };
+        if ui.button(label).clicked() {
+            if st.sim.paused && st.sim.finished() {
+                st.sim.seek(0.0, &mut ());
+            }
+            st.sim.paused = !st.sim.paused;
+        }
+        if ui
+            .button("Step")
+            .on_hover_text("one 1 ms control step")
+            .clicked()
+        {
+            st.sim.paused = true;
+            st.sim.single_step(&mut ());
+        }
+        if ui
+            .button("Reset")
+            .on_hover_text("t = 0, slaves back at the start joints")
+            .clicked()
+        {
+            st.sim.reset();
+        }
+        if ui
+            .button("Re-clutch (C)")
+            .on_hover_text("eq 30: the master's current pose maps to the slave's current pose")
+            .clicked()
+        {
+            st.sim.reclutch();
+        }
+    });
+    let mut speed = st.sim.speed();
+    if ui
+        .add(
+            egui::Slider::new(&mut speed, SPEED_RANGE.0..=SPEED_RANGE.1)
+                .logarithmic(true)
+                .text("speed ×"),
+        )
+        .changed()
+    {
+        st.sim.set_speed(speed);
+    }
+    if let Some(s) = st.sim.script() {
+        let mut t = st.sim.time();
+        let d = s.duration();
+        // No max_decimals: the slider would round the value every frame and seek.
+        let resp = ui.add(egui::Slider::new(&mut t, 0.0..=d).text("seek, s"));
+        if resp.changed() {
+            st.sim.seek(t, &mut ());
+        }
+        ui.monospace(format!("t = {:7.3} s / {:.1} s", st.sim.time(), d));
+    } else {
+        ui.monospace(format!("t = {:.3} s (manual)", st.sim.time()));
+    }
+    if st.sim.dropped() > 0.0 {
+        ui.small(format!(
+            "{:.2} s of simulated time dropped (slow frames)",
+            st.sim.dropped()
+        ));
+    }
+    ui.separator();
+    // --- methods ---
+    let mut changed = false;
+    egui::ComboBox::from_label("Mapping")
+        .selected_text(method_label(st.method))
+        .show_ui(ui, |ui| {
+            for m in Method::ALL {
+                changed |= ui
+                    .selectable_value(&mut st.method, m, method_label(m))
+                    .changed();
+            }
+        });
+    changed |= ui
+        .checkbox(&mut st.side_by_side, "IOM, DMM, EPDM-x side by side")
+        .on_hover_text("each with its own slave on the same master input (ghost arms)")
+        .changed();
+    if changed {
+        st.apply_methods();
+    }
+    summary_table(st, ui);
+    ui.separator();
+    // --- joints ---
+    ui.label("Slave joints (all lanes; re-clutches)");
+    let sel = st.sim.selected();
+    let model = st.sim.config().model;
+    if let Some(lane) = st.sim.session().lanes().get(sel) {
+        let mut q: Joints = lane.joints();
+        let margins = st.sim.limit_margins(sel).unwrap_or(Joints::repeat(1.0));
+        let mut moved = false;
+        for j in 0..5 {
+            let near = margins[j] <= robot_view::LIMIT_WARN;
+            let text = format!("q{}", j + 1);
+            let resp = ui.add(
+                egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {
+                    egui::RichText::new(format!("{text} (near limit)"))
+                        .color(egui::Color32::from_rgb(0xff, 0xb3, 0x00))
+                } else {
+                    egui::RichText::new(text)
+                }),
+            );
+            moved |= resp.changed();
+        }
+        if moved {
+            let _ = st.sim.set_joints(q);
+        }
+    }
+    ui.small(
+        "Drag the gizmo at the master (orange ring) to move it; drag elsewhere to orbit, \
+         scroll to zoom.",
+    );
+}
+
+fn summary_table(st: &mut RobotState, ui: &mut egui::Ui) {
+    let methods = st.sim.methods().to_vec();
+    let sums = st.sim.summaries().to_vec();
+    let mut sel = st.sim.selected();
+    ui.label("Summary since reset (degrees)").on_hover_text(
+        "|e|: tracking error |log(R_s^T R_sd)| now, RMS and max over the run; \
+         κ: largest angle between log(R_m^T R_sd) and the line ±κ (IOM: R_sd on γ)",
+    );
+    egui::Grid::new("robot_summary")
+        .striped(true)
+        .num_columns(5)
+        .spacing(egui::vec2(8.0, 2.0))
+        .show(ui, |ui| {
+            ui.label("method");
+            ui.label("|e| now");
+            ui.label("RMS");
+            ui.label("max");
+            ui.label("κ max");
+            ui.end_row();
+            for (i, (m, s)) in methods.iter().zip(&sums).enumerate() {
+                ui.radio_value(
+                    &mut sel,
+                    i,
+                    egui::RichText::new(method_label(*m)).color(robot_view::method_color(*m)),
+                )
+                .on_hover_text("show this lane in the geometry views and move its master");
+                ui.monospace(format!("{:.2}", s.tracking_now.to_degrees()));
+                ui.monospace(format!("{:.2}", s.tracking_rms().to_degrees()));
+                ui.monospace(format!("{:.2}", s.tracking_max.to_degrees()));
+                // DMM discards nothing: no direction to compare with κ.
+                ui.monospace(if s.kappa_steps == 0 {
+                    "-".to_string()
+                } else {
+                    format!("{:.0e}", s.kappa_max.to_degrees())
+                });
+                ui.end_row();
+            }
+        });
+    if sel != st.sim.selected() {
+        st.sim.select(sel);
+        st.method = methods[st.sim.selected()];
+    }
+}
