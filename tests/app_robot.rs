@@ -246,3 +246,35 @@ fn robot_texts_have_glyphs() {
     });
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
+
+/// The C key re-clutches (eq 30): the master's current reading is captured against the
+/// slave's current pose, so the slave stops chasing a master that ran away.
+#[test]
+fn key_c_reclutches() {
+    let mut h = robot_harness(IomApp::default());
+    h.run_steps(2);
+    let (p, r) = h.state().robot.sim.master_world();
+    // Far out of reach: the slave stops at the workspace edge with a position error.
+    h.state_mut()
+        .robot
+        .sim
+        .set_master_world(p + Vector3::new(0.6, 0.0, 0.0), r);
+    h.run_steps(4);
+    let before = *h.state().robot.sim.last().unwrap();
+    assert!((before.p_sd - before.p_s).norm() > 0.1, "out of reach");
+    h.key_press(egui::Key::C);
+    h.run_steps(2);
+    let st = h.state();
+    let bias = st.robot.sim.session().lanes()[0].bias();
+    let (raw_p, _) = st.robot.sim.master_raw();
+    assert!(
+        (bias.p_m0 - raw_p).norm() < 1e-15,
+        "captured the current master"
+    );
+    let last = st.robot.sim.last().unwrap();
+    assert!(
+        (last.p_sd - last.p_s).norm() < 1e-2,
+        "after the clutch the target is where the slave is: {}",
+        (last.p_sd - last.p_s).norm()
+    );
+}
