@@ -82,6 +82,39 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    // --- robot (issue 5) ---
+    // Robot mode with IOM, DMM and EPDM-x side by side on a moving master: each frame
+    // advances the 1 kHz simulation by the frame's dt (1/60 s: ~17 steps × 3 lanes), links
+    // the geometry views, builds the robot, ball and frames scenes and lays out the panel.
+    {
+        let ctx = egui::Context::default();
+        let mut app = IomApp::default();
+        app.has_renderer = true;
+        app.robot.on = true;
+        app.robot.side_by_side = true;
+        app.robot.apply_methods();
+        app.robot.sim.set_drive(iom_viz::app::sim::Drive::Script(
+            iom_viz::app::sim::ScriptChoice::Rotations(iom_viz::robot::Configuration::Two),
+        ));
+        app.robot.sim.paused = false;
+        for _ in 0..3 {
+            frame(&ctx, |ui| app.ui(ui));
+        }
+        g.bench_function("scene/robot_side_by_side", |b| {
+            b.iter(|| iom_viz::app::robot_view::build(black_box(&app.robot.sim), &e))
+        });
+        g.bench_function("frame/robot_side_by_side", |b| {
+            b.iter(|| {
+                // Loop the script so that every frame steps.
+                if app.robot.sim.finished() {
+                    app.robot.sim.seek(0.0, &mut ());
+                    app.robot.sim.paused = false;
+                }
+                frame(&ctx, |ui| app.ui(ui))
+            })
+        });
+    }
+    // --- end robot ---
     g.finish();
 }
 
