@@ -142,8 +142,9 @@ fn snapshot_app_in_robot_mode() {
     let _ = h.get_by_label("Method");
 }
 
-/// The master moved through the gizmo with pointer events: translate by dragging the
-/// gizmo's centre (view-plane translation), rotate by dragging its outer (view-axis)
+/// The master moved through the gizmo with pointer events: translate by dragging from the
+/// gizmo's centre (with this camera the gizmo picks its x arrow there, so the master
+/// moves along x), rotate by dragging its outer (view-axis)
 /// ring. R_s follows, and IOM's R_sd stays on γ(θ) = R_m exp(θκ) at every step.
 #[test]
 fn gizmo_moves_the_master_and_the_slave_follows() {
@@ -153,7 +154,7 @@ fn gizmo_moves_the_master_and_the_slave_follows() {
     let s0 = h.state().robot.sim.session().slave_pose(0).unwrap();
     assert!((p0 - s0.p).norm() < 1e-12, "clutched at the slave's pose");
 
-    // Translate: centre of the gizmo, 60 px left and 40 px up.
+    // Translate: from the centre of the gizmo, 60 px left and 40 px up.
     let c = master_on_screen(h.state());
     drag(&mut h, c, c + egui::vec2(-60.0, -40.0), 10);
     let (p1, r1) = h.state().robot.sim.master_world();
