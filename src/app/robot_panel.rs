@@ -482,3 +482,101 @@ fn summary_table(st: &mut RobotState, ui: &mut egui::Ui) {
         st.method = methods[st.sim.selected()];
     }
 }
+
+/// The URL name of a master source (`robot=` parameter; the names of `master-sim`).
+pub fn drive_query_name(d: Drive) -> &'static str {
+    use crate::robot::Configuration;
+    match d {
+        Drive::Manual => "manual",
+        Drive::Script(ScriptChoice::FreeMotion) => "fig6",
+        Drive::Script(ScriptChoice::Rotations(Configuration::One)) => "fig9-1",
+        Drive::Script(ScriptChoice::Rotations(Configuration::Two)) => "fig9-2",
+        Drive::Script(ScriptChoice::Rotations(Configuration::Three)) => "fig9-3",
+    }
+}
+
+/// Take the robot-mode URL parameters off a query and apply them: `robot=manual`, or a
+/// script `robot=fig6|fig7|fig9-1|fig9-2|fig9-3` (robot mode on; a script starts
+/// playing), `side=1` (IOM, DMM, EPDM-x side by side), `speed=X` (simulated seconds per
+/// second). Returns the rest of the query (for the geometry parameters) and the errors;
+/// a bad value is reported and skipped, the rest still applies.
+pub fn apply_robot_query(st: &mut RobotState, query: &str) -> (String, Vec<String>) {
+    let query = query.strip_prefix('?').unwrap_or(query);
+    let mut rest = Vec::new();
+    let mut errors = Vec::new();
+    for pair in query.split('&').filter(|p| !p.is_empty()) {
+        let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+        let v = super::model::percent_decode(v);
+        match k {
+            "robot" => {
+                let drive = if v == "fig7" {
+                    Some(Drive::Script(ScriptChoice::FreeMotion))
+                } else {
+                    std::iter::once(Drive::Manual)
+                        .chain(ScriptChoice::ALL.map(Drive::Script))
+                        .find(|d| drive_query_name(*d) == v)
+                };
+                match drive {
+                    Some(d) => {
+                        st.on = true;
+                        st.sim.set_drive(d);
+                        if d != Drive::Manual {
+                            st.sim.paused = false;
+                        }
+                    }
+                    None => errors.push(format!(
+                        "robot={v:?}: expected manual, fig6, fig7, fig9-1, fig9-2 or fig9-3"
+                    )),
+                }
+            }
+            "side" => match v.as_str() {
+                "1" | "true" => {
+                    st.side_by_side = true;
+                    st.apply_methods();
+                }
+                "0" | "false" => {
+                    st.side_by_side = false;
+                    st.apply_methods();
+                }
+                _ => errors.push(format!("side={v:?}: expected 1 or 0")),
+            },
+            "speed" => match v.parse::<f64>() {
+                Ok(s) if s.is_finite() && s > 0.0 => st.sim.set_speed(s),
+                _ => errors.push(format!("speed={v:?}: expected a number > 0")),
+            },
+            _ => rest.push(pair),
+        }
+    }
+    (rest.join("&"), errors)
+}
+
+#[cfg(test)]
+mod query_tests {
+    use super::*;
+
+    #[test]
+    fn robot_parameters_are_taken_off_and_applied() {
+        let mut st = RobotState::default();
+        let (rest, errs) = apply_robot_query(&mut st, "?method=dmm&robot=fig9-2&side=1&speed=2");
+        assert!(errs.is_empty(), "{errs:?}");
+        assert_eq!(rest, "method=dmm");
+        assert!(st.on && st.side_by_side && !st.sim.paused);
+        assert_eq!(
+            st.sim.drive(),
+            Drive::Script(ScriptChoice::Rotations(crate::robot::Configuration::Two))
+        );
+        assert_eq!(st.sim.methods().len(), 3);
+        assert_eq!(st.sim.speed(), 2.0);
+        let mut st = RobotState::default();
+        let (rest, errs) = apply_robot_query(&mut st, "robot=fig10&speed=-1&side=maybe&q5=1");
+        assert_eq!(errs.len(), 3, "{errs:?}");
+        assert_eq!(rest, "q5=1");
+        assert!(!st.on, "a bad script name changes nothing");
+        for d in std::iter::once(Drive::Manual).chain(ScriptChoice::ALL.map(Drive::Script)) {
+            let mut st = RobotState::default();
+            let (_, errs) = apply_robot_query(&mut st, &format!("robot={}", drive_query_name(d)));
+            assert!(errs.is_empty());
+            assert_eq!(st.sim.drive(), d);
+        }
+    }
+}

@@ -94,3 +94,16 @@ pub fn signal_live(state: &str, count: u64, r_m: [f64; 4]) {
         let _ = b.set_attribute("data-iom-rm", &rm);
     }
 }
+
+/// Tell tests what robot mode is doing: `data-iom-sim` = "drive,t,duration,steps,lanes"
+/// (simulated time and steps of the session; duration 0 in manual mode) and
+/// `data-iom-frames` (frames drawn, for a frame-rate estimate) on `<body>`.
+pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, frames: u64) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute(
+            "data-iom-sim",
+            &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
+        );
+        let _ = b.set_attribute("data-iom-frames", &frames.to_string());
+    }
+}

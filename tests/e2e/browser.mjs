@@ -5,6 +5,10 @@
 // Second scenario (live poses): start `iom-viz serve` and `iom-viz master-sim` on a free
 // loopback port, load the page with `?ws=ws://127.0.0.1:PORT`, and check that the app's
 // rosbridge client reports live master poses and that R_m moves (target/e2e/browser-live.png).
+// Third scenario (scripted run): `?robot=fig9-2&side=1` plays the Fig. 9 configuration-2
+// script with IOM, DMM and EPDM-x side by side; the app reports the simulated time, which
+// must advance, and the frame rate reached in headless Chromium is printed
+// (target/e2e/browser-robot.png).
 import { spawn } from "node:child_process";
 import { mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -122,6 +126,44 @@ async function liveScenario(browser) {
   }
 }
 
+async function scriptScenario(browser) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  await page.goto(`http://127.0.0.1:${port}/?robot=fig9-2&side=1`, { timeout: 10000 });
+  const sim = async () => {
+    const v = await page.getAttribute("body", "data-iom-sim");
+    if (!v) return null;
+    const [drive, t, duration, steps, lanes] = v.split(",");
+    return { drive, t: Number(t), duration: Number(duration), steps: Number(steps), lanes: Number(lanes) };
+  };
+  try {
+    await page.waitForFunction(() => {
+      const v = document.body.getAttribute("data-iom-sim");
+      return v && Number(v.split(",")[1]) > 0.5;
+    }, null, { timeout: 60000 });
+  } catch (e) {
+    await page.screenshot({ path: join(outDir, "browser-robot-failed.png") });
+  }
+  const a = await sim();
+  const f0 = Number(await page.getAttribute("body", "data-iom-frames") || 0);
+  const w0 = Date.now();
+  await page.waitForTimeout(3000);
+  const b = await sim();
+  const f1 = Number(await page.getAttribute("body", "data-iom-frames") || 0);
+  const fps = ((f1 - f0) * 1000) / (Date.now() - w0);
+  check(a !== null && a.drive === "fig9-2", `scripted run fig9-2 playing (${JSON.stringify(a)})`);
+  check(a !== null && a.lanes === 3, "three methods side by side");
+  check(a !== null && b !== null && b.t > a.t && b.steps > a.steps, `simulated time advances (${a && a.t} s -> ${b && b.t} s)`);
+  check(b !== null && b.t <= b.duration + 1e-9 && Math.abs(b.steps * 0.001 - b.t) < 0.0015, "time = steps x 1 ms, within the script");
+  console.log(`headless Chromium (SwiftShader), robot mode with 3 lanes: ${fps.toFixed(1)} frames/s, ` +
+    `simulated ${b && a ? ((b.t - a.t) / 3).toFixed(2) : "?"} s per s`);
+  await page.screenshot({ path: join(outDir, "browser-robot.png") });
+  check(errors.length === 0, `robot: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  await page.close();
+}
+
 const port = await freePort();
 const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1",
   "--directory", process.env.IOM_WEB_DIR || join(root, "target", "web")], { stdio: "ignore" });
@@ -166,6 +208,7 @@ try {
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   writeFileSync(join(outDir, "console-errors.txt"), errors.join("\n"));
   await liveScenario(browser);
+  await scriptScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);
