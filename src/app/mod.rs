@@ -162,6 +162,11 @@ impl IomApp {
             }
             rest
         };
+        // `robot=…`, `side=`, `speed=`: robot mode and a scripted run.
+        let (q, robot_errs) = robot_panel::apply_robot_query(&mut self.robot, q);
+        let q = q.as_str();
+        self.messages
+            .extend(robot_errs.into_iter().map(|e| format!("URL: {e}")));
         let errs = model::apply_query(&mut self.inputs, q);
         self.messages
             .extend(errs.into_iter().map(|e| format!("URL: {e}")));
@@ -543,6 +548,18 @@ impl eframe::App for IomApp {
         #[cfg(target_arch = "wasm32")]
         if self.frames == 2 {
             web::signal_ready(self.inputs.method.name());
+        }
+        #[cfg(target_arch = "wasm32")]
+        if self.robot.on && self.frames.is_multiple_of(10) {
+            let sim = &self.robot.sim;
+            web::signal_sim(
+                robot_panel::drive_query_name(sim.drive()),
+                sim.time(),
+                sim.script().map_or(0.0, |s| s.duration()),
+                sim.steps(),
+                sim.methods().len(),
+                self.frames,
+            );
         }
         // Every 10th frame is plenty for a test hook and keeps DOM writes off the hot path.
         #[cfg(all(target_arch = "wasm32", feature = "ws-client"))]
