@@ -189,6 +189,9 @@ pub struct StepRecord {
     pub theta_min: Option<f64>,
     /// Degeneracy of the IOM foot of perpendicular (Regular for the other methods).
     pub status: Degeneracy,
+    /// π − d∠(R_s, R⊥): the angle from R_mᵀR_s to IOM's degenerate set (see
+    /// [`crate::geometry::fop`]), with the R_s the mapping saw; `None` for DMM and EPDM.
+    pub degenerate_margin: Option<f64>,
     /// Tracking error log(R_sᵀR_sd), wrist frame.
     pub e_track: RotVec,
     /// What the mapping discarded, log(R_mᵀR_sd), wrist frame.
@@ -578,6 +581,7 @@ impl Session {
                 kappa,
                 theta_min: out.theta_min,
                 status: out.status,
+                degenerate_margin: out.degenerate_margin,
                 e_track: so3::log(&so3::between(&after.r, &out.r_sd)),
                 e_bias: so3::log(&so3::between(&r_m, &out.r_sd)),
                 kappa_bar: scaled_kappa(&r_m, &out.r_sd, &kappa),
