@@ -11,6 +11,9 @@ pub mod ball_view;
 pub mod camera;
 pub mod controls;
 pub mod frames_view;
+// --- plots/tuning (issue 5, PLOTS) ---
+pub mod history;
+// --- end plots/tuning ---
 pub mod lesson;
 pub mod model;
 #[cfg(feature = "ws-client")]
