@@ -13,6 +13,7 @@ pub mod controls;
 pub mod frames_view;
 // --- plots/tuning (issue 5, PLOTS) ---
 pub mod history;
+pub mod tuning;
 // --- end plots/tuning ---
 pub mod lesson;
 pub mod model;
