@@ -140,6 +140,19 @@ impl Ring {
         self.head = 0;
     }
 
+    /// The logical range [start, end) as at most two contiguous slices, oldest first.
+    fn slices(&self, start: usize, end: usize) -> (&[Sample], &[Sample]) {
+        let len = self.buf.len();
+        let (a, b) = (self.head + start, self.head + end);
+        if b <= len {
+            (&self.buf[a..b], &[])
+        } else if a >= len {
+            (&self.buf[a - len..b - len], &[])
+        } else {
+            (&self.buf[a..], &self.buf[..b - len])
+        }
+    }
+
     /// First logical index with t ≥ `t` (binary search: samples are in time order).
     fn lower_bound(&self, t: f64) -> usize {
         let (mut lo, mut hi) = (0, self.len());
@@ -195,8 +208,8 @@ impl<'a> Window<'a> {
 
     /// The samples, oldest first.
     pub fn iter(&self) -> impl Iterator<Item = &'a Sample> + 'a {
-        let ring = self.ring;
-        (self.start..self.end).map(move |i| ring.get(i))
+        let (a, b) = self.ring.slices(self.start, self.end);
+        a.iter().chain(b.iter())
     }
 
     /// One series at most `max_points` points long, as (t, value) pairs in time order.
@@ -204,48 +217,53 @@ impl<'a> Window<'a> {
     /// Min/max decimation: the window is cut into `max_points / 2` buckets of consecutive
     /// samples and each bucket gives its smallest and its largest value (in time order),
     /// so every spike survives however long the window. Samples without a value are
-    /// skipped. With `max_points` ≥ the window length every sample is returned.
+    /// skipped. With `max_points` ≥ the window length every sample is returned. One pass
+    /// over the samples.
     pub fn decimated(&self, series: Series, max_points: usize) -> Vec<[f64; 2]> {
         let n = self.len();
-        let point = |i: usize| {
-            let s = self.ring.get(self.start + i);
-            series.value(s).map(|v| [s.t, v])
-        };
         if n <= max_points {
-            return (0..n).filter_map(point).collect();
+            return self
+                .iter()
+                .filter_map(|s| series.value(s).map(|v| [s.t, v]))
+                .collect();
         }
         let buckets = (max_points / 2).max(1);
         let mut out = Vec::with_capacity(2 * buckets);
-        for b in 0..buckets {
-            let (i0, i1) = (b * n / buckets, (b + 1) * n / buckets);
-            let mut lo: Option<(usize, f64)> = None;
-            let mut hi: Option<(usize, f64)> = None;
-            for i in i0..i1 {
-                let Some(v) = series.value(self.ring.get(self.start + i)) else {
-                    continue;
-                };
-                if lo.is_none_or(|(_, m)| v < m) {
-                    lo = Some((i, v));
-                }
-                if hi.is_none_or(|(_, m)| v > m) {
-                    hi = Some((i, v));
-                }
-            }
-            let t = |i: usize| self.ring.get(self.start + i).t;
-            match (lo, hi) {
-                (Some((a, va)), Some((b, vb))) if a == b => out.push([t(a), va.max(vb)]),
-                (Some((a, va)), Some((b, vb))) => {
-                    let (first, second) = if a < b {
-                        ([t(a), va], [t(b), vb])
-                    } else {
-                        ([t(b), vb], [t(a), va])
-                    };
-                    out.push(first);
-                    out.push(second);
+        // (index, t, value) of the bucket's smallest and largest value.
+        let mut lo: Option<(usize, f64, f64)> = None;
+        let mut hi: Option<(usize, f64, f64)> = None;
+        let flush = |out: &mut Vec<[f64; 2]>,
+                     lo: &mut Option<(usize, f64, f64)>,
+                     hi: &mut Option<(usize, f64, f64)>| {
+            match (lo.take(), hi.take()) {
+                (Some(a), Some(b)) if a.0 == b.0 => out.push([a.1, a.2]),
+                (Some(a), Some(b)) => {
+                    let (f, s) = if a.0 < b.0 { (a, b) } else { (b, a) };
+                    out.push([f.1, f.2]);
+                    out.push([s.1, s.2]);
                 }
                 _ => {}
             }
+        };
+        let mut bucket = 0;
+        let mut end = n / buckets;
+        for (i, s) in self.iter().enumerate() {
+            if i >= end {
+                flush(&mut out, &mut lo, &mut hi);
+                bucket += 1;
+                end = (bucket + 1) * n / buckets;
+            }
+            let Some(v) = series.value(s) else {
+                continue;
+            };
+            if lo.is_none_or(|m| v < m.2) {
+                lo = Some((i, s.t, v));
+            }
+            if hi.is_none_or(|m| v > m.2) {
+                hi = Some((i, s.t, v));
+            }
         }
+        flush(&mut out, &mut lo, &mut hi);
         out
     }
 }
@@ -353,7 +371,8 @@ impl History {
     pub fn t_start(&self) -> Option<f64> {
         self.lanes
             .iter()
-            .filter_map(|l| (l.ring.len() > 0).then(|| l.ring.get(0).t))
+            .filter(|l| l.ring.len() > 0)
+            .map(|l| l.ring.get(0).t)
             .reduce(f64::min)
     }
 
@@ -584,6 +603,31 @@ mod tests {
         // Small windows come back whole.
         let w = h.window(0, 1.0, 1.5);
         assert_eq!(w.decimated(Series::Track(0), 2_000).len(), 501);
+
+        // Across the wrap of a ring: each bucket's min and max against a direct search.
+        let mut h = History::new(&[Method::Iom], 1000);
+        for k in 0..2_537 {
+            let mut r = base;
+            r.t = k as f64;
+            r.e_track.x = ((k * 7919) % 1013) as f64;
+            h.record(0, &r);
+        }
+        let w = h.window(0, 0.0, 1e9);
+        let all: Vec<[f64; 2]> = w.iter().map(|s| [s.t, s.e_track[0] as f64]).collect();
+        let d = w.decimated(Series::Track(0), 100);
+        assert!(d.len() <= 100);
+        for b in 0..50 {
+            let bucket = &all[b * 1000 / 50..(b + 1) * 1000 / 50];
+            let max = bucket.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+            let min = bucket.iter().map(|p| p[1]).fold(f64::MAX, f64::min);
+            let (t0, t1) = (bucket[0][0], bucket[bucket.len() - 1][0]);
+            let inside: Vec<f64> = d
+                .iter()
+                .filter(|p| p[0] >= t0 && p[0] <= t1)
+                .map(|p| p[1])
+                .collect();
+            assert!(inside.contains(&max) && inside.contains(&min), "bucket {b}");
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod controls;
 pub mod frames_view;
 // --- plots/tuning (issue 5, PLOTS) ---
 pub mod history;
+pub mod plots;
 pub mod tuning;
 // --- end plots/tuning ---
 pub mod lesson;
@@ -31,6 +32,7 @@ use transform_gizmo_egui::prelude::*;
 
 use crate::geometry::so3::Rot;
 use crate::geometry::{FopOptions, Method};
+use crate::session;
 use camera::OrbitCamera;
 use model::{Derived, Inputs, Settings};
 use palette::Emphasis;
@@ -74,6 +76,14 @@ pub struct IomApp {
     /// The network panel (rosbridge client; embedded server natively).
     #[cfg(feature = "ws-client")]
     pub net: net_panel::NetPanel,
+    // --- plots/tuning (issue 5, PLOTS) ---
+    /// Recent step records of every lane (the simulation's sink).
+    pub history: history::History,
+    /// The live plots panel.
+    pub plots: plots::PlotsPanel,
+    /// The tuning panel (its `applied` tuning configures the session).
+    pub tuning: tuning::TuningPanel,
+    // --- end plots/tuning ---
     gizmo: Gizmo,
     last_theta: Option<f64>,
 }
@@ -107,6 +117,9 @@ impl IomApp {
             frames: 0,
             #[cfg(feature = "ws-client")]
             net: net_panel::NetPanel::default(),
+            history: history::History::default(),
+            plots: plots::PlotsPanel::default(),
+            tuning: tuning::TuningPanel::default(),
             gizmo: Gizmo::default(),
             last_theta: None,
         }
@@ -133,6 +146,14 @@ impl IomApp {
                 Err(e) => app.messages.push(format!("{e} - using defaults")),
             }
         }
+        // --- plots/tuning (issue 5, PLOTS) ---
+        if let Some(json) = cc.storage.and_then(|s| s.get_string(tuning::STORAGE_KEY)) {
+            app.tuning.restore(&json);
+            app.messages
+                .extend(app.tuning.messages.iter().map(|m| format!("Tuning: {m}")));
+        }
+        app.apply_tuning();
+        // --- end plots/tuning ---
         #[cfg(target_arch = "wasm32")]
         if let Some(q) = web::query() {
             app.apply_query(&q);
@@ -205,6 +226,7 @@ impl IomApp {
         if self.lesson.is_some() {
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| lesson::ui(self, ui));
         }
+        self.plots_and_tuning(ui);
         egui::Panel::left("iom_inputs")
             .resizable(true)
             .default_size(250.0)
@@ -243,6 +265,62 @@ impl IomApp {
         }
     }
 
+    // --- plots/tuning (issue 5, PLOTS) ---
+    /// The plots bottom panel and the tuning window, when open.
+    fn plots_and_tuning(&mut self, ui: &mut egui::Ui) {
+        if self.tuning.open {
+            let mut open = true;
+            egui::Window::new("Tuning")
+                .open(&mut open)
+                .default_width(360.0)
+                .vscroll(true)
+                .show(ui.ctx(), |ui| self.tuning.ui(ui));
+            self.tuning.open = open;
+        }
+        if self.tuning.take_changed() {
+            self.apply_tuning();
+        }
+        if self.plots.open {
+            let mut action = plots::PlotsAction::default();
+            egui::Panel::bottom("iom_plots")
+                .resizable(true)
+                .default_size(340.0)
+                .min_size(160.0)
+                .show_inside(ui, |ui| action = self.plots.ui(ui, &self.history));
+            if action.demo
+                && let Err(e) = self.demo_history()
+            {
+                self.messages.push(format!("Demo run: {e}"));
+            }
+        }
+    }
+
+    /// Follow the applied tuning where this half of the app uses it (the history's lanes,
+    /// the margin plot's threshold). The simulation is reconfigured by its owner from
+    /// `self.tuning.applied.session_config()` and `.methods()`.
+    pub fn apply_tuning(&mut self) {
+        let t = &self.tuning.applied;
+        self.history.set_methods(&t.methods());
+        self.plots.warn_below = t.fop.warn_below;
+    }
+
+    /// Fill the history from the free-motion script (Figs. 6/7) run with the applied
+    /// tuning: data for the plots until a live simulation feeds them.
+    pub fn demo_history(&mut self) -> Result<usize, session::SessionError> {
+        let t = &self.tuning.applied;
+        let script = session::script::free_motion();
+        let n = history::fill_from_script(
+            &mut self.history,
+            &script,
+            t.session_config(),
+            &t.methods(),
+            script.duration(),
+        )?;
+        self.plots.frozen = None;
+        Ok(n)
+    }
+    // --- end plots/tuning ---
+
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.heading("iom-viz");
@@ -256,6 +334,12 @@ impl IomApp {
                 }
             }
             ui.checkbox(&mut self.lemma, "Lemma 1 construction");
+            // --- plots/tuning (issue 5, PLOTS) ---
+            ui.toggle_value(&mut self.plots.open, "Plots")
+                .on_hover_text("live error, κ and θ_min plots (Figs. 6, 7, 9); CSV export");
+            ui.toggle_value(&mut self.tuning.open, "Tuning")
+                .on_hover_text("controller, mapping, κ source, bias compensation; presets");
+            // --- end plots/tuning ---
             #[cfg(feature = "ws-client")]
             ui.toggle_value(&mut self.net.open, "Network")
                 .on_hover_text(
@@ -520,6 +604,7 @@ impl eframe::App for IomApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         storage.set_string(STORAGE_KEY, self.settings().to_json());
+        storage.set_string(tuning::STORAGE_KEY, self.tuning.to_storage_json());
     }
 }
 

@@ -171,7 +171,7 @@ impl Tuning {
             }
         }
         for v in self.speed_limits {
-            if !(finite("speed limit", v)? > 0.0) {
+            if finite("speed limit", v)? <= 0.0 {
                 return Err(err("speed limit", format!("must be > 0 rad/s (got {v})")));
             }
         }
@@ -296,7 +296,7 @@ struct Stored {
 }
 
 /// The tuning panel's state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TuningPanel {
     /// Panel shown.
     pub open: bool,
@@ -315,22 +315,6 @@ pub struct TuningPanel {
     /// Last storage/preset message (load problems, saved, ...).
     pub messages: Vec<String>,
     changed: bool,
-}
-
-impl Default for TuningPanel {
-    fn default() -> Self {
-        Self {
-            open: false,
-            tuning: Tuning::default(),
-            applied: Tuning::default(),
-            user: BTreeMap::new(),
-            preset_name: String::new(),
-            json: String::new(),
-            error: None,
-            messages: Vec::new(),
-            changed: false,
-        }
-    }
 }
 
 impl TuningPanel {

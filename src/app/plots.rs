@@ -1,0 +1,495 @@
+//! Live plots of the session (egui_plot), as the paper's Figs. 6, 7 and 9: one row per
+//! lane (method), one column per quantity:
+//!
+//! - log(R_sᵀR_sd): the tracking error (Fig. 7a; the third row of Fig. 9);
+//! - log(R_mᵀR_sd) with the scaled κ̄ of eq 31 dashed on top: what the mapping discarded
+//!   (Fig. 6b, Fig. 7b, Fig. 9 d/e/g/h) — for IOM the two overlap;
+//! - log(R_mᵀR_s): master–slave error (Fig. 6), off by default;
+//! - θ_min and the distance π − d_min from IOM's degenerate set, with the warning
+//!   threshold.
+//!
+//! A sliding window follows the newest sample; pause freezes the view (the simulation and
+//! the recording go on) and frees zoom and pan; every plot shares the time axis. The CSV
+//! export writes exactly the visible time range of the shown lanes, at full resolution.
+
+use eframe::egui;
+use egui_plot::{Corner, HLine, Legend, Line, LineStyle, Plot, PlotPoints};
+
+use super::history::{DEFAULT_MAX_POINTS, History, Series};
+use crate::geometry::fop::DEFAULT_WARN_BELOW;
+
+/// Which quantity a plot column shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// log(R_sᵀR_sd).
+    Tracking,
+    /// log(R_mᵀR_sd) and κ̄.
+    Bias,
+    /// log(R_mᵀR_s).
+    MasterSlave,
+    /// θ_min and the degenerate margin.
+    Theta,
+}
+
+impl Quantity {
+    /// All, in column order.
+    pub const ALL: [Quantity; 4] = [
+        Quantity::Tracking,
+        Quantity::Bias,
+        Quantity::MasterSlave,
+        Quantity::Theta,
+    ];
+
+    /// Column title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Quantity::Tracking => "log(R_s^T R_sd) [rad]",
+            Quantity::Bias => "log(R_m^T R_sd), scaled κ dashed (eq 31) [rad]",
+            Quantity::MasterSlave => "log(R_m^T R_s) [rad]",
+            Quantity::Theta => "θ_min, margin π - d_min [rad]",
+        }
+    }
+
+    /// Toggle label.
+    pub fn short(self) -> &'static str {
+        match self {
+            Quantity::Tracking => "R_s vs R_sd",
+            Quantity::Bias => "R_m vs R_sd + κ",
+            Quantity::MasterSlave => "R_m vs R_s",
+            Quantity::Theta => "θ_min / margin",
+        }
+    }
+}
+
+const AXIS_COLORS: [egui::Color32; 3] = [
+    egui::Color32::from_rgb(0xef, 0x53, 0x50),
+    egui::Color32::from_rgb(0x66, 0xbb, 0x6a),
+    egui::Color32::from_rgb(0x42, 0xa5, 0xf5),
+];
+const KAPPA_COLORS: [egui::Color32; 3] = [
+    egui::Color32::from_rgb(0xff, 0xcd, 0xd2),
+    egui::Color32::from_rgb(0xc8, 0xe6, 0xc9),
+    egui::Color32::from_rgb(0xbb, 0xde, 0xfb),
+];
+const THETA_COLOR: egui::Color32 = egui::Color32::from_rgb(0xff, 0xb7, 0x4d);
+const MARGIN_COLOR: egui::Color32 = egui::Color32::from_rgb(0xba, 0x68, 0xc8);
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// What the app should do after the panel was drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PlotsAction {
+    /// The user asked for demo data (fill the history from a scripted run).
+    pub demo: bool,
+}
+
+/// The plots panel's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotsPanel {
+    /// Panel shown.
+    pub open: bool,
+    /// Length of the sliding window, s.
+    pub window_s: f64,
+    /// `Some(t_end)` while paused: the view is frozen at that time.
+    pub frozen: Option<f64>,
+    /// Lanes shown (index = lane); grown to the history's lanes, new ones shown.
+    pub lanes_shown: Vec<bool>,
+    /// Columns shown, in [`Quantity::ALL`] order.
+    pub quantities: [bool; 4],
+    /// Points per line at most (min/max decimation).
+    pub max_points: usize,
+    /// The warning threshold drawn on the margin plot, rad.
+    pub warn_below: f64,
+    /// Where the native CSV export writes.
+    pub csv_path: String,
+    /// The last export's outcome.
+    pub message: Option<String>,
+    /// The time range drawn in the last frame (what the CSV export writes).
+    pub visible: Option<(f64, f64)>,
+    reset_view: bool,
+}
+
+impl Default for PlotsPanel {
+    fn default() -> Self {
+        Self {
+            open: false,
+            window_s: 10.0,
+            frozen: None,
+            lanes_shown: Vec::new(),
+            quantities: [true, true, false, true],
+            max_points: DEFAULT_MAX_POINTS,
+            warn_below: DEFAULT_WARN_BELOW,
+            csv_path: "iom-plots.csv".into(),
+            message: None,
+            visible: None,
+            reset_view: false,
+        }
+    }
+}
+
+impl PlotsPanel {
+    /// `true` while the view is frozen.
+    pub fn paused(&self) -> bool {
+        self.frozen.is_some()
+    }
+
+    /// Freeze the view at the history's newest time, or follow it again.
+    pub fn set_paused(&mut self, paused: bool, history: &History) {
+        self.frozen = if paused {
+            Some(history.t_end().unwrap_or(0.0))
+        } else {
+            None
+        };
+        self.reset_view = true;
+    }
+
+    /// The sliding window [t_end − window, t_end] (t_end frozen while paused).
+    pub fn window_range(&self, history: &History) -> (f64, f64) {
+        let t1 = self.frozen.or(history.t_end()).unwrap_or(0.0);
+        (t1 - self.window_s, t1)
+    }
+
+    /// The time range to draw: the window when following; while paused, what the user
+    /// zoomed or panned to (the window until then).
+    pub fn view_range(&self, history: &History) -> (f64, f64) {
+        match (self.frozen, self.visible) {
+            (Some(_), Some(v)) if !self.reset_view => v,
+            _ => self.window_range(history),
+        }
+    }
+
+    /// The lanes shown, as indices into the history.
+    pub fn shown_lanes(&self, history: &History) -> Vec<usize> {
+        (0..history.lanes())
+            .filter(|&i| self.lanes_shown.get(i).copied().unwrap_or(true))
+            .collect()
+    }
+
+    /// The visible window of the shown lanes as CSV (see [`History::to_csv`]).
+    pub fn visible_csv(&self, history: &History) -> String {
+        let (t0, t1) = self.visible.unwrap_or_else(|| self.view_range(history));
+        history.to_csv(&self.shown_lanes(history), t0, t1)
+    }
+
+    /// The panel: controls, then the grid of plots.
+    pub fn ui(&mut self, ui: &mut egui::Ui, history: &History) -> PlotsAction {
+        if self.lanes_shown.len() < history.lanes() {
+            self.lanes_shown.resize(history.lanes(), true);
+        }
+        let action = self.controls_ui(ui, history);
+        if let Some(m) = &self.message {
+            ui.small(m.as_str());
+        }
+        self.plots_ui(ui, history);
+        action
+    }
+
+    fn controls_ui(&mut self, ui: &mut egui::Ui, history: &History) -> PlotsAction {
+        let mut action = PlotsAction::default();
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("Plots");
+            ui.add(
+                egui::Slider::new(&mut self.window_s, 0.5..=60.0)
+                    .logarithmic(true)
+                    .text("window [s]"),
+            );
+            let mut paused = self.paused();
+            if ui
+                .toggle_value(&mut paused, "Pause view")
+                .on_hover_text("freeze the plots (the simulation runs on); then zoom and pan")
+                .changed()
+            {
+                self.set_paused(paused, history);
+            }
+            if ui
+                .button("Reset view")
+                .on_hover_text("back to the window")
+                .clicked()
+            {
+                self.reset_view = true;
+            }
+            ui.separator();
+            ui.label("lanes:");
+            for lane in 0..history.lanes() {
+                if let Some(on) = self.lanes_shown.get_mut(lane) {
+                    ui.checkbox(on, history.lane_name(lane));
+                }
+            }
+            ui.separator();
+            for (q, on) in Quantity::ALL.iter().zip(self.quantities.iter_mut()) {
+                ui.toggle_value(on, q.short()).on_hover_text(q.title());
+            }
+            ui.separator();
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.csv_path)
+                        .desired_width(140.0)
+                        .hint_text("file.csv"),
+                );
+                if ui
+                    .button("Export CSV")
+                    .on_hover_text("write the visible window to the file and copy it")
+                    .clicked()
+                {
+                    self.export_native(ui.ctx(), history);
+                }
+            }
+            #[cfg(target_arch = "wasm32")]
+            if ui
+                .button("Download CSV")
+                .on_hover_text("download the visible window (also copied)")
+                .clicked()
+            {
+                let csv = self.visible_csv(history);
+                let rows = csv.lines().count().saturating_sub(1);
+                ui.ctx().copy_text(csv.clone());
+                self.message = Some(match download_csv("iom-plots.csv", &csv) {
+                    Ok(()) => format!("downloaded {rows} rows"),
+                    Err(e) => format!("download failed: {e}"),
+                });
+            }
+            if ui
+                .button("Demo run")
+                .on_hover_text("fill the plots from the free-motion script (Figs. 6/7)")
+                .clicked()
+            {
+                action.demo = true;
+            }
+        });
+        action
+    }
+
+    /// Write the visible window to [`PlotsPanel::csv_path`] and copy it to the clipboard.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn export_native(&mut self, ctx: &egui::Context, history: &History) {
+        let csv = self.visible_csv(history);
+        let rows = csv.lines().count().saturating_sub(1);
+        ctx.copy_text(csv.clone());
+        self.message = Some(match std::fs::write(&self.csv_path, &csv) {
+            Ok(()) => format!("wrote {rows} rows to {} (also copied)", self.csv_path),
+            Err(e) => format!("could not write {}: {e} (copied instead)", self.csv_path),
+        });
+    }
+
+    fn plots_ui(&mut self, ui: &mut egui::Ui, history: &History) {
+        let lanes = self.shown_lanes(history);
+        let cols: Vec<Quantity> = Quantity::ALL
+            .iter()
+            .zip(self.quantities)
+            .filter_map(|(q, on)| on.then_some(*q))
+            .collect();
+        // Fill the panel also without plots: a bottom panel shrinks to its content and
+        // would stay small once data arrives.
+        if history.is_empty() {
+            ui.weak("No data yet: run the simulation (or press \"Demo run\").");
+            ui.allocate_space(ui.available_size());
+            return;
+        }
+        if lanes.is_empty() || cols.is_empty() {
+            ui.weak("Nothing selected.");
+            ui.allocate_space(ui.available_size());
+            return;
+        }
+        let (t0, t1) = self.view_range(history);
+        let paused = self.paused();
+        let reset = self.reset_view || !paused;
+        let avail = ui.available_size();
+        let spacing = ui.spacing().item_spacing;
+        let title_h = 16.0;
+        let w = ((avail.x - spacing.x * (cols.len() as f32 - 1.0)) / cols.len() as f32).max(120.0);
+        let h = ((avail.y - (title_h + spacing.y) * lanes.len() as f32) / lanes.len() as f32
+            - spacing.y)
+            .max(70.0);
+        let mut visible = None;
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            for &lane in &lanes {
+                let win = history.window(lane, t0, t1);
+                ui.horizontal(|ui| {
+                    for &q in &cols {
+                        ui.vertical(|ui| {
+                            ui.set_width(w);
+                            ui.label(
+                                egui::RichText::new(format!(
+                                    "{}: {}",
+                                    history.lane_name(lane),
+                                    q.title()
+                                ))
+                                .small(),
+                            );
+                            let plot = Plot::new(("iom_plot", lane, q))
+                                .width(w)
+                                .height(h)
+                                .link_axis("iom_plots_time", [true, false])
+                                .link_cursor("iom_plots_time", [true, false])
+                                .allow_drag(paused)
+                                .allow_zoom(paused)
+                                .allow_scroll(paused)
+                                .allow_boxed_zoom(paused)
+                                .allow_double_click_reset(false)
+                                .legend(Legend::default().position(Corner::LeftTop))
+                                .x_axis_label("t [s]");
+                            let items = lines(&win, q, self.max_points, self.warn_below);
+                            let (y0, y1) = y_range(&items);
+                            let resp = plot.show(ui, |pui| {
+                                if reset {
+                                    pui.set_plot_bounds_x(t0..=t1);
+                                    pui.set_plot_bounds_y(y0..=y1);
+                                }
+                                for it in items {
+                                    match it {
+                                        Item::Line {
+                                            name,
+                                            pts,
+                                            color,
+                                            dashed,
+                                        } => {
+                                            let mut l = Line::new(name, PlotPoints::from(pts))
+                                                .color(color)
+                                                .width(1.5);
+                                            if dashed {
+                                                l = l.style(LineStyle::Dashed { length: 6.0 });
+                                            }
+                                            pui.line(l)
+                                        }
+                                        Item::HLine(l) => pui.hline(l),
+                                    }
+                                }
+                            });
+                            if visible.is_none() {
+                                let b = resp.transform.bounds();
+                                visible = Some((b.min()[0], b.max()[0]));
+                            }
+                        });
+                    }
+                });
+            }
+        });
+        // Following: the window is what is visible (the plots' own bounds lag a frame).
+        self.visible = if paused && !self.reset_view {
+            visible
+        } else {
+            Some((t0, t1))
+        };
+        self.reset_view = false;
+    }
+}
+
+enum Item {
+    Line {
+        name: String,
+        pts: Vec<[f64; 2]>,
+        color: egui::Color32,
+        dashed: bool,
+    },
+    HLine(HLine),
+}
+
+fn line(name: String, pts: Vec<[f64; 2]>, color: egui::Color32, dashed: bool) -> Item {
+    Item::Line {
+        name,
+        pts,
+        color,
+        dashed,
+    }
+}
+
+/// The y range of the lines, with a floor on the span so that an identically-zero
+/// quantity (DMM's log(R_m^T R_sd), rounding noise of 1e-16) is drawn flat instead of
+/// blown up, while IOM's ~1e-3 rad tracking error keeps its shape (as the headless
+/// figures do).
+fn y_range(items: &[Item]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for it in items {
+        if let Item::Line { pts, .. } = it {
+            for p in pts {
+                lo = lo.min(p[1]);
+                hi = hi.max(p[1]);
+            }
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (-0.01, 0.01);
+    }
+    let span = (hi - lo).max(2e-3);
+    let mid = 0.5 * (hi + lo);
+    (mid - 0.55 * span, mid + 0.55 * span)
+}
+
+fn lines(
+    win: &super::history::Window<'_>,
+    q: Quantity,
+    max_points: usize,
+    warn_below: f64,
+) -> Vec<Item> {
+    let mut out = Vec::new();
+    let vector = |out: &mut Vec<Item>, f: fn(usize) -> Series, prefix: &str| {
+        for (i, axis) in AXES.iter().enumerate() {
+            out.push(line(
+                format!("{prefix}{axis}"),
+                win.decimated(f(i), max_points),
+                AXIS_COLORS[i],
+                false,
+            ));
+        }
+    };
+    match q {
+        Quantity::Tracking => vector(&mut out, Series::Track, "e_"),
+        Quantity::MasterSlave => vector(&mut out, Series::MasterSlave, "e_"),
+        Quantity::Bias => {
+            vector(&mut out, Series::Bias, "e_");
+            for (i, axis) in AXES.iter().enumerate() {
+                out.push(line(
+                    format!("κ_{axis}"),
+                    win.decimated(Series::KappaBar(i), max_points),
+                    KAPPA_COLORS[i],
+                    true,
+                ));
+            }
+        }
+        Quantity::Theta => {
+            out.push(line(
+                "θ_min".into(),
+                win.decimated(Series::ThetaMin, max_points),
+                THETA_COLOR,
+                false,
+            ));
+            let margin = win.decimated(Series::Margin, max_points);
+            if !margin.is_empty() {
+                out.push(line("margin".into(), margin, MARGIN_COLOR, false));
+                out.push(Item::HLine(
+                    HLine::new("warn below", warn_below)
+                        .color(egui::Color32::GRAY)
+                        .style(LineStyle::Dashed { length: 4.0 }),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Offer `text` as a file download (Blob + a temporary `<a download>`).
+#[cfg(target_arch = "wasm32")]
+pub fn download_csv(file_name: &str, text: &str) -> Result<(), String> {
+    use eframe::wasm_bindgen::{JsCast, JsValue};
+    use web_sys::js_sys;
+    let err = |e: JsValue| format!("{e:?}");
+    let parts = js_sys::Array::new();
+    parts.push(&JsValue::from_str(text));
+    let opts = web_sys::BlobPropertyBag::new();
+    opts.set_type("text/csv;charset=utf-8");
+    let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts).map_err(err)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
+    let document = web_sys::window()
+        .and_then(|w| w.document())
+        .ok_or("no document")?;
+    let a: web_sys::HtmlAnchorElement = document
+        .create_element("a")
+        .map_err(err)?
+        .dyn_into()
+        .map_err(|_| "not an anchor".to_string())?;
+    a.set_href(&url);
+    a.set_download(file_name);
+    a.click();
+    web_sys::Url::revoke_object_url(&url).map_err(err)?;
+    Ok(())
+}

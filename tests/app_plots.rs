@@ -1,0 +1,245 @@
+//! The live plots and the tuning panel under egui_kittest (lavapipe): a snapshot of the
+//! plots filled with a deterministic scripted run, the CSV export of the visible window,
+//! pause, and UI-driving tests of the tuning panel. Refresh snapshots with
+//! `UPDATE_SNAPSHOTS=1 cargo test --test app_plots` and look at them before committing.
+#![cfg(feature = "app")]
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use iom_viz::app::IomApp;
+use iom_viz::app::history::{self, CSV_HEADER, History};
+use iom_viz::app::tuning::{KappaChoice, builtin_presets};
+use iom_viz::geometry::{EpdmAxis, Method};
+use iom_viz::session::script;
+use iom_viz::session::{Session, SessionConfig};
+
+fn app_harness(size: [f32; 2]) -> Harness<'static, IomApp> {
+    Harness::builder()
+        .with_size(size)
+        .wgpu()
+        .build_eframe(|cc| IomApp::new(cc))
+}
+
+/// The fig6/7 preset (DMM vs IOM, κ = x) run over the free-motion script.
+fn fig6_app(seconds: f64) -> IomApp {
+    let mut app = IomApp::default();
+    let (_, t) = builtin_presets()
+        .into_iter()
+        .find(|(n, _)| n.starts_with("fig6"))
+        .expect("fig6 preset");
+    assert!(matches!(t.kappa, KappaChoice::Fixed { .. }));
+    app.tuning.set_tuning(t.clone());
+    app.apply_tuning();
+    history::fill_from_script(
+        &mut app.history,
+        &script::free_motion(),
+        t.session_config(),
+        &t.methods(),
+        seconds,
+    )
+    .expect("scripted run");
+    app
+}
+
+fn plots_harness(app: IomApp) -> Harness<'static, IomApp> {
+    Harness::builder()
+        .with_size([1200.0, 640.0])
+        .wgpu()
+        .build_ui_state(
+            |ui, app: &mut IomApp| {
+                eframe::egui::CentralPanel::default().show_inside(ui, |ui| {
+                    let IomApp { plots, history, .. } = app;
+                    plots.ui(ui, history);
+                });
+            },
+            app,
+        )
+}
+
+#[test]
+fn snapshot_plots_fig6_run() {
+    let mut app = fig6_app(23.4);
+    app.plots.window_s = 20.0;
+    let mut h = plots_harness(app);
+    h.run_steps(3);
+    let st = h.state();
+    assert_eq!(st.history.lanes(), 2);
+    assert_eq!(st.history.lane_name(0), "dmm");
+    assert_eq!(st.history.len(1), 23_400);
+    let (t0, t1) = st.plots.visible.expect("drawn");
+    assert!((t1 - 23.399).abs() < 1e-9 && (t1 - t0 - 20.0).abs() < 1e-9);
+    h.snapshot("plots_fig6");
+}
+
+#[test]
+fn csv_export_writes_the_visible_window() {
+    let mut app = fig6_app(6.0);
+    app.plots.window_s = 2.0;
+    let dir = std::env::temp_dir().join(format!("iom-plots-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("window.csv");
+    app.plots.csv_path = path.to_string_lossy().into_owned();
+    let mut h = plots_harness(app);
+    h.run_steps(2);
+    h.get_by_label("Export CSV").click();
+    h.run_steps(2);
+    let csv = std::fs::read_to_string(&path).expect("the export wrote the file");
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], CSV_HEADER);
+    // t ∈ [5.999 − 2, 5.999]: 2000 or 2001 steps of 1 ms per lane (the lower end falls
+    // on a sample up to rounding), two lanes.
+    let (t0, t1) = h.state().plots.visible.unwrap();
+    let per_lane = h.state().history.window(0, t0, t1).len();
+    assert!((2000..=2001).contains(&per_lane), "{per_lane}");
+    assert_eq!(lines.len(), 1 + 2 * per_lane);
+    let first: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(first[0], "0");
+    assert_eq!(first[1], "dmm");
+    let t_first: f64 = first[2].parse().unwrap();
+    assert!(
+        t_first >= t0 && (t_first - 3.999).abs() < 1.5e-3,
+        "{t_first}"
+    );
+    let last: Vec<&str> = lines[lines.len() - 1].split(',').collect();
+    assert_eq!(last[1], "iom");
+    assert!((last[2].parse::<f64>().unwrap() - 5.999).abs() < 1e-9);
+    // The values are the history's (IOM's last e_track x, as f32 text).
+    let s = h.state().history.last(1).unwrap();
+    assert_eq!(last[3].parse::<f32>().unwrap(), s.e_track[0]);
+    let msg = h.state().plots.message.clone().unwrap();
+    assert!(msg.contains(&format!("{} rows", 2 * per_lane)), "{msg}");
+
+    // Only the shown lanes are exported.
+    h.get_by_label("dmm").click();
+    h.run_steps(2);
+    h.get_by_label("Export CSV").click();
+    h.run_steps(2);
+    let csv = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(csv.lines().count(), 1 + per_lane);
+    assert!(csv.lines().skip(1).all(|l| l.starts_with("1,iom,")));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn pause_freezes_the_view_while_recording_goes_on() {
+    let s = script::free_motion();
+    let methods = [Method::Iom];
+    let cfg = SessionConfig::default();
+    let mut session = Session::new(cfg, &methods, s.q0).unwrap();
+    let mut app = IomApp::default();
+    app.history = History::new(&methods, 10_000);
+    let mut k = 0usize;
+    let mut run = |app: &mut IomApp, steps: usize| {
+        for _ in 0..steps {
+            session
+                .step_with(&s.sample(k as f64 * 1e-3), &mut app.history)
+                .unwrap();
+            k += 1;
+        }
+    };
+    run(&mut app, 3000);
+    app.plots.window_s = 1.0;
+    let mut h = plots_harness(app);
+    h.run_steps(2);
+    h.get_by_label("Pause view").click();
+    h.run_steps(2);
+    let frozen = h.state().plots.visible.unwrap();
+    assert!((frozen.1 - 2.999).abs() < 1e-9, "{frozen:?}");
+    run(h.state_mut(), 1000);
+    h.run_steps(2);
+    assert_eq!(h.state().history.len(0), 4000, "recording went on");
+    let v = h.state().plots.visible.unwrap();
+    assert!(
+        (v.0 - frozen.0).abs() < 1e-6 && (v.1 - frozen.1).abs() < 1e-6,
+        "{v:?}"
+    );
+    h.get_by_label("Pause view").click();
+    h.run_steps(2);
+    let v = h.state().plots.visible.unwrap();
+    assert!((v.1 - 3.999).abs() < 1e-9, "following again: {v:?}");
+}
+
+#[test]
+fn demo_button_fills_the_plots() {
+    let mut h = app_harness([1280.0, 900.0]);
+    h.run_steps(2);
+    h.get_by_label("Plots").click();
+    h.run_steps(2);
+    assert!(h.state().history.is_empty());
+    h.get_by_label("Demo run").click();
+    h.run_steps(3);
+    let st = h.state();
+    assert_eq!(st.history.len(0), script::free_motion().steps(1e-3));
+    assert!(st.history.t_end().unwrap() > 23.0);
+    h.snapshot("app_plots_demo");
+}
+
+#[test]
+fn tuning_panel_gain_slider_changes_the_tuning() {
+    let mut h = app_harness([1280.0, 900.0]);
+    h.run_steps(2);
+    h.get_by_label("Tuning").click();
+    h.run_steps(3);
+    let before = h.state().tuning.applied.controller.k_position;
+    h.get_all_by_label("K_p [1/s]")
+        .next()
+        .expect("the K_p slider is shown")
+        .focus();
+    h.run_steps(1);
+    for _ in 0..5 {
+        h.key_press(eframe::egui::Key::ArrowRight);
+        h.run_steps(1);
+    }
+    let st = h.state();
+    let after = st.tuning.applied.controller.k_position;
+    assert!(after > before, "K_p {before} -> {after}");
+    assert_eq!(st.tuning.tuning, st.tuning.applied);
+    assert_eq!(
+        st.tuning.applied.session_config().controller.k_position,
+        after
+    );
+    // The other fields are untouched.
+    assert_eq!(
+        st.tuning.applied.controller.k_orientation,
+        iom_viz::robot::ControllerConfig::default().k_orientation
+    );
+    h.snapshot("app_tuning");
+}
+
+#[test]
+fn tuning_panel_lanes_and_presets_through_the_ui() {
+    let mut h = app_harness([1280.0, 900.0]);
+    h.state_mut().tuning.open = true;
+    h.run_steps(3);
+    h.get_by_label("EPDM").click();
+    h.run_steps(2);
+    h.get_by_label("DMM").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().tuning.applied.methods(),
+        vec![Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom]
+    );
+    // The history follows the lanes.
+    assert_eq!(h.state().history.lanes(), 3);
+    // Unticking every method is refused with a message; the last valid tuning stays.
+    h.get_by_label("DMM").click();
+    h.run_steps(1);
+    h.get_by_label("EPDM").click();
+    h.run_steps(1);
+    h.get_by_label("IOM").click();
+    h.run_steps(2);
+    assert!(
+        h.state()
+            .tuning
+            .error
+            .as_deref()
+            .unwrap()
+            .contains("methods")
+    );
+    assert_eq!(h.state().tuning.applied.methods(), vec![Method::Iom]);
+    // A built-in preset loads through its button.
+    h.get_by_label("fig9: DMM, EPDM-x, IOM").click();
+    h.run_steps(2);
+    assert_eq!(h.state().tuning.applied.methods().len(), 3);
+    assert!(h.state().tuning.error.is_none());
+}
