@@ -243,3 +243,69 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
     assert_eq!(h.state().tuning.applied.methods().len(), 3);
     assert!(h.state().tuning.error.is_none());
 }
+
+/// Every character the plots and tuning panels write exists in egui's default fonts.
+#[test]
+fn plot_and_tuning_texts_have_glyphs() {
+    use iom_viz::app::plots::Quantity;
+    let ctx = eframe::egui::Context::default();
+    let _ = ctx.run_ui(Default::default(), |_| {});
+    let mut texts: Vec<String> = Vec::new();
+    for q in Quantity::ALL {
+        texts.push(q.title().into());
+        texts.push(q.short().into());
+    }
+    for (n, _) in builtin_presets() {
+        texts.push(n.into());
+    }
+    texts.push(CSV_HEADER.into());
+    texts.extend(
+        ["κ_x", "θ_min", "κ source", "fixed κ", "from q5 (eq 27)"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    let font = eframe::egui::FontId::proportional(13.0);
+    let missing: Vec<(char, String)> = ctx.fonts_mut(|f| {
+        texts
+            .iter()
+            .flat_map(|t| t.chars().map(move |c| (c, t.clone())))
+            .filter(|(c, _)| !c.is_whitespace() && !f.has_glyph(&font, *c))
+            .collect()
+    });
+    assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
+}
+
+/// While paused the plots zoom; the CSV export then writes the zoomed time range only.
+#[test]
+fn paused_zoom_narrows_the_exported_window() {
+    let mut app = fig6_app(6.0);
+    app.plots.window_s = 4.0;
+    let mut h = plots_harness(app);
+    h.run_steps(2);
+    h.get_by_label("Pause view").click();
+    h.run_steps(2);
+    let (a0, a1) = h.state().plots.visible.unwrap();
+    assert!((a1 - a0 - 4.0).abs() < 1e-9);
+    // Zoom in on the first plot (pinch / ctrl+scroll arrives as a zoom event).
+    h.hover_at(eframe::egui::pos2(200.0, 200.0));
+    h.run_steps(1);
+    h.event(eframe::egui::Event::Zoom(4.0));
+    h.run_steps(3);
+    let (b0, b1) = h.state().plots.visible.unwrap();
+    assert!(
+        b1 - b0 < 2.0 && b0 >= a0 - 1e-9 && b1 <= a1 + 1e-9,
+        "{b0}..{b1}"
+    );
+    let csv = h.state().plots.visible_csv(&h.state().history);
+    let rows = csv.lines().count() - 1;
+    let expect: usize = (0..2)
+        .map(|l| h.state().history.window(l, b0, b1).len())
+        .sum();
+    assert_eq!(rows, expect);
+    assert!(rows < 2 * 2001 / 2, "{rows}");
+    // Reset view goes back to the window.
+    h.get_by_label("Reset view").click();
+    h.run_steps(2);
+    let (c0, c1) = h.state().plots.visible.unwrap();
+    assert!((c0 - a0).abs() < 1e-9 && (c1 - a1).abs() < 1e-9);
+}

@@ -1,0 +1,98 @@
+//! CPU cost of the live plots (issue 5): recording into the [`History`], min/max
+//! decimation of one line, and a whole headless frame of the plots panel with three lanes
+//! (DMM, EPDM-x, IOM: 3 × 3 plots, 3 × 11 lines) for a 10 s and a 60 s window, laid out
+//! and tessellated by egui. Read every number against `baseline/empty_frame` measured in
+//! the same run. Run: `cargo bench --bench plots`, then
+//! `python3 benches/table.py plots baseline/empty_frame`.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use eframe::egui;
+use iom_viz::app::history::{self, History, Series};
+use iom_viz::app::plots::PlotsPanel;
+use iom_viz::geometry::{EpdmAxis, Method};
+use iom_viz::session::script;
+use iom_viz::session::{Session, SessionConfig, StepSink};
+
+fn input() -> egui::RawInput {
+    egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1280.0, 800.0),
+        )),
+        ..Default::default()
+    }
+}
+
+fn frame(ctx: &egui::Context, mut f: impl FnMut(&mut egui::Ui)) -> usize {
+    let out = ctx.run_ui(input(), |ui| f(ui));
+    ctx.tessellate(out.shapes, out.pixels_per_point).len()
+}
+
+fn benches(c: &mut Criterion) {
+    let methods = [Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom];
+    let s = script::free_motion();
+    // 60 s of data: the free-motion script (23.4 s) run back to back, times continued.
+    let mut h = History::new(&methods, history::DEFAULT_CAPACITY);
+    let mut session = Session::new(SessionConfig::default(), &methods, s.q0).unwrap();
+    let mut rec = None;
+    for k in 0..history::DEFAULT_CAPACITY {
+        let t = k as f64 * 1e-3;
+        let mut sample = s.sample(t % s.duration());
+        sample.t = t;
+        session.step_with(&sample, &mut h).unwrap();
+        rec.get_or_insert(*session.lanes()[2].last().unwrap());
+    }
+    let rec = rec.unwrap();
+
+    let mut g = c.benchmark_group("plots");
+    g.sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(3));
+    let ctx = egui::Context::default();
+    g.bench_function("baseline/empty_frame", |b| {
+        b.iter(|| {
+            frame(&ctx, |ui| {
+                egui::CentralPanel::default().show_inside(ui, |ui| {
+                    ui.label("empty");
+                });
+            })
+        })
+    });
+    g.bench_function("history/record_3_lanes", |b| {
+        let mut hh = History::new(&methods, 1000);
+        let mut r = rec;
+        b.iter(|| {
+            r.t += 1e-3;
+            for lane in 0..3 {
+                hh.record(lane, black_box(&r));
+            }
+        })
+    });
+    let w = h.window(2, 0.0, 60.0);
+    assert_eq!(w.len(), history::DEFAULT_CAPACITY);
+    g.bench_function("decimate/60k_to_2000", |b| {
+        b.iter(|| w.decimated(black_box(Series::Track(0)), 2000).len())
+    });
+    for (name, window) in [
+        ("frame/plots_3_lanes_10s", 10.0),
+        ("frame/plots_3_lanes_60s", 60.0),
+    ] {
+        let ctx = egui::Context::default();
+        let mut p = PlotsPanel::default();
+        p.window_s = window;
+        let mut draw = |ui: &mut egui::Ui| {
+            egui::CentralPanel::default().show_inside(ui, |ui| {
+                p.ui(ui, &h);
+            });
+        };
+        for _ in 0..3 {
+            frame(&ctx, &mut draw);
+        }
+        g.bench_function(name, |b| b.iter(|| frame(&ctx, &mut draw)));
+    }
+    g.finish();
+}
+
+criterion_group!(plots, benches);
+criterion_main!(plots);
