@@ -3,8 +3,8 @@
 //! and min/max decimation for drawing.
 //!
 //! A [`History`] is a [`StepSink`]: the simulation hands it every lane's [`StepRecord`]
-//! each step. Only what the plots and the CSV export need is kept ([`Sample`], ~70 bytes,
-//! the vectors as `f32`: 60 s at 1 kHz of three lanes is ~13 MB).
+//! each step. Only what the plots and the CSV export need is kept ([`Sample`], 80 bytes,
+//! the vectors as `f32`: 60 s at 1 kHz of three lanes is ~14 MB).
 
 use std::fmt::Write as _;
 
@@ -217,53 +217,71 @@ impl<'a> Window<'a> {
     /// Min/max decimation: the window is cut into `max_points / 2` buckets of consecutive
     /// samples and each bucket gives its smallest and its largest value (in time order),
     /// so every spike survives however long the window. Samples without a value are
-    /// skipped. With `max_points` ≥ the window length every sample is returned. One pass
-    /// over the samples.
+    /// skipped. With `max_points` ≥ the window length every sample is returned.
     pub fn decimated(&self, series: Series, max_points: usize) -> Vec<[f64; 2]> {
+        self.decimated_many(&[series], max_points)
+            .pop()
+            .unwrap_or_default()
+    }
+
+    /// [`Window::decimated`] of several series in one pass over the samples (a long
+    /// window is larger than the caches: reading it once per series is what costs).
+    pub fn decimated_many(&self, series: &[Series], max_points: usize) -> Vec<Vec<[f64; 2]>> {
         let n = self.len();
         if n <= max_points {
-            return self
-                .iter()
-                .filter_map(|s| series.value(s).map(|v| [s.t, v]))
-                .collect();
+            let mut out: Vec<Vec<[f64; 2]>> =
+                series.iter().map(|_| Vec::with_capacity(n)).collect();
+            for s in self.iter() {
+                for (o, f) in out.iter_mut().zip(series) {
+                    if let Some(v) = f.value(s) {
+                        o.push([s.t, v]);
+                    }
+                }
+            }
+            return out;
         }
         let buckets = (max_points / 2).max(1);
-        let mut out = Vec::with_capacity(2 * buckets);
-        // (index, t, value) of the bucket's smallest and largest value.
-        let mut lo: Option<(usize, f64, f64)> = None;
-        let mut hi: Option<(usize, f64, f64)> = None;
-        let flush = |out: &mut Vec<[f64; 2]>,
-                     lo: &mut Option<(usize, f64, f64)>,
-                     hi: &mut Option<(usize, f64, f64)>| {
-            match (lo.take(), hi.take()) {
-                (Some(a), Some(b)) if a.0 == b.0 => out.push([a.1, a.2]),
-                (Some(a), Some(b)) => {
-                    let (f, s) = if a.0 < b.0 { (a, b) } else { (b, a) };
-                    out.push([f.1, f.2]);
-                    out.push([s.1, s.2]);
+        let mut out: Vec<Vec<[f64; 2]>> = series
+            .iter()
+            .map(|_| Vec::with_capacity(2 * buckets))
+            .collect();
+        // Per series: (index, t, value) of the bucket's smallest and largest value.
+        type Ext = Option<(usize, f64, f64)>;
+        let mut ext: Vec<(Ext, Ext)> = vec![(None, None); series.len()];
+        let flush = |out: &mut [Vec<[f64; 2]>], ext: &mut [(Ext, Ext)]| {
+            for (o, (lo, hi)) in out.iter_mut().zip(ext.iter_mut()) {
+                match (lo.take(), hi.take()) {
+                    (Some(a), Some(b)) if a.0 == b.0 => o.push([a.1, a.2]),
+                    (Some(a), Some(b)) => {
+                        let (f, s) = if a.0 < b.0 { (a, b) } else { (b, a) };
+                        o.push([f.1, f.2]);
+                        o.push([s.1, s.2]);
+                    }
+                    _ => {}
                 }
-                _ => {}
             }
         };
         let mut bucket = 0;
         let mut end = n / buckets;
         for (i, s) in self.iter().enumerate() {
             if i >= end {
-                flush(&mut out, &mut lo, &mut hi);
+                flush(&mut out, &mut ext);
                 bucket += 1;
                 end = (bucket + 1) * n / buckets;
             }
-            let Some(v) = series.value(s) else {
-                continue;
-            };
-            if lo.is_none_or(|m| v < m.2) {
-                lo = Some((i, s.t, v));
-            }
-            if hi.is_none_or(|m| v > m.2) {
-                hi = Some((i, s.t, v));
+            for (f, (lo, hi)) in series.iter().zip(ext.iter_mut()) {
+                let Some(v) = f.value(s) else {
+                    continue;
+                };
+                if lo.is_none_or(|m| v < m.2) {
+                    *lo = Some((i, s.t, v));
+                }
+                if hi.is_none_or(|m| v > m.2) {
+                    *hi = Some((i, s.t, v));
+                }
             }
         }
-        flush(&mut out, &mut lo, &mut hi);
+        flush(&mut out, &mut ext);
         out
     }
 }
@@ -527,6 +545,7 @@ mod tests {
         assert_eq!(h.last(0).unwrap().e_track[0], 11.0);
         // The buffer never grows past its capacity (no allocation after construction).
         assert_eq!(h.lanes[0].ring.buf.capacity(), 5);
+        assert!(std::mem::size_of::<Sample>() <= 80);
     }
 
     #[test]
@@ -600,6 +619,10 @@ mod tests {
         );
         assert!(d.windows(2).all(|p| p[0][0] < p[1][0]), "time order");
         assert!(d.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
+        // One pass over several series gives the same lines as one pass each.
+        let many = w.decimated_many(&[Series::Track(1), Series::Track(0)], 2_000);
+        assert_eq!(many[1], d);
+        assert_eq!(many[0], w.decimated(Series::Track(1), 2_000));
         // Small windows come back whole.
         let w = h.window(0, 1.0, 1.5);
         assert_eq!(w.decimated(Series::Track(0), 2_000).len(), 501);

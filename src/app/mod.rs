@@ -277,6 +277,8 @@ impl IomApp {
                 .show(ui.ctx(), |ui| self.tuning.ui(ui));
             self.tuning.open = open;
         }
+        // The applied tuning changed (edit, preset, import, restore): the simulation's owner
+        // reconfigures here too (`set_config(t.session_config(), &t.methods())`).
         if self.tuning.take_changed() {
             self.apply_tuning();
         }

@@ -2,8 +2,9 @@
 //! lane (method), one column per quantity:
 //!
 //! - log(R_sᵀR_sd): the tracking error (Fig. 7a; the third row of Fig. 9);
-//! - log(R_mᵀR_sd) with the scaled κ̄ of eq 31 dashed on top: what the mapping discarded
-//!   (Fig. 6b, Fig. 7b, Fig. 9 d/e/g/h) — for IOM the two overlap;
+//! - log(R_mᵀR_sd) with the scaled κ̄ of eq 31 underneath: what the mapping discarded
+//!   (Fig. 6b, Fig. 7b, Fig. 9 d/e/g/h), wide and translucent under the error lines —
+//!   for IOM the error runs inside it;
 //! - log(R_mᵀR_s): master–slave error (Fig. 6), off by default;
 //! - θ_min and the distance π − d_min from IOM's degenerate set, with the warning
 //!   threshold.
@@ -44,7 +45,7 @@ impl Quantity {
     pub fn title(self) -> &'static str {
         match self {
             Quantity::Tracking => "log(R_s^T R_sd) [rad]",
-            Quantity::Bias => "log(R_m^T R_sd), scaled κ dashed (eq 31) [rad]",
+            Quantity::Bias => "log(R_m^T R_sd), scaled κ wide (eq 31) [rad]",
             Quantity::MasterSlave => "log(R_m^T R_s) [rad]",
             Quantity::Theta => "θ_min, margin π - d_min [rad]",
         }
@@ -66,10 +67,11 @@ const AXIS_COLORS: [egui::Color32; 3] = [
     egui::Color32::from_rgb(0x66, 0xbb, 0x6a),
     egui::Color32::from_rgb(0x42, 0xa5, 0xf5),
 ];
+/// κ̄ is drawn wide and translucent under the error lines.
 const KAPPA_COLORS: [egui::Color32; 3] = [
-    egui::Color32::from_rgb(0xff, 0xcd, 0xd2),
-    egui::Color32::from_rgb(0xc8, 0xe6, 0xc9),
-    egui::Color32::from_rgb(0xbb, 0xde, 0xfb),
+    egui::Color32::from_rgba_premultiplied(0x78, 0x2a, 0x28, 0x80),
+    egui::Color32::from_rgba_premultiplied(0x33, 0x5e, 0x35, 0x80),
+    egui::Color32::from_rgba_premultiplied(0x21, 0x53, 0x7b, 0x80),
 ];
 const THETA_COLOR: egui::Color32 = egui::Color32::from_rgb(0xff, 0xb7, 0x4d);
 const MARGIN_COLOR: egui::Color32 = egui::Color32::from_rgb(0xba, 0x68, 0xc8);
@@ -300,12 +302,23 @@ impl PlotsPanel {
         let h = ((avail.y - (title_h + spacing.y) * lanes.len() as f32) / lanes.len() as f32
             - spacing.y)
             .max(70.0);
+        // More than a minimum and a maximum per pixel column cannot be seen.
+        let max_points = self
+            .max_points
+            .min((2.0 * w * ui.pixels_per_point()) as usize);
         let mut visible = None;
         egui::ScrollArea::vertical().show(ui, |ui| {
             for &lane in &lanes {
-                let win = history.window(lane, t0, t1);
+                // Every series of the lane's row in one pass over its window.
+                let wanted: Vec<Series> = cols.iter().flat_map(|&q| series_of(q)).collect();
+                let mut data = history
+                    .window(lane, t0, t1)
+                    .decimated_many(&wanted, max_points)
+                    .into_iter();
                 ui.horizontal(|ui| {
                     for &q in &cols {
+                        let col: Vec<Vec<[f64; 2]>> =
+                            data.by_ref().take(series_of(q).len()).collect();
                         ui.vertical(|ui| {
                             ui.set_width(w);
                             ui.label(
@@ -328,7 +341,7 @@ impl PlotsPanel {
                                 .allow_double_click_reset(false)
                                 .legend(Legend::default().position(Corner::LeftTop))
                                 .x_axis_label("t [s]");
-                            let items = lines(&win, q, self.max_points, self.warn_below);
+                            let items = lines(q, col, self.warn_below);
                             let (y0, y1) = y_range(&items);
                             let resp = plot.show(ui, |pui| {
                                 if reset {
@@ -341,16 +354,12 @@ impl PlotsPanel {
                                             name,
                                             pts,
                                             color,
-                                            dashed,
-                                        } => {
-                                            let mut l = Line::new(name, PlotPoints::from(pts))
+                                            width,
+                                        } => pui.line(
+                                            Line::new(name, PlotPoints::from(pts))
                                                 .color(color)
-                                                .width(1.5);
-                                            if dashed {
-                                                l = l.style(LineStyle::Dashed { length: 6.0 });
-                                            }
-                                            pui.line(l)
-                                        }
+                                                .width(width),
+                                        ),
                                         Item::HLine(l) => pui.hline(l),
                                     }
                                 }
@@ -379,17 +388,17 @@ enum Item {
         name: String,
         pts: Vec<[f64; 2]>,
         color: egui::Color32,
-        dashed: bool,
+        width: f32,
     },
     HLine(HLine),
 }
 
-fn line(name: String, pts: Vec<[f64; 2]>, color: egui::Color32, dashed: bool) -> Item {
+fn line(name: String, pts: Vec<[f64; 2]>, color: egui::Color32, width: f32) -> Item {
     Item::Line {
         name,
         pts,
         color,
-        dashed,
+        width,
     }
 }
 
@@ -415,47 +424,42 @@ fn y_range(items: &[Item]) -> (f64, f64) {
     (mid - 0.55 * span, mid + 0.55 * span)
 }
 
-fn lines(
-    win: &super::history::Window<'_>,
-    q: Quantity,
-    max_points: usize,
-    warn_below: f64,
-) -> Vec<Item> {
+/// The series a column draws, in drawing order (κ̄ under the errors it overlaps).
+fn series_of(q: Quantity) -> Vec<Series> {
+    let v = |f: fn(usize) -> Series| (0..3).map(f).collect::<Vec<_>>();
+    match q {
+        Quantity::Tracking => v(Series::Track),
+        Quantity::MasterSlave => v(Series::MasterSlave),
+        Quantity::Bias => [v(Series::KappaBar), v(Series::Bias)].concat(),
+        Quantity::Theta => vec![Series::ThetaMin, Series::Margin],
+    }
+}
+
+/// The lines of one column from its decimated series (as [`series_of`] lists them).
+fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item> {
     let mut out = Vec::new();
-    let vector = |out: &mut Vec<Item>, f: fn(usize) -> Series, prefix: &str| {
+    let mut take = |i: usize| std::mem::take(&mut data[i]);
+    let vector = |out: &mut Vec<Item>, take: &mut dyn FnMut(usize) -> Vec<[f64; 2]>, at: usize| {
         for (i, axis) in AXES.iter().enumerate() {
-            out.push(line(
-                format!("{prefix}{axis}"),
-                win.decimated(f(i), max_points),
-                AXIS_COLORS[i],
-                false,
-            ));
+            out.push(line(format!("e_{axis}"), take(at + i), AXIS_COLORS[i], 1.5));
         }
     };
     match q {
-        Quantity::Tracking => vector(&mut out, Series::Track, "e_"),
-        Quantity::MasterSlave => vector(&mut out, Series::MasterSlave, "e_"),
+        Quantity::Tracking | Quantity::MasterSlave => vector(&mut out, &mut take, 0),
         Quantity::Bias => {
-            vector(&mut out, Series::Bias, "e_");
+            // κ̄ wide and translucent underneath: where the discarded part lies along κ
+            // (IOM) the error line runs inside it. (A dashed line would cost a shape per
+            // dash, thousands per frame.)
             for (i, axis) in AXES.iter().enumerate() {
-                out.push(line(
-                    format!("κ_{axis}"),
-                    win.decimated(Series::KappaBar(i), max_points),
-                    KAPPA_COLORS[i],
-                    true,
-                ));
+                out.push(line(format!("κ_{axis}"), take(i), KAPPA_COLORS[i], 5.0));
             }
+            vector(&mut out, &mut take, 3);
         }
         Quantity::Theta => {
-            out.push(line(
-                "θ_min".into(),
-                win.decimated(Series::ThetaMin, max_points),
-                THETA_COLOR,
-                false,
-            ));
-            let margin = win.decimated(Series::Margin, max_points);
+            out.push(line("θ_min".into(), take(0), THETA_COLOR, 1.5));
+            let margin = take(1);
             if !margin.is_empty() {
-                out.push(line("margin".into(), margin, MARGIN_COLOR, false));
+                out.push(line("margin".into(), margin, MARGIN_COLOR, 1.5));
                 out.push(Item::HLine(
                     HLine::new("warn below", warn_below)
                         .color(egui::Color32::GRAY)
