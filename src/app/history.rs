@@ -245,44 +245,80 @@ impl<'a> Window<'a> {
             .iter()
             .map(|_| Vec::with_capacity(2 * buckets))
             .collect();
-        // Per series: (index, t, value) of the bucket's smallest and largest value.
-        type Ext = Option<(usize, f64, f64)>;
-        let mut ext: Vec<(Ext, Ext)> = vec![(None, None); series.len()];
-        let flush = |out: &mut [Vec<[f64; 2]>], ext: &mut [(Ext, Ext)]| {
-            for (o, (lo, hi)) in out.iter_mut().zip(ext.iter_mut()) {
-                match (lo.take(), hi.take()) {
-                    (Some(a), Some(b)) if a.0 == b.0 => o.push([a.1, a.2]),
-                    (Some(a), Some(b)) => {
-                        let (f, s) = if a.0 < b.0 { (a, b) } else { (b, a) };
-                        o.push([f.1, f.2]);
-                        o.push([s.1, s.2]);
-                    }
-                    _ => {}
+        // Bucket by bucket (a bucket's samples stay in L1 while every series scans them),
+        // each series with its own monomorphised scan.
+        for bucket in 0..buckets {
+            let (i0, i1) = (bucket * n / buckets, (bucket + 1) * n / buckets);
+            let parts = self.ring.slices(self.start + i0, self.start + i1);
+            let at = |i: usize| {
+                if i < parts.0.len() {
+                    &parts.0[i]
+                } else {
+                    &parts.1[i - parts.0.len()]
                 }
-            }
-        };
-        let mut bucket = 0;
-        let mut end = n / buckets;
-        for (i, s) in self.iter().enumerate() {
-            if i >= end {
-                flush(&mut out, &mut ext);
-                bucket += 1;
-                end = (bucket + 1) * n / buckets;
-            }
-            for (f, (lo, hi)) in series.iter().zip(ext.iter_mut()) {
-                let Some(v) = f.value(s) else {
+            };
+            for (o, &f) in out.iter_mut().zip(series) {
+                let Some(((a, va), (b, vb))) = scan_series(f, parts) else {
                     continue;
                 };
-                if lo.is_none_or(|m| v < m.2) {
-                    *lo = Some((i, s.t, v));
-                }
-                if hi.is_none_or(|m| v > m.2) {
-                    *hi = Some((i, s.t, v));
+                let (sa, sb) = (at(a), at(b));
+                if a == b {
+                    o.push([sa.t, va as f64]);
+                } else if a < b {
+                    o.push([sa.t, va as f64]);
+                    o.push([sb.t, vb as f64]);
+                } else {
+                    o.push([sb.t, vb as f64]);
+                    o.push([sa.t, va as f64]);
                 }
             }
         }
-        flush(&mut out, &mut ext);
         out
+    }
+}
+
+/// (index, value) of the smallest and the largest finite value of `f` over two
+/// consecutive slices; `None` if there is none.
+#[inline]
+fn scan<F: Fn(&Sample) -> f32>(
+    parts: (&[Sample], &[Sample]),
+    f: F,
+) -> Option<((usize, f32), (usize, f32))> {
+    let mut lo = (usize::MAX, f32::INFINITY);
+    let mut hi = (usize::MAX, f32::NEG_INFINITY);
+    let mut visit = |i: usize, v: f32| {
+        if v.is_finite() {
+            if v < lo.1 || lo.0 == usize::MAX {
+                lo = (i, v);
+            }
+            if v > hi.1 || hi.0 == usize::MAX {
+                hi = (i, v);
+            }
+        }
+    };
+    for (i, s) in parts.0.iter().enumerate() {
+        visit(i, f(s));
+    }
+    let off = parts.0.len();
+    for (i, s) in parts.1.iter().enumerate() {
+        visit(off + i, f(s));
+    }
+    (lo.0 != usize::MAX).then_some((lo, hi))
+}
+
+fn scan_series(
+    series: Series,
+    parts: (&[Sample], &[Sample]),
+) -> Option<((usize, f32), (usize, f32))> {
+    let none = f32::NAN;
+    match series {
+        Series::Track(i) if i < 3 => scan(parts, |s| s.e_track[i]),
+        Series::Bias(i) if i < 3 => scan(parts, |s| s.e_bias[i]),
+        Series::MasterSlave(i) if i < 3 => scan(parts, |s| s.e_ms[i]),
+        Series::KappaBar(i) if i < 3 => scan(parts, |s| s.kappa_bar[i]),
+        Series::ThetaMin => scan(parts, |s| s.theta_min.unwrap_or(none)),
+        Series::Margin => scan(parts, |s| s.margin.unwrap_or(none)),
+        _ => None,
     }
 }
 
