@@ -74,6 +74,23 @@ fn benches(c: &mut Criterion) {
     g.bench_function("decimate/60k_to_2000", |b| {
         b.iter(|| w.decimated(black_box(Series::Track(0)), 2000).len())
     });
+    // What one lane's row of the default columns needs: 11 series, ~2 points per pixel.
+    let row = [
+        Series::Track(0),
+        Series::Track(1),
+        Series::Track(2),
+        Series::KappaBar(0),
+        Series::KappaBar(1),
+        Series::KappaBar(2),
+        Series::Bias(0),
+        Series::Bias(1),
+        Series::Bias(2),
+        Series::ThetaMin,
+        Series::Margin,
+    ];
+    g.bench_function("decimate/60k_11_series_to_800", |b| {
+        b.iter(|| w.decimated_many(black_box(&row), 800).len())
+    });
     for (name, window) in [
         ("frame/plots_3_lanes_10s", 10.0),
         ("frame/plots_3_lanes_60s", 60.0),

@@ -78,6 +78,19 @@ pub enum Series {
 }
 
 impl Series {
+    /// Position in [`Block`]'s arrays; `None` for a component index above 2.
+    fn index(self) -> Option<usize> {
+        let c = |base: usize, i: usize| (i < 3).then_some(base + i);
+        match self {
+            Series::Track(i) => c(0, i),
+            Series::Bias(i) => c(3, i),
+            Series::MasterSlave(i) => c(6, i),
+            Series::KappaBar(i) => c(9, i),
+            Series::ThetaMin => Some(12),
+            Series::Margin => Some(13),
+        }
+    }
+
     /// The value in a sample; `None` where the lane has none (or it is not finite).
     pub fn value(self, s: &Sample) -> Option<f64> {
         let comp = |v: &[f32; 3], i: usize| v.get(i).copied();
@@ -100,6 +113,73 @@ struct Ring {
     cap: usize,
     /// Index of the oldest sample once `buf` is full (0 before).
     head: usize,
+    /// Samples pushed since the last clear (the sequence number of the next one).
+    pushed: usize,
+    /// Min/max summaries of aligned blocks of [`BLOCK`] consecutive samples, block b at
+    /// `blocks[b % blocks.len()]` (room for every block the ring can hold, plus two).
+    blocks: Vec<Block>,
+    /// The block being filled.
+    cur: Block,
+}
+
+/// Samples per summary block of the decimation pyramid.
+const BLOCK: usize = 32;
+/// Number of [`Series`] (see [`Series::index`]).
+const N_SERIES: usize = 14;
+
+/// The smallest and largest value of every series over one block, with their offsets in
+/// the block. A value that does not exist is NaN and never wins.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Block {
+    lo: [f32; N_SERIES],
+    hi: [f32; N_SERIES],
+    lo_at: [u8; N_SERIES],
+    hi_at: [u8; N_SERIES],
+}
+
+impl Block {
+    const EMPTY: Block = Block {
+        lo: [f32::NAN; N_SERIES],
+        hi: [f32::NAN; N_SERIES],
+        lo_at: [0; N_SERIES],
+        hi_at: [0; N_SERIES],
+    };
+
+    fn add(&mut self, offset: u8, v: &[f32; N_SERIES]) {
+        for (k, &x) in v.iter().enumerate() {
+            if x.is_finite() {
+                // A NaN bound means "none yet".
+                if self.lo[k].is_nan() || x < self.lo[k] {
+                    self.lo[k] = x;
+                    self.lo_at[k] = offset;
+                }
+                if self.hi[k].is_nan() || x > self.hi[k] {
+                    self.hi[k] = x;
+                    self.hi_at[k] = offset;
+                }
+            }
+        }
+    }
+}
+
+fn values(s: &Sample) -> [f32; N_SERIES] {
+    let (a, b, c, d) = (s.e_track, s.e_bias, s.e_ms, s.kappa_bar);
+    [
+        a[0],
+        a[1],
+        a[2],
+        b[0],
+        b[1],
+        b[2],
+        c[0],
+        c[1],
+        c[2],
+        d[0],
+        d[1],
+        d[2],
+        s.theta_min.unwrap_or(f32::NAN),
+        s.margin.unwrap_or(f32::NAN),
+    ]
 }
 
 impl Ring {
@@ -108,6 +188,9 @@ impl Ring {
             buf: Vec::with_capacity(cap),
             cap,
             head: 0,
+            pushed: 0,
+            blocks: vec![Block::EMPTY; cap / BLOCK + 2],
+            cur: Block::EMPTY,
         }
     }
 
@@ -133,11 +216,27 @@ impl Ring {
             self.buf[self.head] = s;
             self.head = (self.head + 1) % self.cap;
         }
+        let k = self.pushed % BLOCK;
+        if k == 0 {
+            self.cur = Block::EMPTY;
+        }
+        self.cur.add(k as u8, &values(&s));
+        if k == BLOCK - 1 {
+            let n = self.blocks.len();
+            self.blocks[(self.pushed / BLOCK) % n] = self.cur;
+        }
+        self.pushed += 1;
     }
 
     fn clear(&mut self) {
         self.buf.clear();
         self.head = 0;
+        self.pushed = 0;
+    }
+
+    /// Sequence number of the sample at logical index 0.
+    fn base(&self) -> usize {
+        self.pushed - self.buf.len()
     }
 
     /// The logical range [start, end) as at most two contiguous slices, oldest first.
@@ -241,6 +340,9 @@ impl<'a> Window<'a> {
             return out;
         }
         let buckets = (max_points / 2).max(1);
+        if n / buckets >= 4 * BLOCK && !self.ring.blocks.is_empty() {
+            return self.decimated_blocks(series, buckets.saturating_sub(2).max(1));
+        }
         let mut out: Vec<Vec<[f64; 2]>> = series
             .iter()
             .map(|_| Vec::with_capacity(2 * buckets))
@@ -272,6 +374,71 @@ impl<'a> Window<'a> {
                     o.push([sa.t, va as f64]);
                 }
             }
+        }
+        out
+    }
+
+    /// Long windows: the same min/max decimation from the block summaries kept while
+    /// recording (one summary per [`BLOCK`] samples), so the cost does not grow with the
+    /// window: buckets are whole blocks, the partial blocks at both ends are scanned
+    /// sample by sample as buckets of their own.
+    fn decimated_blocks(&self, series: &[Series], buckets: usize) -> Vec<Vec<[f64; 2]>> {
+        let ring = self.ring;
+        let base = ring.base();
+        let (q0, q1) = (base + self.start, base + self.end);
+        let (bf, bl) = (q0.div_ceil(BLOCK), q1 / BLOCK);
+        let mut out: Vec<Vec<[f64; 2]>> = series
+            .iter()
+            .map(|_| Vec::with_capacity(2 * buckets + 4))
+            .collect();
+        let t_of = |seq: usize| ring.get(seq - base).t;
+        let push = |o: &mut Vec<[f64; 2]>, a: (usize, f32), b: (usize, f32)| {
+            let (f, s) = if a.0 <= b.0 { (a, b) } else { (b, a) };
+            o.push([t_of(f.0), f.1 as f64]);
+            if s.0 != f.0 {
+                o.push([t_of(s.0), s.1 as f64]);
+            }
+        };
+        let raw = |out: &mut [Vec<[f64; 2]>], s0: usize, s1: usize| {
+            if s1 <= s0 {
+                return;
+            }
+            let parts = ring.slices(s0 - base, s1 - base);
+            for (o, &f) in out.iter_mut().zip(series) {
+                if let Some(((a, va), (b, vb))) = scan_series(f, parts) {
+                    push(o, (s0 + a, va), (s0 + b, vb));
+                }
+            }
+        };
+        raw(&mut out, q0, (bf * BLOCK).min(q1));
+        let nb = ring.blocks.len();
+        let total = bl.saturating_sub(bf);
+        let groups = buckets.min(total.max(1));
+        for g in 0..groups {
+            let (g0, g1) = (bf + g * total / groups, bf + (g + 1) * total / groups);
+            for (o, &f) in out.iter_mut().zip(series) {
+                let Some(k) = f.index() else {
+                    continue;
+                };
+                let mut lo: Option<(usize, f32)> = None;
+                let mut hi: Option<(usize, f32)> = None;
+                for b in g0..g1 {
+                    let blk = &ring.blocks[b % nb];
+                    let (l, h) = (blk.lo[k], blk.hi[k]);
+                    if l.is_finite() && lo.is_none_or(|m| l < m.1) {
+                        lo = Some((b * BLOCK + blk.lo_at[k] as usize, l));
+                    }
+                    if h.is_finite() && hi.is_none_or(|m| h > m.1) {
+                        hi = Some((b * BLOCK + blk.hi_at[k] as usize, h));
+                    }
+                }
+                if let (Some(a), Some(b)) = (lo, hi) {
+                    push(o, a, b);
+                }
+            }
+        }
+        if bl > bf {
+            raw(&mut out, bl * BLOCK, q1);
         }
         out
     }
@@ -442,6 +609,9 @@ impl History {
             buf: Vec::new(),
             cap: 0,
             head: 0,
+            pushed: 0,
+            blocks: Vec::new(),
+            cur: Block::EMPTY,
         };
         let Some(l) = self.lanes.get(lane) else {
             return Window {
@@ -687,6 +857,60 @@ mod tests {
                 .collect();
             assert!(inside.contains(&max) && inside.contains(&min), "bucket {b}");
         }
+    }
+
+    #[test]
+    fn long_windows_decimate_from_block_summaries() {
+        // 50 000 samples kept of 137 777 pushed (the ring and the blocks have wrapped);
+        // windows long enough for the block path (≥ 4 blocks per bucket).
+        let mut h = History::new(&[Method::Iom], 50_000);
+        let base = rec(0.0, 0.0);
+        for k in 0..137_777u64 {
+            let mut r = base;
+            r.t = k as f64 * 1e-3;
+            r.e_track.x = match k {
+                100_003 => 9.0,
+                120_017 => -7.0,
+                _ => ((k * 7919) % 1013) as f64 * 1e-3,
+            };
+            r.theta_min = (k % 3 != 0).then_some(k as f64 * 1e-6);
+            h.record(0, &r);
+        }
+        let exact = |t0: f64, t1: f64, f: Series| {
+            let w = h.window(0, t0, t1);
+            let vals: Vec<f64> = w.iter().filter_map(|s| f.value(s)).collect();
+            (
+                vals.iter().copied().fold(f64::INFINITY, f64::min),
+                vals.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        for (t0, t1) in [
+            (0.0, 1e9),
+            (88.7771, 137.0003),
+            (99.9995, 120.0165),
+            (100.0035, 130.0),
+        ] {
+            let w = h.window(0, t0, t1);
+            assert!(w.len() >= 20_000);
+            for f in [Series::Track(0), Series::ThetaMin] {
+                let d = w.decimated(f, 200);
+                assert!(d.len() <= 200 && d.len() > 100, "{}", d.len());
+                assert!(d.windows(2).all(|p| p[0][0] < p[1][0]), "time order");
+                // Every point is a real sample of the window.
+                for p in &d {
+                    let s = h.window(0, p[0], p[0]).get(0).expect("a sample at t");
+                    assert_eq!(f.value(s), Some(p[1]));
+                    assert!(p[0] >= t0 && p[0] <= t1);
+                }
+                let (lo, hi) = exact(t0, t1, f);
+                let dl = d.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+                let dh = d.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!((dl, dh), (lo, hi), "{f:?} {t0}..{t1}");
+            }
+        }
+        // The spikes survive.
+        let d = h.window(0, 0.0, 1e9).decimated(Series::Track(0), 200);
+        assert!(d.contains(&[100.003, 9.0]) && d.contains(&[120.017, -7.0]));
     }
 
     #[test]
