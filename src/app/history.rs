@@ -340,7 +340,7 @@ impl<'a> Window<'a> {
             return out;
         }
         let buckets = (max_points / 2).max(1);
-        if n / buckets >= 4 * BLOCK && !self.ring.blocks.is_empty() {
+        if n / buckets >= BLOCK && !self.ring.blocks.is_empty() {
             return self.decimated_blocks(series, buckets.saturating_sub(2).max(1));
         }
         let mut out: Vec<Vec<[f64; 2]>> = series
@@ -862,7 +862,7 @@ mod tests {
     #[test]
     fn long_windows_decimate_from_block_summaries() {
         // 50 000 samples kept of 137 777 pushed (the ring and the blocks have wrapped);
-        // windows long enough for the block path (≥ 4 blocks per bucket).
+        // windows long enough for the block path (a block or more per bucket).
         let mut h = History::new(&[Method::Iom], 50_000);
         let base = rec(0.0, 0.0);
         for k in 0..137_777u64 {
