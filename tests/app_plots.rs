@@ -309,3 +309,19 @@ fn paused_zoom_narrows_the_exported_window() {
     let (c0, c1) = h.state().plots.visible.unwrap();
     assert!((c0 - a0).abs() < 1e-9 && (c1 - a1).abs() < 1e-9);
 }
+
+/// `plots=demo` and `tuning=1` in the URL open the panels (the web's entry for a lecture);
+/// bad values are reported, the rest of the query still applies.
+#[test]
+fn url_parameters_open_the_panels() {
+    let mut app = IomApp::default();
+    app.apply_query("plots=demo&tuning=1&q5=0.3");
+    assert!(app.plots.open && app.tuning.open);
+    assert_eq!(app.history.len(0), script::free_motion().steps(1e-3));
+    assert!(app.messages.is_empty(), "{:?}", app.messages);
+    assert_eq!(app.inputs.kappa, iom_viz::app::model::KappaSource::Q5(0.3));
+    let mut app = IomApp::default();
+    app.apply_query("plots=yes&tuning=0");
+    assert!(!app.plots.open && !app.tuning.open);
+    assert_eq!(app.messages.len(), 2, "{:?}", app.messages);
+}

@@ -175,6 +175,9 @@ impl IomApp {
             }
             rest
         };
+        // --- plots/tuning (issue 5, PLOTS) ---
+        let q = &self.apply_panel_params(q);
+        // --- end plots/tuning ---
         let errs = model::apply_query(&mut self.inputs, q);
         self.messages
             .extend(errs.into_iter().map(|e| format!("URL: {e}")));
@@ -266,6 +269,33 @@ impl IomApp {
     }
 
     // --- plots/tuning (issue 5, PLOTS) ---
+    /// Take `plots=1` (open the plots), `plots=demo` (open them with the demo run) and
+    /// `tuning=1` out of a URL query; returns the rest. Other values are reported.
+    pub fn apply_panel_params(&mut self, query: &str) -> String {
+        let query = query.strip_prefix('?').unwrap_or(query);
+        let mut rest = Vec::new();
+        for pair in query.split('&').filter(|p| !p.is_empty()) {
+            match pair.split_once('=') {
+                Some(("plots", v)) => match v {
+                    "1" => self.plots.open = true,
+                    "demo" => {
+                        self.plots.open = true;
+                        if let Err(e) = self.demo_history() {
+                            self.messages.push(format!("Demo run: {e}"));
+                        }
+                    }
+                    _ => self
+                        .messages
+                        .push(format!("URL: plots={v}: expected 1 or demo")),
+                },
+                Some(("tuning", "1")) => self.tuning.open = true,
+                Some(("tuning", v)) => self.messages.push(format!("URL: tuning={v}: expected 1")),
+                _ => rest.push(pair),
+            }
+        }
+        rest.join("&")
+    }
+
     /// The plots bottom panel and the tuning window, when open.
     fn plots_and_tuning(&mut self, ui: &mut egui::Ui) {
         if self.tuning.open {
