@@ -325,3 +325,17 @@ fn url_parameters_open_the_panels() {
     assert!(!app.plots.open && !app.tuning.open);
     assert_eq!(app.messages.len(), 2, "{:?}", app.messages);
 }
+
+/// The plots panel keeps its height from frame to frame (a bottom panel takes the height
+/// of its content; content shorter than the panel would shrink it every frame).
+#[test]
+fn plots_panel_height_is_stable() {
+    let mut h = app_harness([1280.0, 900.0]);
+    h.state_mut().apply_query("plots=demo");
+    h.run_steps(3);
+    let y0 = h.get_by_label("Demo run").rect().min.y;
+    h.run_steps(30);
+    let y1 = h.get_by_label("Demo run").rect().min.y;
+    assert!((y1 - y0).abs() < 0.5, "the panel moved from {y0} to {y1}");
+    assert!(y0 < 900.0 - 300.0, "default height ~340: {y0}");
+}

@@ -373,6 +373,12 @@ impl PlotsPanel {
                 });
             }
         });
+        // Keep the panel's size: a bottom panel takes the height of its content, and
+        // content a little shorter than the panel would shrink it frame after frame.
+        let rest = ui.available_size();
+        if rest.y > 0.0 {
+            ui.allocate_space(rest);
+        }
         // Following: the window is what is visible (the plots' own bounds lag a frame).
         self.visible = if paused && !self.reset_view {
             visible
