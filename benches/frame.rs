@@ -91,8 +91,7 @@ fn benches(c: &mut Criterion) {
         let mut app = IomApp::default();
         app.has_renderer = true;
         app.robot.on = true;
-        app.robot.side_by_side = true;
-        app.robot.apply_methods();
+        app.set_robot_lanes(iom_viz::geometry::Method::Iom, true);
         app.robot.sim.set_drive(iom_viz::app::sim::Drive::Script(
             iom_viz::app::sim::ScriptChoice::Rotations(iom_viz::robot::Configuration::Two),
         ));

@@ -97,3 +97,78 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
     drop(h);
     rt.block_on(srv.stop());
 }
+
+/// Robot mode with a manual master: a live pose becomes the simulation's raw master
+/// reading, the simulated slave follows it, and the R_sd the app publishes back is the
+/// simulation's own, on γ(θ) = R_m exp(θκ) (IOM) to 1e-9.
+#[test]
+fn robot_mode_takes_live_poses_as_the_master() {
+    use iom_viz::app::sim::{Drive, kappa_alignment};
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let srv = rt.block_on(start(loopback_config(), default_engine()));
+    let mut app = IomApp::default();
+    app.robot.on = true;
+    assert_eq!(app.robot.sim.drive(), Drive::Manual);
+    app.net.url = srv.url();
+    app.net.publish_sd = true;
+    let sd_topic = app.net.sd_topic.clone();
+    app.net.connect();
+    let mut h = Harness::builder()
+        .with_size([1100.0, 700.0])
+        .build_ui_state(|ui, app: &mut IomApp| app.ui(ui), app);
+    frames_until(&mut h, |a| a.net.state == ClientState::Connected);
+    let deadline = Instant::now() + WAIT;
+    while !srv
+        .handle
+        .stats()
+        .per_client
+        .iter()
+        .any(|c| !c.subscriptions.is_empty())
+    {
+        assert!(Instant::now() < deadline, "app subscribed in time");
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mut probe = rt.block_on(TestClient::connect(&srv.url()));
+    rt.block_on(async {
+        probe.subscribe(&sd_topic, None).await;
+        probe.sync().await;
+    });
+    // Clutch on a first pose, then move the master by 0.4 rad about y and 5 cm in x.
+    let q0 = [0.0, 0.0, 0.0, 1.0];
+    rt.block_on(probe.send_json(publish(
+        "/iom/master_pose",
+        pose_msg(1, [0.3, 0.0, 0.2], q0),
+    )));
+    frames_until(&mut h, |a| a.net.published >= 1);
+    let q1 = [0.0, 0.2f64.sin(), 0.0, 0.2f64.cos()];
+    rt.block_on(probe.send_json(publish(
+        "/iom/master_pose",
+        pose_msg(2, [0.35, 0.0, 0.2], q1),
+    )));
+    frames_until(&mut h, |a| a.net.published >= 2);
+    // The step of the frame that published (publishing follows the step in that frame).
+    let rec = *h.state().robot.sim.last().expect("the simulation stepped");
+    let (p_raw, r_raw) = h.state().robot.sim.master_raw();
+    assert!((p_raw - Vector3::new(0.35, 0.0, 0.2)).norm() < 1e-12);
+    let want = rot_from_wxyz("sent", [q1[3], q1[0], q1[1], q1[2]]).unwrap();
+    assert!(so3::distance(&r_raw, &want) < 1e-12);
+    // Drain to the second R_sd and compare it with the step that produced it.
+    let mut back = rt.block_on(probe.next_on(&sd_topic));
+    while back["header"]["seq"] != 1 {
+        back = rt.block_on(probe.next_on(&sd_topic));
+    }
+    let got = rot_from_wxyz("back", wxyz(&back)).unwrap();
+    assert!(so3::distance(&got, &rec.r_sd) < 1e-12);
+    assert!(kappa_alignment(&rec.r_m, &rec.r_sd, &rec.kappa) <= 1e-9);
+    // The slave follows: run frames until the tracking error is small.
+    frames_until(&mut h, |a| {
+        a.robot.sim.last().is_some_and(|r| r.tracking_error() < 1e-3)
+    });
+    drop(h);
+    rt.block_on(srv.stop());
+}

@@ -66,8 +66,7 @@ fn drag(h: &mut Harness<'static, IomApp>, from: egui::Pos2, to: egui::Pos2, step
 #[test]
 fn snapshot_robot_view_side_by_side() {
     let mut app = IomApp::default();
-    app.robot.side_by_side = true;
-    app.robot.apply_methods();
+    app.set_robot_lanes(iom_viz::geometry::Method::Iom, true);
     // The master pitched down by ~1.9 rad (the wrist pitch q5 within 0.25 rad of its
     // limit 2.0: amber with a label) and turned about x, which needs the missing
     // rotation: the three methods' wrists part.

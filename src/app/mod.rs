@@ -11,6 +11,11 @@ pub mod ball_view;
 pub mod camera;
 pub mod controls;
 pub mod frames_view;
+// --- plots/tuning (issue 5, PLOTS) ---
+pub mod history;
+pub mod plots;
+pub mod tuning;
+// --- end plots/tuning ---
 pub mod lesson;
 pub mod model;
 #[cfg(feature = "ws-client")]
@@ -32,6 +37,7 @@ use transform_gizmo_egui::prelude::*;
 
 use crate::geometry::so3::Rot;
 use crate::geometry::{FopOptions, Method};
+use crate::session;
 use camera::OrbitCamera;
 use model::{Derived, Inputs, Settings};
 use palette::Emphasis;
@@ -75,6 +81,14 @@ pub struct IomApp {
     /// The network panel (rosbridge client; embedded server natively).
     #[cfg(feature = "ws-client")]
     pub net: net_panel::NetPanel,
+    // --- plots/tuning (issue 5, PLOTS) ---
+    /// Recent step records of every lane (the simulation's sink).
+    pub history: history::History,
+    /// The live plots panel.
+    pub plots: plots::PlotsPanel,
+    /// The tuning panel (its `applied` tuning configures the session).
+    pub tuning: tuning::TuningPanel,
+    // --- end plots/tuning ---
     gizmo: Gizmo,
     last_theta: Option<f64>,
     // --- robot (issue 5) ---
@@ -112,6 +126,9 @@ impl IomApp {
             frames: 0,
             #[cfg(feature = "ws-client")]
             net: net_panel::NetPanel::default(),
+            history: history::History::default(),
+            plots: plots::PlotsPanel::default(),
+            tuning: tuning::TuningPanel::default(),
             gizmo: Gizmo::default(),
             last_theta: None,
             // --- robot (issue 5) ---
@@ -141,6 +158,14 @@ impl IomApp {
                 Err(e) => app.messages.push(format!("{e} - using defaults")),
             }
         }
+        // --- plots/tuning (issue 5, PLOTS) ---
+        if let Some(json) = cc.storage.and_then(|s| s.get_string(tuning::STORAGE_KEY)) {
+            app.tuning.restore(&json);
+            app.messages
+                .extend(app.tuning.messages.iter().map(|m| format!("Tuning: {m}")));
+        }
+        app.apply_tuning();
+        // --- end plots/tuning ---
         #[cfg(target_arch = "wasm32")]
         if let Some(q) = web::query() {
             app.apply_query(&q);
@@ -163,10 +188,16 @@ impl IomApp {
             rest
         };
         // `robot=…`, `side=`, `speed=`: robot mode and a scripted run.
+        let side = self.robot.side_by_side;
         let (q, robot_errs) = robot_panel::apply_robot_query(&mut self.robot, q);
-        let q = q.as_str();
+        if self.robot.side_by_side != side {
+            self.set_robot_lanes(self.robot.method, self.robot.side_by_side);
+        }
         self.messages
             .extend(robot_errs.into_iter().map(|e| format!("URL: {e}")));
+        // --- plots/tuning (issue 5, PLOTS) ---
+        let q = &self.apply_panel_params(&q);
+        // --- end plots/tuning ---
         let errs = model::apply_query(&mut self.inputs, q);
         self.messages
             .extend(errs.into_iter().map(|e| format!("URL: {e}")));
@@ -213,16 +244,24 @@ impl IomApp {
     /// The whole UI.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         #[cfg(feature = "ws-client")]
-        self.net_frame(ui);
+        let live = self.net_frame(ui);
         // --- robot (issue 5) ---
         if self.robot.on {
             self.robot_frame(ui);
+            // A live master pose arrived: send back the R_sd the simulation just computed
+            // from it.
+            #[cfg(feature = "ws-client")]
+            if live && let Some(r) = self.robot.sim.last() {
+                let (r_sd, p_sd) = (r.r_sd, r.p_sd);
+                self.net.publish_sd(&r_sd, &p_sd);
+            }
         }
         // --- end robot ---
         egui::Panel::top("iom_top").show_inside(ui, |ui| self.top_bar(ui));
         if self.lesson.is_some() {
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| lesson::ui(self, ui));
         }
+        self.plots_and_tuning(ui);
         egui::Panel::left("iom_inputs")
             .resizable(true)
             .default_size(250.0)
@@ -258,13 +297,23 @@ impl IomApp {
     /// Live master poses (client or embedded server) drive R_m; R_sd goes back out; the
     /// network panel sits at the bottom when open.
     #[cfg(feature = "ws-client")]
-    fn net_frame(&mut self, ui: &mut egui::Ui) {
+    /// Returns whether a master pose arrived. In robot mode it becomes the simulation's
+    /// raw master reading (eq 30 applies) while the master is manual; a playing script
+    /// keeps its own.
+    fn net_frame(&mut self, ui: &mut egui::Ui) -> bool {
         let now = ui.input(|i| i.time);
-        if let Some(m) = self.net.poll(now) {
-            self.inputs.r_m = m.r;
-            self.recompute();
-            let (r_sd, p_sd) = (self.derived.out.r_sd, self.derived.out.p_sd);
-            self.net.publish_sd(&r_sd, &p_sd);
+        let got = self.net.poll(now);
+        if let Some(m) = got {
+            if self.robot.on {
+                if self.robot.sim.drive() == sim::Drive::Manual {
+                    self.robot.sim.set_master_raw(m.p, m.r);
+                }
+            } else {
+                self.inputs.r_m = m.r;
+                self.recompute();
+                let (r_sd, p_sd) = (self.derived.out.r_sd, self.derived.out.p_sd);
+                self.net.publish_sd(&r_sd, &p_sd);
+            }
         }
         if self.net.active() {
             ui.ctx()
@@ -275,7 +324,136 @@ impl IomApp {
             egui::Panel::bottom("iom_net")
                 .show_inside(ui, |ui| net_panel::ui(&mut self.net, ui, method, now));
         }
+        got.is_some()
     }
+
+    // --- plots/tuning (issue 5, PLOTS) ---
+    /// Take `plots=1` (open the plots), `plots=demo` (open them with the demo run) and
+    /// `tuning=1` out of a URL query; returns the rest. Other values are reported.
+    pub fn apply_panel_params(&mut self, query: &str) -> String {
+        let query = query.strip_prefix('?').unwrap_or(query);
+        let mut rest = Vec::new();
+        for pair in query.split('&').filter(|p| !p.is_empty()) {
+            match pair.split_once('=') {
+                Some(("plots", v)) => match v {
+                    "1" => self.plots.open = true,
+                    "demo" => {
+                        self.plots.open = true;
+                        if let Err(e) = self.demo_history() {
+                            self.messages.push(format!("Demo run: {e}"));
+                        }
+                    }
+                    _ => self
+                        .messages
+                        .push(format!("URL: plots={v}: expected 1 or demo")),
+                },
+                Some(("tuning", "1")) => self.tuning.open = true,
+                Some(("tuning", v)) => self.messages.push(format!("URL: tuning={v}: expected 1")),
+                _ => rest.push(pair),
+            }
+        }
+        rest.join("&")
+    }
+
+    /// The plots bottom panel and the tuning window, when open.
+    fn plots_and_tuning(&mut self, ui: &mut egui::Ui) {
+        if self.tuning.open {
+            let mut open = true;
+            egui::Window::new("Tuning")
+                .open(&mut open)
+                .default_width(360.0)
+                .vscroll(true)
+                .show(ui.ctx(), |ui| self.tuning.ui(ui));
+            self.tuning.open = open;
+        }
+        // The applied tuning changed (edit, preset, import, restore): the simulation's owner
+        // reconfigures here too (`set_config(t.session_config(), &t.methods())`).
+        if self.tuning.take_changed() {
+            self.apply_tuning();
+        }
+        if self.plots.open {
+            let mut action = plots::PlotsAction::default();
+            egui::Panel::bottom("iom_plots")
+                .resizable(true)
+                .default_size(340.0)
+                .min_size(160.0)
+                .show_inside(ui, |ui| action = self.plots.ui(ui, &self.history));
+            if action.demo
+                && let Err(e) = self.demo_history()
+            {
+                self.messages.push(format!("Demo run: {e}"));
+            }
+        }
+    }
+
+    /// Follow the applied tuning where this half of the app uses it (the history's lanes,
+    /// the margin plot's threshold). The simulation is reconfigured by its owner from
+    /// `self.tuning.applied.session_config()` and `.methods()`.
+    pub fn apply_tuning(&mut self) {
+        let t = self.tuning.applied.clone();
+        let methods = t.methods();
+        // The tuning's lanes are the simulation's lanes (one source of truth); the robot
+        // panel's method and side-by-side controls edit them through `set_robot_lanes`.
+        if let Some(&first) = methods.first() {
+            if !methods.contains(&self.robot.method) {
+                self.robot.method = first;
+            }
+            self.robot.side_by_side = methods.len() > 1;
+            if let Err(e) = self.robot.sim.set_config(t.session_config(), &methods) {
+                self.messages.push(format!("Tuning: {e}"));
+            }
+            if let Some(i) = methods.iter().position(|m| *m == self.robot.method) {
+                self.robot.sim.select(i);
+            }
+        }
+        self.history.set_methods(self.robot.sim.methods());
+        self.plots.warn_below = t.fop.warn_below;
+    }
+
+    /// Robot mode's method picker: `method` alone, or with `side_by_side` IOM, DMM and
+    /// EPDM (plus `method` if it is none of them) — written into the tuning's lanes, which
+    /// configure the simulation.
+    pub fn set_robot_lanes(&mut self, method: Method, side_by_side: bool) {
+        let mut t = self.tuning.applied.clone();
+        let mut lanes = tuning::Lanes {
+            dmm: side_by_side,
+            epdm: side_by_side,
+            iom: side_by_side,
+            iom_paper: false,
+        };
+        match method {
+            Method::Dmm => lanes.dmm = true,
+            Method::Epdm(a) => {
+                lanes.epdm = true;
+                t.epdm_axis = a;
+            }
+            Method::Iom => lanes.iom = true,
+            Method::IomPaper => lanes.iom_paper = true,
+        }
+        t.lanes = lanes;
+        self.robot.method = method;
+        self.tuning.set_tuning(t);
+        if self.tuning.take_changed() {
+            self.apply_tuning();
+        }
+    }
+
+    /// Fill the history from the free-motion script (Figs. 6/7) run with the applied
+    /// tuning: data for the plots until a live simulation feeds them.
+    pub fn demo_history(&mut self) -> Result<usize, session::SessionError> {
+        let t = &self.tuning.applied;
+        let script = session::script::free_motion();
+        let n = history::fill_from_script(
+            &mut self.history,
+            &script,
+            t.session_config(),
+            &t.methods(),
+            script.duration(),
+        )?;
+        self.plots.frozen = None;
+        Ok(n)
+    }
+    // --- end plots/tuning ---
 
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
@@ -297,6 +475,12 @@ impl IomApp {
                 }
             }
             ui.checkbox(&mut self.lemma, "Lemma 1 construction");
+            // --- plots/tuning (issue 5, PLOTS) ---
+            ui.toggle_value(&mut self.plots.open, "Plots")
+                .on_hover_text("live error, κ and θ_min plots (Figs. 6, 7, 9); CSV export");
+            ui.toggle_value(&mut self.tuning.open, "Tuning")
+                .on_hover_text("controller, mapping, κ source, bias compensation; presets");
+            // --- end plots/tuning ---
             #[cfg(feature = "ws-client")]
             ui.toggle_value(&mut self.net.open, "Network")
                 .on_hover_text(
@@ -574,6 +758,7 @@ impl eframe::App for IomApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         storage.set_string(STORAGE_KEY, self.settings().to_json());
+        storage.set_string(tuning::STORAGE_KEY, self.tuning.to_storage_json());
     }
 }
 

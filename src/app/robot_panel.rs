@@ -16,7 +16,7 @@ use transform_gizmo_egui::prelude::*;
 
 use super::camera::OrbitCamera;
 use super::model::{Inputs, KappaSource};
-use super::sim::{Drive, SIDE_BY_SIDE, SPEED_RANGE, ScriptChoice, Sim};
+use super::sim::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use super::{IomApp, robot_view};
 use crate::geometry::{EpdmAxis, Method, Rot};
 use crate::robot::Joints;
@@ -69,28 +69,6 @@ impl Default for RobotState {
     }
 }
 
-impl RobotState {
-    /// The lanes' methods as the UI asks for them.
-    pub fn wanted_methods(&self) -> Vec<Method> {
-        if self.side_by_side {
-            SIDE_BY_SIDE.to_vec()
-        } else {
-            vec![self.method]
-        }
-    }
-
-    /// Rebuild the lanes after a method or side-by-side change (configuration kept).
-    pub fn apply_methods(&mut self) {
-        let cfg = *self.sim.config();
-        let m = self.wanted_methods();
-        // A non-empty method list and a configuration that was valid before.
-        let _ = self.sim.set_config(cfg, &m);
-        if let Some(i) = m.iter().position(|x| *x == self.method) {
-            self.sim.select(i);
-        }
-    }
-}
-
 fn method_label(m: Method) -> &'static str {
     match m {
         Method::Iom => "IOM",
@@ -133,10 +111,23 @@ impl IomApp {
             self.robot.sim.reclutch();
         }
         let running = !self.robot.sim.paused;
-        self.robot.sim.advance(dt, &mut ());
+        self.sync_history();
+        self.robot.sim.advance(dt, &mut self.history);
         self.sync_inputs_from_sim();
         if running {
             ui.ctx().request_repaint();
+        }
+    }
+
+    /// Keep the plots' history in step with the simulation: the same lanes, and nothing
+    /// from a timeline the simulation has left (a reset, a seek back, a new script).
+    pub fn sync_history(&mut self) {
+        let sim = &self.robot.sim;
+        if !self.history.methods().eq(sim.methods().iter().copied()) {
+            self.history.set_methods(sim.methods());
+        }
+        if self.history.t_end().is_some_and(|t| t > sim.time() + 1e-9) {
+            self.history.clear();
         }
     }
 
@@ -307,7 +298,8 @@ impl IomApp {
 
 /// The robot-mode side panel.
 pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
-    let st = &mut app.robot;
+    app.sync_history();
+    let (st, hist) = (&mut app.robot, &mut app.history);
     ui.heading("Robot");
     // --- master source and timeline ---
     let mut drive = st.sim.drive();
@@ -331,7 +323,8 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         };
         if ui.button(label).clicked() {
             if st.sim.paused && st.sim.finished() {
-                st.sim.seek(0.0, &mut ());
+                hist.clear();
+                st.sim.seek(0.0, hist);
             }
             st.sim.paused = !st.sim.paused;
         }
@@ -341,7 +334,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
             .clicked()
         {
             st.sim.paused = true;
-            st.sim.single_step(&mut ());
+            st.sim.single_step(hist);
         }
         if ui
             .button("Reset")
@@ -375,7 +368,9 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         // No max_decimals: the slider would round the value every frame and seek.
         let resp = ui.add(egui::Slider::new(&mut t, 0.0..=d).text("seek, s"));
         if resp.changed() {
-            st.sim.seek(t, &mut ());
+            // The replay refills the plots from 0 to t.
+            hist.clear();
+            st.sim.seek(t, hist);
         }
         ui.monospace(format!("t = {:7.3} s / {:.1} s", st.sim.time(), d));
     } else {
@@ -401,11 +396,16 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         });
     changed |= ui
         .checkbox(&mut st.side_by_side, "IOM, DMM, EPDM-x side by side")
-        .on_hover_text("each with its own slave on the same master input (ghost arms)")
+        .on_hover_text(
+            "each with its own slave on the same master input (ghost arms); the lanes \
+             are the tuning panel's, which can pick any set",
+        )
         .changed();
     if changed {
-        st.apply_methods();
+        let (m, side) = (st.method, st.side_by_side);
+        app.set_robot_lanes(m, side);
     }
+    let st = &mut app.robot;
     summary_table(st, ui);
     ui.separator();
     // --- joints ---
@@ -529,15 +529,10 @@ pub fn apply_robot_query(st: &mut RobotState, query: &str) -> (String, Vec<Strin
                     )),
                 }
             }
+            // Applied to the lanes by the caller ([`IomApp::set_robot_lanes`]).
             "side" => match v.as_str() {
-                "1" | "true" => {
-                    st.side_by_side = true;
-                    st.apply_methods();
-                }
-                "0" | "false" => {
-                    st.side_by_side = false;
-                    st.apply_methods();
-                }
+                "1" | "true" => st.side_by_side = true,
+                "0" | "false" => st.side_by_side = false,
                 _ => errors.push(format!("side={v:?}: expected 1 or 0")),
             },
             "speed" => match v.parse::<f64>() {
@@ -565,7 +560,6 @@ mod query_tests {
             st.sim.drive(),
             Drive::Script(ScriptChoice::Rotations(crate::robot::Configuration::Two))
         );
-        assert_eq!(st.sim.methods().len(), 3);
         assert_eq!(st.sim.speed(), 2.0);
         let mut st = RobotState::default();
         let (rest, errs) = apply_robot_query(&mut st, "robot=fig10&speed=-1&side=maybe&q5=1");
