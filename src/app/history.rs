@@ -642,14 +642,14 @@ impl History {
     pub fn to_csv(&self, lanes: &[usize], t0: f64, t1: f64) -> String {
         let mut out = String::from(CSV_HEADER);
         out.push('\n');
-        let opt = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
+        let opt = |v: Option<f32>| v.map(|x| format!("{x:?}")).unwrap_or_default();
         for &lane in lanes {
             let name = self.lane_name(lane);
             for s in self.window(lane, t0, t1).iter() {
                 let _ = write!(out, "{lane},{name},{}", s.t);
                 for v in [&s.e_track, &s.e_bias, &s.e_ms, &s.kappa_bar] {
                     for x in v {
-                        let _ = write!(out, ",{x}");
+                        let _ = write!(out, ",{x:?}");
                     }
                 }
                 let status = match s.status {
@@ -999,13 +999,23 @@ mod tests {
             assert_eq!(l.split(',').count(), cols, "{l}");
         }
         let row: Vec<&str> = lines[1].split(',').collect();
-        assert_eq!(&row[..6], &["0", "dmm", "2", "4", "0.25", "-0.5"]);
+        assert_eq!(&row[..6], &["0", "dmm", "2", "4.0", "0.25", "-0.5"]);
         assert_eq!(row[15], "0.125");
         assert_eq!(row[16], "", "DMM has no margin");
         assert_eq!(row[17], "regular");
         let row: Vec<&str> = lines[6].split(',').collect();
-        assert_eq!(&row[..4], &["1", "iom", "3", "6"]);
+        assert_eq!(&row[..4], &["1", "iom", "3", "6.0"]);
         assert_eq!(row[16], "2.5");
+        // Tiny values are written with an exponent, not 20 zeros.
+        let mut r = base;
+        r.t = 10.0;
+        r.e_track.x = 5.4e-21;
+        h.record(0, &r);
+        let csv = h.to_csv(&[0], 10.0, 10.0);
+        assert_eq!(
+            csv.lines().nth(1).unwrap().split(',').nth(3),
+            Some("5.4e-21")
+        );
         // Only the lanes asked for.
         assert_eq!(h.to_csv(&[1], 2.0, 3.0).lines().count(), 4);
     }
