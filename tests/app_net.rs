@@ -167,7 +167,10 @@ fn robot_mode_takes_live_poses_as_the_master() {
     assert!(kappa_alignment(&rec.r_m, &rec.r_sd, &rec.kappa) <= 1e-9);
     // The slave follows: run frames until the tracking error is small.
     frames_until(&mut h, |a| {
-        a.robot.sim.last().is_some_and(|r| r.tracking_error() < 1e-3)
+        a.robot
+            .sim
+            .last()
+            .is_some_and(|r| r.tracking_error() < 1e-3)
     });
     drop(h);
     rt.block_on(srv.stop());

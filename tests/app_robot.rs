@@ -278,3 +278,60 @@ fn key_c_reclutches() {
         (last.p_sd - last.p_s).norm()
     );
 }
+
+/// The plots are fed by the running simulation: the history has the simulation's lanes
+/// and ends at its time; a reset empties it; a tuning change of the lanes reconfigures the
+/// simulation. Snapshot: robot mode with the plots open during a scripted run.
+#[test]
+fn plots_follow_the_simulation() {
+    let mut h = Harness::builder()
+        .with_size([1280.0, 900.0])
+        .wgpu()
+        .build_eframe(|cc| IomApp::new(cc));
+    h.run_steps(2);
+    h.state_mut().apply_query("robot=fig9-3&side=1&plots=1");
+    for _ in 0..8 {
+        h.run_steps(1);
+    }
+    {
+        let st = h.state();
+        assert!(st.robot.on && st.plots.open);
+        assert_eq!(st.robot.sim.methods().len(), 3);
+        assert_eq!(st.history.lanes(), 3);
+        assert!(
+            st.history
+                .methods()
+                .eq(st.robot.sim.methods().iter().copied())
+        );
+        let t_end = st.history.t_end().expect("samples recorded");
+        assert!(
+            (t_end - st.robot.sim.time()).abs() <= 2e-3,
+            "{t_end} vs {}",
+            st.robot.sim.time()
+        );
+        assert!(st.history.len(0) > 1000, "{} samples", st.history.len(0));
+    }
+    h.get_by_label("⏸ Pause").click();
+    h.run_steps(2);
+    h.snapshot("app_robot_plots");
+    h.get_by_label("Reset").click();
+    h.run_steps(2);
+    assert!(
+        h.state().history.t_end().is_none_or(|t| t <= 1e-9),
+        "reset empties the plots"
+    );
+    // The tuning's lanes are the simulation's: DMM alone.
+    let mut t = h.state().tuning.applied.clone();
+    t.lanes = iom_viz::app::tuning::Lanes {
+        dmm: true,
+        epdm: false,
+        iom: false,
+        iom_paper: false,
+    };
+    h.state_mut().tuning.set_tuning(t);
+    h.run_steps(2);
+    let st = h.state();
+    assert_eq!(st.robot.sim.methods(), &[iom_viz::geometry::Method::Dmm]);
+    assert!(!st.robot.side_by_side);
+    assert_eq!(st.history.lanes(), 1);
+}

@@ -73,6 +73,35 @@ const KAPPA_COLORS: [egui::Color32; 3] = [
     egui::Color32::from_rgba_premultiplied(0x33, 0x5e, 0x35, 0x80),
     egui::Color32::from_rgba_premultiplied(0x21, 0x53, 0x7b, 0x80),
 ];
+/// Plot height (points) below which the legends give way to one colour key.
+pub const LEGEND_MIN_HEIGHT: f32 = 150.0;
+
+/// One line of coloured names for every series colour (x, y, z, scaled κ̄, θ_min,
+/// margin, warn below).
+fn colour_key(ui: &mut egui::Ui) {
+    ui.horizontal_wrapped(|ui| {
+        ui.small("key:");
+        for (i, n) in ["x", "y", "z"].iter().enumerate() {
+            ui.colored_label(
+                AXIS_COLORS[i],
+                egui::RichText::new(format!("e_{n}")).small(),
+            );
+        }
+        for (i, n) in ["x", "y", "z"].iter().enumerate() {
+            ui.colored_label(
+                KAPPA_COLORS[i],
+                egui::RichText::new(format!("κ_{n} (wide)")).small(),
+            );
+        }
+        ui.colored_label(THETA_COLOR, egui::RichText::new("θ_min").small());
+        ui.colored_label(MARGIN_COLOR, egui::RichText::new("margin").small());
+        ui.colored_label(
+            egui::Color32::GRAY,
+            egui::RichText::new("warn below").small(),
+        );
+    });
+}
+
 const THETA_COLOR: egui::Color32 = egui::Color32::from_rgb(0xff, 0xb7, 0x4d);
 const MARGIN_COLOR: egui::Color32 = egui::Color32::from_rgb(0xba, 0x68, 0xc8);
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -295,13 +324,20 @@ impl PlotsPanel {
         let (t0, t1) = self.view_range(history);
         let paused = self.paused();
         let reset = self.reset_view || !paused;
-        let avail = ui.available_size();
+        // Plots too small for their legend (several lanes in a short panel) get one colour
+        // key above the grid instead: the legend would cover the data and spill out.
         let spacing = ui.spacing().item_spacing;
         let title_h = 16.0;
+        let rows = lanes.len() as f32;
+        let plot_h =
+            |avail_y: f32| ((avail_y - (title_h + spacing.y) * rows) / rows - spacing.y).max(70.0);
+        let legends = plot_h(ui.available_height()) >= LEGEND_MIN_HEIGHT;
+        if !legends {
+            colour_key(ui);
+        }
+        let avail = ui.available_size();
         let w = ((avail.x - spacing.x * (cols.len() as f32 - 1.0)) / cols.len() as f32).max(120.0);
-        let h = ((avail.y - (title_h + spacing.y) * lanes.len() as f32) / lanes.len() as f32
-            - spacing.y)
-            .max(70.0);
+        let h = plot_h(avail.y);
         // More than a minimum and a maximum per pixel column cannot be seen.
         let max_points = self
             .max_points
@@ -329,7 +365,7 @@ impl PlotsPanel {
                                 ))
                                 .small(),
                             );
-                            let plot = Plot::new(("iom_plot", lane, q))
+                            let mut plot = Plot::new(("iom_plot", lane, q))
                                 .width(w)
                                 .height(h)
                                 .link_axis("iom_plots_time", [true, false])
@@ -339,8 +375,10 @@ impl PlotsPanel {
                                 .allow_scroll(paused)
                                 .allow_boxed_zoom(paused)
                                 .allow_double_click_reset(false)
-                                .legend(Legend::default().position(Corner::LeftTop))
                                 .x_axis_label("t [s]");
+                            if legends {
+                                plot = plot.legend(Legend::default().position(Corner::LeftTop));
+                            }
                             let items = lines(q, col, self.warn_below);
                             let (y0, y1) = y_range(&items);
                             let resp = plot.show(ui, |pui| {
