@@ -146,19 +146,28 @@ async function scriptScenario(browser) {
   } catch (e) {
     await page.screenshot({ path: join(outDir, "browser-robot-failed.png") });
   }
-  const a = await sim();
-  const f0 = Number(await page.getAttribute("body", "data-iom-frames") || 0);
-  const w0 = Date.now();
+  // The page updates its hook every 10th frame: time the rate between two updates (taken
+  // as they happen) ~3 s apart, so the 10-frame granularity does not bias it.
+  const frames = async () => Number(await page.getAttribute("body", "data-iom-frames") || 0);
+  const nextUpdate = async () => {
+    const f = await frames();
+    const until = Date.now() + 10000;
+    while ((await frames()) === f && Date.now() < until) await sleep(10);
+    return { wall: Date.now(), frames: await frames(), sim: await sim() };
+  };
+  const u0 = await nextUpdate();
   await page.waitForTimeout(3000);
-  const b = await sim();
-  const f1 = Number(await page.getAttribute("body", "data-iom-frames") || 0);
-  const fps = ((f1 - f0) * 1000) / (Date.now() - w0);
+  const u1 = await nextUpdate();
+  const a = u0.sim, b = u1.sim;
+  const wallS = (u1.wall - u0.wall) / 1000;
+  const fps = (u1.frames - u0.frames) / wallS;
   check(a !== null && a.drive === "fig9-2", `scripted run fig9-2 playing (${JSON.stringify(a)})`);
   check(a !== null && a.lanes === 3, "three methods side by side");
   check(a !== null && b !== null && b.t > a.t && b.steps > a.steps, `simulated time advances (${a && a.t} s -> ${b && b.t} s)`);
   check(b !== null && b.t <= b.duration + 1e-9 && Math.abs(b.steps * 0.001 - b.t) < 0.0015, "time = steps x 1 ms, within the script");
   console.log(`headless Chromium (SwiftShader), robot mode with 3 lanes: ${fps.toFixed(1)} frames/s, ` +
-    `simulated ${b && a ? ((b.t - a.t) / 3).toFixed(2) : "?"} s per s`);
+    `simulated ${b && a ? ((b.t - a.t) / wallS).toFixed(2) : "?"} s per wall s (speed 1x; below 1 when a ` +
+    `frame's 250-step cap drops time)`);
   await page.screenshot({ path: join(outDir, "browser-robot.png") });
   check(errors.length === 0, `robot: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   await page.close();
