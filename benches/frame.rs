@@ -112,6 +112,22 @@ fn benches(c: &mut Criterion) {
                 frame(&ctx, |ui| app.ui(ui))
             })
         });
+        // The same with the live plots open (3 lanes × 3 plots, 10 s window), the history
+        // fed by the simulation: the lecture / debugging layout.
+        app.plots.open = true;
+        for _ in 0..3 {
+            frame(&ctx, |ui| app.ui(ui));
+        }
+        g.bench_function("frame/robot_side_by_side_plots", |b| {
+            b.iter(|| {
+                if app.robot.sim.finished() {
+                    app.history.clear();
+                    app.robot.sim.seek(0.0, &mut app.history);
+                    app.robot.sim.paused = false;
+                }
+                frame(&ctx, |ui| app.ui(ui))
+            })
+        });
     }
     // --- end robot ---
     g.finish();

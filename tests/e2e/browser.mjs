@@ -5,10 +5,10 @@
 // Second scenario (live poses): start `iom-viz serve` and `iom-viz master-sim` on a free
 // loopback port, load the page with `?ws=ws://127.0.0.1:PORT`, and check that the app's
 // rosbridge client reports live master poses and that R_m moves (target/e2e/browser-live.png).
-// Third scenario (scripted run): `?robot=fig9-2&side=1` plays the Fig. 9 configuration-2
-// script with IOM, DMM and EPDM-x side by side; the app reports the simulated time, which
-// must advance, and the frame rate reached in headless Chromium is printed
-// (target/e2e/browser-robot.png).
+// Third scenario (scripted run): `?robot=fig9-2&side=1&plots=1` plays the Fig. 9 configuration-2
+// script with IOM, DMM and EPDM-x side by side and the live plots open; the app reports
+// the simulated time, which must advance, and the frame rate reached in headless Chromium
+// is printed (target/e2e/browser-robot.png).
 import { spawn } from "node:child_process";
 import { mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -131,7 +131,7 @@ async function scriptScenario(browser) {
   const errors = [];
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
-  await page.goto(`http://127.0.0.1:${port}/?robot=fig9-2&side=1`, { timeout: 10000 });
+  await page.goto(`http://127.0.0.1:${port}/?robot=fig9-2&side=1&plots=1`, { timeout: 10000 });
   const sim = async () => {
     const v = await page.getAttribute("body", "data-iom-sim");
     if (!v) return null;
@@ -165,7 +165,7 @@ async function scriptScenario(browser) {
   check(a !== null && a.lanes === 3, "three methods side by side");
   check(a !== null && b !== null && b.t > a.t && b.steps > a.steps, `simulated time advances (${a && a.t} s -> ${b && b.t} s)`);
   check(b !== null && b.t <= b.duration + 1e-9 && Math.abs(b.steps * 0.001 - b.t) < 0.0015, "time = steps x 1 ms, within the script");
-  console.log(`headless Chromium (SwiftShader), robot mode with 3 lanes: ${fps.toFixed(1)} frames/s, ` +
+  console.log(`headless Chromium (SwiftShader), robot mode with 3 lanes and the live plots: ${fps.toFixed(1)} frames/s, ` +
     `simulated ${b && a ? ((b.t - a.t) / wallS).toFixed(2) : "?"} s per wall s (speed 1x; below 1 when a ` +
     `frame's 250-step cap drops time)`);
   await page.screenshot({ path: join(outDir, "browser-robot.png") });
