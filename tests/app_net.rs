@@ -29,15 +29,13 @@ fn frames_until(h: &mut Harness<'_, IomApp>, mut done: impl FnMut(&IomApp) -> bo
     }
 }
 
-#[test]
-fn app_publishes_r_sd_of_the_live_master_pose() {
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    let srv = rt.block_on(start(loopback_config(), default_engine()));
-    let mut app = IomApp::default();
+/// `app` connected (client mode, publishing R_sd) to `srv`, its master subscription in
+/// place, and a probe client subscribed to the app's R_sd topic.
+fn connected_app(
+    rt: &tokio::runtime::Runtime,
+    srv: &Running,
+    mut app: IomApp,
+) -> (Harness<'static, IomApp>, TestClient, String) {
     app.net.url = srv.url();
     app.net.publish_sd = true;
     let sd_topic = app.net.sd_topic.clone();
@@ -46,7 +44,7 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
         .with_size([1100.0, 700.0])
         .build_ui_state(|ui, app: &mut IomApp| app.ui(ui), app);
     frames_until(&mut h, |a| a.net.state == ClientState::Connected);
-    // The app's master subscription must be in place before the pose is sent.
+    // The app's master subscription must be in place before a pose is sent.
     let deadline = Instant::now() + WAIT;
     while !srv
         .handle
@@ -64,6 +62,22 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
         probe.subscribe(&sd_topic, None).await;
         probe.sync().await;
     });
+    (h, probe, sd_topic)
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn app_publishes_r_sd_of_the_live_master_pose() {
+    let rt = runtime();
+    let srv = rt.block_on(start(loopback_config(), default_engine()));
+    let (mut h, mut probe, sd_topic) = connected_app(&rt, &srv, IomApp::default());
     let r_s = h.state().inputs.r_s;
     let kappa = h.state().derived.kappa;
     // A master orientation far from the default R_m, so following it is visible.
@@ -104,40 +118,12 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
 #[test]
 fn robot_mode_takes_live_poses_as_the_master() {
     use iom_viz::app::sim::{Drive, kappa_alignment};
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let mut app = IomApp::default();
     app.robot.on = true;
     assert_eq!(app.robot.sim.drive(), Drive::Manual);
-    app.net.url = srv.url();
-    app.net.publish_sd = true;
-    let sd_topic = app.net.sd_topic.clone();
-    app.net.connect();
-    let mut h = Harness::builder()
-        .with_size([1100.0, 700.0])
-        .build_ui_state(|ui, app: &mut IomApp| app.ui(ui), app);
-    frames_until(&mut h, |a| a.net.state == ClientState::Connected);
-    let deadline = Instant::now() + WAIT;
-    while !srv
-        .handle
-        .stats()
-        .per_client
-        .iter()
-        .any(|c| !c.subscriptions.is_empty())
-    {
-        assert!(Instant::now() < deadline, "app subscribed in time");
-        h.step();
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let mut probe = rt.block_on(TestClient::connect(&srv.url()));
-    rt.block_on(async {
-        probe.subscribe(&sd_topic, None).await;
-        probe.sync().await;
-    });
+    let (mut h, mut probe, sd_topic) = connected_app(&rt, &srv, app);
     // Clutch on a first pose, then move the master by 0.4 rad about y and 5 cm in x.
     let q0 = [0.0, 0.0, 0.0, 1.0];
     rt.block_on(probe.send_json(publish(

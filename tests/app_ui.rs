@@ -178,14 +178,7 @@ fn ui_texts_have_glyphs() {
         "R_sd",
         &app.derived.out.r_sd,
     ));
-    let font = eframe::egui::FontId::proportional(13.0);
-    let missing: Vec<(char, String)> = ctx.fonts_mut(|f| {
-        texts
-            .iter()
-            .flat_map(|t| t.chars().map(move |c| (c, t.clone())))
-            .filter(|(c, _)| !c.is_whitespace() && !f.has_glyph(&font, *c))
-            .collect()
-    });
+    let missing = iom_viz::app::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 

@@ -86,19 +86,21 @@ async fn token_by_auth_op() {
         .await;
     let st = bad.next_status().await;
     assert!(st["msg"].as_str().unwrap().contains("wrong token"));
-    let mut code = None;
+    assert_eq!(close_code(&mut bad).await, Some(CloseCode::Policy));
+    srv.stop().await;
+}
+
+/// The code of the close frame the server sends next (other frames skipped, at most 10;
+/// `None` if the connection ends without one or nothing comes within [`WAIT`]).
+async fn close_code(c: &mut TestClient) -> Option<CloseCode> {
     for _ in 0..10 {
-        match tokio::time::timeout(WAIT, bad.ws.next()).await {
-            Ok(Some(Ok(Message::Close(Some(f))))) => {
-                code = Some(f.code);
-                break;
-            }
+        match tokio::time::timeout(WAIT, c.ws.next()).await {
+            Ok(Some(Ok(Message::Close(Some(f))))) => return Some(f.code),
             Ok(Some(Ok(_))) => {}
-            _ => break,
+            _ => return None,
         }
     }
-    assert_eq!(code, Some(CloseCode::Policy));
-    srv.stop().await;
+    None
 }
 
 /// rosauth's MAC (what roslibpy's / roslibjs's `authenticate()` send): a good MAC
@@ -144,18 +146,7 @@ async fn token_by_rosauth_mac() {
         bad.send_json(frame(secret, t)).await;
         let st = bad.next_status().await;
         assert!(st["msg"].as_str().unwrap().contains(why), "{st}");
-        let mut code = None;
-        for _ in 0..10 {
-            match tokio::time::timeout(WAIT, bad.ws.next()).await {
-                Ok(Some(Ok(Message::Close(Some(f))))) => {
-                    code = Some(f.code);
-                    break;
-                }
-                Ok(Some(Ok(_))) => {}
-                _ => break,
-            }
-        }
-        assert_eq!(code, Some(CloseCode::Policy));
+        assert_eq!(close_code(&mut bad).await, Some(CloseCode::Policy));
     }
     // Half a MAC request is a clear field error, not a crash.
     let mut half = TestClient::connect(&srv.url()).await;
@@ -193,18 +184,7 @@ async fn unauthenticated_clients_time_out() {
         "{st}"
     );
     assert!(t0.elapsed() >= Duration::from_millis(250));
-    let mut code = None;
-    for _ in 0..10 {
-        match tokio::time::timeout(WAIT, idle.ws.next()).await {
-            Ok(Some(Ok(Message::Close(Some(f))))) => {
-                code = Some(f.code);
-                break;
-            }
-            Ok(Some(Ok(_))) => {}
-            _ => break,
-        }
-    }
-    assert_eq!(code, Some(CloseCode::Policy));
+    assert_eq!(close_code(&mut idle).await, Some(CloseCode::Policy));
     // Past the deadline, the authenticated client still works.
     tokio::time::sleep(Duration::from_millis(100)).await;
     good.send_json(good_pose(7)).await;

@@ -11,6 +11,7 @@ pub mod ball_view;
 pub mod camera;
 pub mod controls;
 pub mod frames_view;
+pub mod gizmo;
 // --- plots/tuning (issue 5, PLOTS) ---
 pub mod history;
 pub mod plots;
@@ -32,10 +33,8 @@ pub mod sim;
 pub mod web;
 
 use eframe::egui;
-use transform_gizmo_egui::mint;
 use transform_gizmo_egui::prelude::*;
 
-use crate::geometry::so3::Rot;
 use crate::geometry::{FopOptions, Method};
 use crate::session;
 use camera::OrbitCamera;
@@ -647,24 +646,10 @@ impl IomApp {
     }
 
     fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
-        let to_mint = |m: nalgebra::Matrix4<f32>| {
-            let r = |i: usize| mint::Vector4 {
-                x: m[(i, 0)] as f64,
-                y: m[(i, 1)] as f64,
-                z: m[(i, 2)] as f64,
-                w: m[(i, 3)] as f64,
-            };
-            mint::RowMatrix4 {
-                x: r(0),
-                y: r(1),
-                z: r(2),
-                w: r(3),
-            }
-        };
         let aspect = view.width() / view.height().max(1.0);
         self.gizmo.update_config(GizmoConfig {
-            view_matrix: to_mint(cam.view_from_world()),
-            projection_matrix: to_mint(cam.clip_from_view(aspect)),
+            view_matrix: gizmo::to_mint(cam.view_from_world()),
+            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
             viewport: view,
             modes: GizmoMode::all_rotate(),
             orientation: GizmoOrientation::Global,
@@ -674,45 +659,16 @@ impl IomApp {
             GizmoTarget::Master => self.inputs.r_m,
             GizmoTarget::Slave => self.inputs.r_s,
         };
-        let q = r.quaternion();
-        let t = transform_gizmo_egui::math::Transform::from_scale_rotation_translation(
-            mint::Vector3 {
-                x: 1.0,
-                y: 1.0,
-                z: 1.0,
-            },
-            mint::Quaternion {
-                v: mint::Vector3 {
-                    x: q.i,
-                    y: q.j,
-                    z: q.k,
-                },
-                s: q.w,
-            },
-            mint::Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            },
-        );
+        let t = gizmo::transform(&nalgebra::Vector3::zeros(), &r);
         let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
         if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
-            && let Some(n) = out.first()
+            && let Some((_, nr)) = out.first().and_then(gizmo::pose)
         {
-            let nq = nalgebra::Quaternion::new(
-                n.rotation.s,
-                n.rotation.v.x,
-                n.rotation.v.y,
-                n.rotation.v.z,
-            );
-            if nq.coords.iter().all(|c| c.is_finite()) && nq.norm() > 0.5 {
-                let nr = Rot::from_quaternion(nq);
-                match self.gizmo_target {
-                    GizmoTarget::Master => self.inputs.r_m = nr,
-                    GizmoTarget::Slave => self.inputs.r_s = nr,
-                }
-                self.recompute();
+            match self.gizmo_target {
+                GizmoTarget::Master => self.inputs.r_m = nr,
+                GizmoTarget::Slave => self.inputs.r_s = nr,
             }
+            self.recompute();
         }
     }
 }

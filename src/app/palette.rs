@@ -1,7 +1,7 @@
 //! Layers of the drawings and their colours, shared by every view and the legend so that
 //! a curve or point has the same colour wherever it appears.
 
-use eframe::egui::Color32;
+use eframe::egui::{self, Color32};
 
 /// A drawable layer. Lesson mode highlights some layers and dims the rest; the legend
 /// lists them with their colours.
@@ -157,4 +157,18 @@ impl Emphasis {
             w
         }
     }
+}
+
+/// The characters of `texts` that the default fonts cannot draw at 13 pt (shown as a box
+/// otherwise), each with the text it came from; whitespace is skipped. For tests of UI
+/// strings: the default fonts lack some math glyphs (⊥, ᵀ, ‖).
+pub fn missing_glyphs(ctx: &egui::Context, texts: &[String]) -> Vec<(char, String)> {
+    let font = egui::FontId::proportional(13.0);
+    ctx.fonts_mut(|f| {
+        texts
+            .iter()
+            .flat_map(|t| t.chars().map(move |c| (c, t.clone())))
+            .filter(|(c, _)| !c.is_whitespace() && !f.has_glyph(&font, *c))
+            .collect()
+    })
 }

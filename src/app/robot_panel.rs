@@ -10,15 +10,13 @@
 //! IOM, DMM, EPDM-x side by side) and the per-method summary.
 
 use eframe::egui;
-use nalgebra::Vector3;
-use transform_gizmo_egui::mint;
 use transform_gizmo_egui::prelude::*;
 
 use super::camera::OrbitCamera;
 use super::model::{Inputs, KappaSource};
 use super::sim::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use super::{IomApp, robot_view};
-use crate::geometry::{EpdmAxis, Method, Rot};
+use crate::geometry::{EpdmAxis, Method};
 use crate::robot::Joints;
 use crate::session::{KappaMode, SessionConfig};
 
@@ -84,21 +82,6 @@ fn drive_label(d: Drive) -> &'static str {
     match d {
         Drive::Manual => "manual (gizmo)",
         Drive::Script(c) => c.label(),
-    }
-}
-
-fn to_mint(m: nalgebra::Matrix4<f32>) -> mint::RowMatrix4<f64> {
-    let r = |i: usize| mint::Vector4 {
-        x: m[(i, 0)] as f64,
-        y: m[(i, 1)] as f64,
-        z: m[(i, 2)] as f64,
-        w: m[(i, 3)] as f64,
-    };
-    mint::RowMatrix4 {
-        x: r(0),
-        y: r(1),
-        z: r(2),
-        w: r(3),
     }
 }
 
@@ -223,8 +206,8 @@ impl IomApp {
     fn robot_gizmo(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
         let aspect = view.width() / view.height().max(1.0);
         self.robot.gizmo.update_config(GizmoConfig {
-            view_matrix: to_mint(cam.view_from_world()),
-            projection_matrix: to_mint(cam.clip_from_view(aspect)),
+            view_matrix: super::gizmo::to_mint(cam.view_from_world()),
+            projection_matrix: super::gizmo::to_mint(cam.clip_from_view(aspect)),
             viewport: view,
             modes: GizmoMode::all_rotate() | GizmoMode::all_translate(),
             orientation: GizmoOrientation::Global,
@@ -236,44 +219,13 @@ impl IomApp {
             ..Default::default()
         });
         let (p, r) = self.robot.sim.master_world();
-        let q = r.quaternion();
-        let t = transform_gizmo_egui::math::Transform::from_scale_rotation_translation(
-            mint::Vector3 {
-                x: 1.0,
-                y: 1.0,
-                z: 1.0,
-            },
-            mint::Quaternion {
-                v: mint::Vector3 {
-                    x: q.i,
-                    y: q.j,
-                    z: q.k,
-                },
-                s: q.w,
-            },
-            mint::Vector3 {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-            },
-        );
+        let t = super::gizmo::transform(&p, &r);
         let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
         if let Some((_, out)) = self.robot.gizmo.interact(&sub, &[t])
-            && let Some(n) = out.first()
+            && let Some((np, nr)) = out.first().and_then(super::gizmo::pose)
         {
-            let nq = nalgebra::Quaternion::new(
-                n.rotation.s,
-                n.rotation.v.x,
-                n.rotation.v.y,
-                n.rotation.v.z,
-            );
-            let np = Vector3::new(n.translation.x, n.translation.y, n.translation.z);
-            if nq.coords.iter().all(|c| c.is_finite()) && nq.norm() > 0.5 {
-                self.robot
-                    .sim
-                    .set_master_world(np, Rot::from_quaternion(nq));
-                self.robot.gizmo_moves += 1;
-            }
+            self.robot.sim.set_master_world(np, nr);
+            self.robot.gizmo_moves += 1;
         }
     }
 

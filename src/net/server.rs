@@ -1009,21 +1009,11 @@ async fn reader_loop(shared: Arc<Shared>, client: Arc<Client>, mut stream: WsStr
             match tokio::time::timeout_at(auth_deadline, stream.next()).await {
                 Ok(next) => next,
                 Err(_) => {
-                    reply_error(
-                        &shared,
-                        &client,
-                        &ProtocolError::new(
-                            ErrorKind::Refused,
-                            format!(
-                                "not authenticated within {:.1} s: closing",
-                                shared.cfg.auth_timeout.as_secs_f64()
-                            ),
-                        ),
+                    let why = format!(
+                        "not authenticated within {:.1} s: closing",
+                        shared.cfg.auth_timeout.as_secs_f64()
                     );
-                    client.request_close(CloseFrame {
-                        code: CloseCode::Policy,
-                        reason: "authentication timeout".into(),
-                    });
+                    refuse_and_close(&shared, &client, why, CloseCode::Policy, "auth timeout");
                     return;
                 }
             }
@@ -1061,26 +1051,31 @@ async fn reader_loop(shared: Arc<Shared>, client: Arc<Client>, mut stream: WsStr
             Err(tungstenite::Error::Capacity(e)) => {
                 // The rest of the oversized frame is still on the wire: the stream cannot
                 // be resynchronised, so report and close with 1009 (message too big).
-                reply_error(
-                    &shared,
-                    &client,
-                    &ProtocolError::new(
-                        ErrorKind::Refused,
-                        format!(
-                            "frame refused: {e} (limit {} bytes)",
-                            shared.cfg.max_frame_bytes
-                        ),
-                    ),
+                let why = format!(
+                    "frame refused: {e} (limit {} bytes)",
+                    shared.cfg.max_frame_bytes
                 );
-                client.request_close(CloseFrame {
-                    code: CloseCode::Size,
-                    reason: "frame too large".into(),
-                });
+                refuse_and_close(&shared, &client, why, CloseCode::Size, "frame too large");
                 return;
             }
             Err(_) => return,
         }
     }
+}
+
+/// A `status` error to the client, then a close frame with `code`.
+fn refuse_and_close(
+    shared: &Shared,
+    client: &Client,
+    why: String,
+    code: CloseCode,
+    reason: &'static str,
+) {
+    reply_error(shared, client, &ProtocolError::new(ErrorKind::Refused, why));
+    client.request_close(CloseFrame {
+        code,
+        reason: reason.into(),
+    });
 }
 
 fn reply_error(shared: &Shared, client: &Client, e: &ProtocolError) {

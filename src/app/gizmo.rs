@@ -1,0 +1,85 @@
+//! The conversions between this app's types (nalgebra, the orbit camera) and
+//! transform-gizmo-egui's (mint), shared by the frames view's and the robot view's gizmos.
+
+use nalgebra::{Matrix4, Quaternion, Vector3};
+use transform_gizmo_egui::math::Transform;
+use transform_gizmo_egui::mint;
+
+use crate::geometry::Rot;
+
+/// A camera matrix in the gizmo's row-major f64 form.
+pub fn to_mint(m: Matrix4<f32>) -> mint::RowMatrix4<f64> {
+    let r = |i: usize| mint::Vector4 {
+        x: m[(i, 0)] as f64,
+        y: m[(i, 1)] as f64,
+        z: m[(i, 2)] as f64,
+        w: m[(i, 3)] as f64,
+    };
+    mint::RowMatrix4 {
+        x: r(0),
+        y: r(1),
+        z: r(2),
+        w: r(3),
+    }
+}
+
+/// The gizmo's transform of a pose (unit scale).
+pub fn transform(p: &Vector3<f64>, r: &Rot) -> Transform {
+    let q = r.quaternion();
+    Transform::from_scale_rotation_translation(
+        mint::Vector3 {
+            x: 1.0,
+            y: 1.0,
+            z: 1.0,
+        },
+        mint::Quaternion {
+            v: mint::Vector3 {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+            },
+            s: q.w,
+        },
+        mint::Vector3 {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        },
+    )
+}
+
+/// The pose a gizmo interaction produced, or `None` when its rotation is not a usable
+/// quaternion (non-finite, or far from unit length: never feed that to the mapping).
+pub fn pose(t: &Transform) -> Option<(Vector3<f64>, Rot)> {
+    let q = Quaternion::new(t.rotation.s, t.rotation.v.x, t.rotation.v.y, t.rotation.v.z);
+    let p = Vector3::new(t.translation.x, t.translation.y, t.translation.z);
+    let finite = q.coords.iter().chain(p.iter()).all(|c| c.is_finite());
+    (finite && q.norm() > 0.5).then(|| (p, Rot::from_quaternion(q)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pose_round_trips_and_refuses_garbage() {
+        let r = crate::geometry::so3::exp(&Vector3::new(0.3, -1.2, 2.0));
+        let p = Vector3::new(0.1, -0.2, 0.3);
+        let (p2, r2) = pose(&transform(&p, &r)).unwrap();
+        assert!((p2 - p).norm() < 1e-15);
+        assert!(crate::geometry::so3::distance(&r2, &r) < 1e-12);
+        let mut bad = transform(&p, &r);
+        bad.rotation.s = f64::NAN;
+        assert!(pose(&bad).is_none());
+        let mut zero = transform(&p, &r);
+        zero.rotation = mint::Quaternion {
+            v: mint::Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            s: 0.0,
+        };
+        assert!(pose(&zero).is_none());
+    }
+}
