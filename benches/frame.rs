@@ -14,21 +14,9 @@ use iom_viz::app::palette::Emphasis;
 use iom_viz::app::{IomApp, ball_view, frames_view, lesson};
 use iom_viz::geometry::FopOptions;
 
-fn input() -> egui::RawInput {
-    egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(1280.0, 800.0),
-        )),
-        ..Default::default()
-    }
-}
-
-/// Run one full frame of `f` and tessellate it, as eframe would before painting.
-fn frame(ctx: &egui::Context, mut f: impl FnMut(&mut egui::Ui)) -> usize {
-    let out = ctx.run_ui(input(), |ui| f(ui));
-    ctx.tessellate(out.shapes, out.pixels_per_point).len()
-}
+#[path = "support/mod.rs"]
+mod support;
+use support::frame;
 
 fn benches(c: &mut Criterion) {
     let inputs = Inputs::default();

@@ -15,20 +15,9 @@ use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::script;
 use iom_viz::session::{Session, SessionConfig, StepSink};
 
-fn input() -> egui::RawInput {
-    egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(1280.0, 800.0),
-        )),
-        ..Default::default()
-    }
-}
-
-fn frame(ctx: &egui::Context, mut f: impl FnMut(&mut egui::Ui)) -> usize {
-    let out = ctx.run_ui(input(), |ui| f(ui));
-    ctx.tessellate(out.shapes, out.pixels_per_point).len()
-}
+#[path = "support/mod.rs"]
+mod support;
+use support::frame;
 
 fn benches(c: &mut Criterion) {
     let methods = [Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom];

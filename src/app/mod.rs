@@ -622,13 +622,7 @@ impl IomApp {
         }
         let cam = *cam;
         if !self.has_renderer {
-            ui.painter_at(view).text(
-                view.center(),
-                egui::Align2::CENTER_CENTER,
-                "3D view needs the wgpu renderer",
-                egui::FontId::proportional(14.0),
-                ui.visuals().warn_fg_color,
-            );
+            no_renderer_notice(ui, view);
             return;
         }
         render3d::show(
@@ -671,6 +665,17 @@ impl IomApp {
             self.recompute();
         }
     }
+}
+
+/// What a 3D view shows instead of its scene when no wgpu render state exists.
+pub(crate) fn no_renderer_notice(ui: &egui::Ui, view: egui::Rect) {
+    ui.painter_at(view).text(
+        view.center(),
+        egui::Align2::CENTER_CENTER,
+        "3D view needs the wgpu renderer",
+        egui::FontId::proportional(14.0),
+        ui.visuals().warn_fg_color,
+    );
 }
 
 /// Background of the 3D views (a little darker/lighter than the panels).

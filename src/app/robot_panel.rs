@@ -178,13 +178,7 @@ impl IomApp {
             self.robot.cam = default_camera();
         }
         if !self.has_renderer {
-            ui.painter_at(view).text(
-                view.center(),
-                egui::Align2::CENTER_CENTER,
-                "3D view needs the wgpu renderer",
-                egui::FontId::proportional(14.0),
-                ui.visuals().warn_fg_color,
-            );
+            super::no_renderer_notice(ui, view);
             return;
         }
         let e = self.emphasis(ui);
