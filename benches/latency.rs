@@ -23,7 +23,7 @@ use iom_viz::net::engine::SessionEngine;
 use iom_viz::net::motion::Script;
 use iom_viz::net::pace::Pacer;
 use iom_viz::net::protocol::{Flavour, Header, Stamp, pose_stamped_frame};
-use iom_viz::net::server::{RunningServer, RuntimeMode, ServerConfig};
+use iom_viz::net::server::{RunningServer, RuntimeMode, ServerConfig, pin_current_thread};
 use iom_viz::robot::TeleopMan;
 use iom_viz::session::SessionConfig;
 use serde::Deserialize;
@@ -83,6 +83,7 @@ fn one_run(
     rate: f64,
     n: usize,
     spin_sub: bool,
+    client_cpu: Option<usize>,
 ) -> Run {
     let dropped0 = server.handle().stats().dropped;
     // Subscriber.
@@ -103,6 +104,9 @@ fn one_run(
     let sub_thread = {
         let ready = ready.clone();
         thread::spawn(move || {
+            if let Some(c) = client_cpu {
+                pin_current_thread(c).expect("pin subscriber");
+            }
             let mut recv: Vec<Option<Instant>> = vec![None; n];
             let mut got = 0usize;
             if let MaybeTlsStream::Plain(s) = sub.get_mut() {
@@ -368,9 +372,19 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     let engine = Probe { inner: engine, at };
     let server = RunningServer::spawn_with(cfg, Box::new(engine), mode).expect("server");
     let url = format!("ws://{}", server.handle().local_addr());
+    // Pinned server: the publisher (this thread) and the subscriber share the other CPU,
+    // so nothing of the bench time-slices the server's core.
+    let client_cpu = match mode {
+        RuntimeMode::BusyPoll { cpu: Some(c) } => Some(if c == 0 { 1 } else { 0 }),
+        _ => None,
+    };
+    if let Some(c) = client_cpu {
+        pin_current_thread(c).expect("pin publisher");
+    }
     let server_name = match mode {
         RuntimeMode::Threads(n) => format!("{n} thread(s)"),
-        RuntimeMode::BusyPoll => "busy-poll".to_string(),
+        RuntimeMode::BusyPoll { cpu: None } => "busy-poll".to_string(),
+        RuntimeMode::BusyPoll { cpu: Some(c) } => format!("busy-poll, pinned to CPU {c}"),
     };
     let show = |name: &str, sub: &str, r: &Run| {
         if tail {
@@ -398,9 +412,9 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     for (spin_sub, sub) in [(false, "blocking"), (true, "polling")] {
         for &rate in rates {
             let n = (rate * secs) as usize;
-            let relay = one_run(&url, RELAY, &server, rate, n, spin_sub);
+            let relay = one_run(&url, RELAY, &server, rate, n, spin_sub, client_cpu);
             show("relay", sub, &relay);
-            let node = one_run(&url, NODE, &server, rate, n, spin_sub);
+            let node = one_run(&url, NODE, &server, rate, n, spin_sub, client_cpu);
             show("node", sub, &node);
             results.push(format!(
                 "{server_name}, {sub} subscriber, {rate} Hz: node/relay p50 {:.2}, p99 {:.2}",
@@ -414,7 +428,7 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     let mut rate = 10_000.0;
     while rate <= 100_000.0 {
         let n = (rate * secs) as usize;
-        let r = one_run(&url, NODE, &server, rate, n, false);
+        let r = one_run(&url, NODE, &server, rate, n, false, client_cpu);
         show("node (sweep)", "blocking", &r);
         // "Sustained" also means the publisher really reached the rate.
         if r.clean() && r.achieved_hz >= 0.95 * rate {
@@ -441,8 +455,13 @@ fn main() {
     // `threads`, `busy` or both (default).
     let modes: Vec<RuntimeMode> = match std::env::var("IOM_BENCH_MODES").as_deref() {
         Ok("threads") => vec![RuntimeMode::Threads(threads)],
-        Ok("busy") => vec![RuntimeMode::BusyPoll],
-        _ => vec![RuntimeMode::Threads(threads), RuntimeMode::BusyPoll],
+        Ok("busy") => vec![RuntimeMode::BusyPoll { cpu: None }],
+        Ok("pinned") => vec![RuntimeMode::BusyPoll { cpu: Some(1) }],
+        _ => vec![
+            RuntimeMode::Threads(threads),
+            RuntimeMode::BusyPoll { cpu: None },
+            RuntimeMode::BusyPoll { cpu: Some(1) },
+        ],
     };
     let tail = std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1");
     let rates: Vec<f64> = std::env::var("IOM_BENCH_RATES")

@@ -18,11 +18,21 @@ async fn serve_master_sim_and_ctrl_c() {
     serve_and_feed(&[]).await;
 }
 
-/// The single busy-polling thread serves the same stream, in order, and stops on Ctrl-C
-/// like the sleeping runtime.
+/// The single busy-polling thread (pinned to CPU 0) serves the same stream, in order, and
+/// stops on Ctrl-C like the sleeping runtime.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn serve_busy_poll_master_sim_and_ctrl_c() {
-    serve_and_feed(&["--busy-poll"]).await;
+    serve_and_feed(&["--busy-poll", "--pin-cpu", "0"]).await;
+}
+
+#[test]
+fn pin_cpu_needs_busy_poll() {
+    let out = Command::new(BIN)
+        .args(["serve", "--bind", "127.0.0.1:0", "--pin-cpu", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--busy-poll"));
 }
 
 async fn serve_and_feed(extra: &[&str]) {

@@ -84,6 +84,10 @@ pub struct ServeArgs {
     /// latency, at the price of one CPU core at 100 % (ignores --threads).
     #[arg(long)]
     pub busy_poll: bool,
+    /// With --busy-poll: pin the serving thread to this CPU (Linux), ideally one kept
+    /// free of other work (isolcpus / cset), so it is never time-sliced.
+    #[arg(long, requires = "busy_poll")]
+    pub pin_cpu: Option<usize>,
     /// Topic of the master pose (in).
     #[arg(long, default_value = "/iom/master_pose")]
     pub master_topic: String,
@@ -204,14 +208,16 @@ impl ServeArgs {
 pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let (cfg, engine) = args.config()?;
     let mode = if args.busy_poll {
-        RuntimeMode::BusyPoll
+        RuntimeMode::BusyPoll { cpu: args.pin_cpu }
     } else {
         RuntimeMode::Threads(args.threads)
     };
     let rt = mode.build()?;
     let stats_every = args.stats_every;
     rt.block_on(async move {
-        mode.start();
+        if let Err(e) = mode.start() {
+            eprintln!("iom-viz serve: --pin-cpu: {e} (serving unpinned)");
+        }
         let server = Server::bind(cfg, engine).await?;
         let handle = server.handle();
         // The address line goes to stdout (flushed) so scripts and tests can read the port.

@@ -741,7 +741,11 @@ pub enum RuntimeMode {
     /// arrival and the subscriber's writer runs on the same thread right after the
     /// mapping (no cross-thread hand-off). Costs one CPU core, always; meant for the real
     /// loop on a machine with a core to spare.
-    BusyPoll,
+    BusyPoll {
+        /// Pin the thread to this CPU (Linux; see [`pin_current_thread`]), so that it
+        /// keeps its core instead of being time-sliced with other threads.
+        cpu: Option<usize>,
+    },
 }
 
 impl RuntimeMode {
@@ -753,7 +757,7 @@ impl RuntimeMode {
                 .thread_name("iom-net")
                 .enable_all()
                 .build(),
-            RuntimeMode::BusyPoll => tokio::runtime::Builder::new_current_thread()
+            RuntimeMode::BusyPoll { .. } => tokio::runtime::Builder::new_current_thread()
                 .enable_all()
                 // Check the I/O driver on every scheduler tick, not every 61st.
                 .event_interval(1)
@@ -763,10 +767,50 @@ impl RuntimeMode {
 
     /// Start what the mode needs inside the runtime (call from within it, before
     /// serving): the spinning task of [`RuntimeMode::BusyPoll`], nothing otherwise.
-    pub fn start(self) {
-        if self == RuntimeMode::BusyPoll {
+    /// A pinning failure (no such CPU, not Linux) is returned; the server still runs.
+    pub fn start(self) -> std::io::Result<()> {
+        if let RuntimeMode::BusyPoll { cpu } = self {
             tokio::spawn(spin());
+            if let Some(c) = cpu {
+                return pin_current_thread(c);
+            }
         }
+        Ok(())
+    }
+}
+
+/// Restrict the calling thread to one CPU (`sched_setaffinity`). Linux only; elsewhere
+/// an `Unsupported` error.
+pub fn pin_current_thread(cpu: usize) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        if cpu >= libc::CPU_SETSIZE as usize {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("CPU {cpu} out of range"),
+            ));
+        }
+        // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes within it (the
+        // index is checked above); sched_setaffinity reads `size_of::<cpu_set_t>()` bytes
+        // of it.
+        let rc = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+        };
+        if rc == 0 {
+            Ok(())
+        } else {
+            Err(std::io::Error::last_os_error())
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = cpu;
+        Err(std::io::Error::new(
+            std::io::ErrorKind::Unsupported,
+            "CPU pinning is only implemented on Linux",
+        ))
     }
 }
 
@@ -808,7 +852,8 @@ impl RunningServer {
             .name("iom-net-main".into())
             .spawn(move || {
                 rt.block_on(async move {
-                    mode.start();
+                    // A failed pin leaves an unpinned busy-poll server: still correct.
+                    let _ = mode.start();
                     server.run(std::future::pending()).await
                 })
             })
@@ -1451,6 +1496,18 @@ mod tests {
         let uri: Uri = "/x".parse().unwrap();
         assert_eq!(query_token(&uri), None);
         assert_eq!(percent_decode("%zz%4"), "%zz%4");
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn pinning() {
+        // On a thread of its own: the test harness's thread keeps its affinity.
+        std::thread::spawn(|| {
+            pin_current_thread(0).expect("CPU 0 exists");
+            assert!(pin_current_thread(1 << 20).is_err());
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
