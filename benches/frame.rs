@@ -28,15 +28,7 @@ fn benches(c: &mut Criterion) {
     g.sample_size(30)
         .measurement_time(std::time::Duration::from_secs(4));
     let ctx = egui::Context::default();
-    g.bench_function("baseline/empty_frame", |b| {
-        b.iter(|| {
-            frame(&ctx, |ui| {
-                egui::CentralPanel::default().show_inside(ui, |ui| {
-                    ui.label("empty");
-                });
-            })
-        })
-    });
+    support::bench_empty_frame(&mut g, &ctx);
     g.bench_function("geometry/derived", |b| {
         b.iter(|| Derived::compute(black_box(&inputs), &opts, None))
     });

@@ -39,15 +39,7 @@ fn benches(c: &mut Criterion) {
     g.sample_size(30)
         .measurement_time(std::time::Duration::from_secs(3));
     let ctx = egui::Context::default();
-    g.bench_function("baseline/empty_frame", |b| {
-        b.iter(|| {
-            frame(&ctx, |ui| {
-                egui::CentralPanel::default().show_inside(ui, |ui| {
-                    ui.label("empty");
-                });
-            })
-        })
-    });
+    support::bench_empty_frame(&mut g, &ctx);
     g.bench_function("history/record_3_lanes", |b| {
         let mut hh = History::new(&methods, 1000);
         let mut r = rec;

@@ -4,6 +4,10 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test --test app_plots` and look at them before committing.
 #![cfg(feature = "app")]
 
+#[path = "app_support/mod.rs"]
+mod app_support;
+
+use app_support::app_harness;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
@@ -12,13 +16,6 @@ use iom_viz::app::tuning::{KappaChoice, builtin_presets};
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::script;
 use iom_viz::session::{Session, SessionConfig};
-
-fn app_harness(size: [f32; 2]) -> Harness<'static, IomApp> {
-    Harness::builder()
-        .with_size(size)
-        .wgpu()
-        .build_eframe(|cc| IomApp::new(cc))
-}
 
 /// The fig6/7 preset (DMM vs IOM, κ = x) run over the free-motion script.
 fn fig6_app(seconds: f64) -> IomApp {

@@ -4,10 +4,13 @@
 //! refreshes the snapshots (look at them before committing).
 #![cfg(feature = "app")]
 
+#[path = "app_support/mod.rs"]
+mod app_support;
+
+use app_support::{app_harness, view_harness};
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
 use iom_viz::app::IomApp;
 use iom_viz::app::camera;
 use iom_viz::app::sim::{Drive, ScriptChoice, kappa_alignment};
@@ -17,20 +20,9 @@ use nalgebra::Vector3;
 /// The harness's step: 1/4 s of wall time per frame (kittest's default), i.e. 250 control
 /// steps, which is also the per-frame cap.
 fn robot_harness(app: IomApp) -> Harness<'static, IomApp> {
-    let rs = create_render_state(default_wgpu_setup());
-    iom_viz::app::render3d::install(&rs);
     let mut app = app;
-    app.has_renderer = true;
     app.robot.on = true;
-    Harness::builder()
-        .with_size([640.0, 560.0])
-        .renderer(WgpuTestRenderer::from_render_state(rs))
-        .build_ui_state(
-            |ui, app: &mut IomApp| {
-                egui::CentralPanel::default().show_inside(ui, |ui| app.robot_view_ui(ui));
-            },
-            app,
-        )
+    view_harness(app, [640.0, 560.0], IomApp::robot_view_ui)
 }
 
 /// The 3D area of the robot view in [`robot_harness`] (central panel margin 8).
@@ -92,10 +84,7 @@ fn snapshot_robot_view_side_by_side() {
 
 #[test]
 fn snapshot_app_in_robot_mode() {
-    let mut h = Harness::builder()
-        .with_size([1280.0, 800.0])
-        .wgpu()
-        .build_eframe(|cc| IomApp::new(cc));
+    let mut h = app_harness([1280.0, 800.0]);
     h.run_steps(2);
     h.get_by_label("Robot").click();
     h.run_steps(2);
@@ -277,10 +266,7 @@ fn key_c_reclutches() {
 /// simulation. Snapshot: robot mode with the plots open during a scripted run.
 #[test]
 fn plots_follow_the_simulation() {
-    let mut h = Harness::builder()
-        .with_size([1280.0, 900.0])
-        .wgpu()
-        .build_eframe(|cc| IomApp::new(cc));
+    let mut h = app_harness([1280.0, 900.0]);
     h.run_steps(2);
     h.state_mut().apply_query("robot=fig9-3&side=1&plots=1");
     for _ in 0..8 {

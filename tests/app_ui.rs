@@ -3,39 +3,15 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test --test app_ui` and look at them before committing.
 #![cfg(feature = "app")]
 
+#[path = "app_support/mod.rs"]
+mod app_support;
+
+use app_support::{app_harness, view_harness};
+use egui_kittest::SnapshotResults;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
-use egui_kittest::{Harness, SnapshotResults};
 use iom_viz::app::IomApp;
 use iom_viz::app::model::KappaSource;
 use iom_viz::geometry::{EpdmAxis, Method};
-
-fn app_harness(size: [f32; 2]) -> Harness<'static, IomApp> {
-    Harness::builder()
-        .with_size(size)
-        .wgpu()
-        .build_eframe(|cc| IomApp::new(cc))
-}
-
-/// A harness showing one view of the app, with the 3D renderer installed.
-fn view_harness(
-    app: IomApp,
-    view: fn(&mut IomApp, &mut eframe::egui::Ui),
-) -> Harness<'static, IomApp> {
-    let rs = create_render_state(default_wgpu_setup());
-    iom_viz::app::render3d::install(&rs);
-    let mut app = app;
-    app.has_renderer = true;
-    Harness::builder()
-        .with_size([640.0, 560.0])
-        .renderer(WgpuTestRenderer::from_render_state(rs))
-        .build_ui_state(
-            move |ui, app: &mut IomApp| {
-                eframe::egui::CentralPanel::default().show_inside(ui, |ui| view(app, ui));
-            },
-            app,
-        )
-}
 
 #[test]
 fn snapshot_whole_app() {
@@ -50,7 +26,7 @@ fn snapshot_whole_app() {
 
 #[test]
 fn snapshot_ball_view() {
-    let mut h = view_harness(IomApp::default(), IomApp::ball_view_ui);
+    let mut h = view_harness(IomApp::default(), [640.0, 560.0], IomApp::ball_view_ui);
     h.run_steps(2);
     h.snapshot("ball_view");
 }
@@ -59,14 +35,14 @@ fn snapshot_ball_view() {
 fn snapshot_ball_view_lemma() {
     let mut app = IomApp::default();
     app.lemma = true;
-    let mut h = view_harness(app, IomApp::ball_view_ui);
+    let mut h = view_harness(app, [640.0, 560.0], IomApp::ball_view_ui);
     h.run_steps(2);
     h.snapshot("ball_view_lemma");
 }
 
 #[test]
 fn snapshot_frames_view() {
-    let mut h = view_harness(IomApp::default(), IomApp::frames_view_ui);
+    let mut h = view_harness(IomApp::default(), [640.0, 560.0], IomApp::frames_view_ui);
     h.run_steps(2);
     h.snapshot("frames_view");
 }
@@ -188,7 +164,7 @@ fn ui_texts_have_glyphs() {
 fn gizmo_drag_rotates_master() {
     let app = IomApp::default();
     let (r_m0, r_s0) = (app.inputs.r_m, app.inputs.r_s);
-    let mut h = view_harness(app, IomApp::frames_view_ui);
+    let mut h = view_harness(app, [640.0, 560.0], IomApp::frames_view_ui);
     h.run_steps(2);
     // The frames view fills the central panel below its 24-point header; the gizmo sits
     // at the origin, which the default camera puts at the view's centre.

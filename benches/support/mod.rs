@@ -19,3 +19,20 @@ pub fn frame(ctx: &egui::Context, mut f: impl FnMut(&mut egui::Ui)) -> usize {
     let out = ctx.run_ui(input(), |ui| f(ui));
     ctx.tessellate(out.shapes, out.pixels_per_point).len()
 }
+
+/// `baseline/empty_frame`: an egui frame with one label in an empty panel, the unit every
+/// frame benchmark is read against (measured in the same run).
+pub fn bench_empty_frame(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    ctx: &egui::Context,
+) {
+    g.bench_function("baseline/empty_frame", |b| {
+        b.iter(|| {
+            frame(ctx, |ui| {
+                egui::CentralPanel::default().show_inside(ui, |ui| {
+                    ui.label("empty");
+                });
+            })
+        })
+    });
+}
