@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The project's whole test command (named in the README). Installs what it needs on a
-# fresh Debian 12 machine with rustup, then runs every check. Safe to re-run.
+# The project's whole test command (the README names it; .ci/run calls it). Installs what
+# it needs on a fresh Debian 12 machine with rustup, then runs every check. Safe to re-run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR=never
@@ -15,8 +15,9 @@ step "toolchain"
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 rustup target add wasm32-unknown-unknown >/dev/null
 
-# --- net (issue 6) ---
-# roslibpy (PyPI) runs unchanged against `iom-viz serve` in tests/net_roslibpy.rs.
+# roslibpy (PyPI) runs unchanged against `iom-viz serve` in tests/net_roslibpy.rs; a venv
+# keeps it off the system Python, and IOM_VIZ_REQUIRE_ROSLIBPY makes that test fail rather
+# than skip when it is missing.
 step "roslibpy for the rosbridge compatibility test"
 VENV="${IOM_VIZ_VENV:-$PWD/target/ci-venv}"
 if ! "$VENV/bin/python" -c "import roslibpy" >/dev/null 2>&1; then
@@ -28,9 +29,9 @@ if ! "$VENV/bin/python" -c "import roslibpy" >/dev/null 2>&1; then
   "$VENV/bin/pip" install -q roslibpy==2.1.0
 fi
 export IOM_VIZ_PYTHON="$VENV/bin/python" IOM_VIZ_REQUIRE_ROSLIBPY=1
-# --- end net ---
 
-# --- app (issue 3): system packages for rendering tests and the browser test ---
+# The snapshot tests render on lavapipe (Mesa's software Vulkan); the browser test drives
+# Debian's chromium with playwright-core from web/tools (no browser download).
 step "system packages (lavapipe, chromium, node)"
 need=()
 for p in mesa-vulkan-drivers libvulkan1 chromium xvfb; do
@@ -43,7 +44,6 @@ if [ ${#need[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}"
 fi
 npm ci --prefix web/tools --no-audit --no-fund --loglevel=error
-# --- end app ---
 
 step "fmt"
 cargo fmt --check
@@ -51,32 +51,31 @@ cargo fmt --check
 step "clippy"
 cargo clippy --all-targets -- -D warnings
 cargo clippy --all-targets --all-features -- -D warnings
-# --- app (issue 3) ---
+# The web build compiles code the native build does not (web glue, cfg(wasm32) paths).
 cargo clippy --lib --bin iom-viz --no-default-features --features app --target wasm32-unknown-unknown -- -D warnings
-# --- end app ---
 
 step "tests"
 cargo test
 
-# --- net (issue 6) ---
+# The client alone, without the server or the app, natively and for the browser (its
+# clippy run is the --all-features one above).
 step "net: ws-client (ewebsock) test and wasm32 build (clippy: --all-features above)"
 cargo test --features ws-client --test net_client
 cargo check --lib --no-default-features --features ws-client --target wasm32-unknown-unknown
-# --- end net ---
 
+# The pure core must stay free of egui, tokio and platform code.
 step "core builds for wasm32 (no default features)"
 cargo check --lib --no-default-features --target wasm32-unknown-unknown
 
-# --- app (issue 3): web bundle (wasm32 build of the app) and the browser test ---
 step "web bundle (web/build.sh)"
 # wasm-opt (binaryen's JS build) needs ~8 min on 2 cores; CI checks the unoptimised bundle,
-# which is already under the 3 MB gzip goal (README). Releases use the default (Oz).
+# which is already under the 3 MB gzip goal (docs/benchmarks.md). Releases use the default
+# (Oz).
 WASM_OPT_LEVEL="${WASM_OPT_LEVEL:-none}" bash web/build.sh
 
 step "browser end-to-end (headless chromium, WebGL2 via SwiftShader)"
 # The live-pose scenario runs target/debug/iom-viz (serve, master-sim), which `cargo test`
 # above already built; no extra build.
 node tests/e2e/browser.mjs
-# --- end app ---
 
 step "done"

@@ -1,28 +1,196 @@
 #!/usr/bin/env python3
-"""Print a Markdown table of criterion results (mean ns per iteration) for one group,
-with each row's ratio to a baseline measured in the same run.
+"""Print the Markdown tables of docs/benchmarks.md from criterion's results.
 
-usage: python3 benches/table.py GROUP BASELINE_ID   (e.g. geometry baseline/quat_mul)
+One table per criterion group: mean time per iteration, its standard error, and each
+row's ratio to a baseline measured in the same run (the ratio is what compares across
+machines and loads). Above each table a line gives when the results were written, the
+machine (CPU count and model) and the 1-minute load average when the table was printed:
+run it right after `cargo bench`, so that the load describes the run.
+
+usage:
+  python3 benches/table.py GROUP [BASELINE_ID]   e.g. geometry baseline/quat_mul
+  python3 benches/table.py --all                 every group of docs/benchmarks.md
+
+BASELINE_ID defaults to the group's usual baseline (see GROUPS). Results are read from
+$CARGO_TARGET_DIR/criterion, else target/criterion of this repository; --criterion-dir
+overrides both.
 """
+import argparse
+import datetime
 import json
+import os
 import pathlib
 import sys
+import time
 
-group, baseline = sys.argv[1], sys.argv[2]
-root = pathlib.Path("target/criterion") / group
-rows = []
-for d in sorted(root.iterdir()):
-    bj, ej = d / "new" / "benchmark.json", d / "new" / "estimates.json"
-    if not (bj.exists() and ej.exists()):
-        continue
-    fid = json.loads(bj.read_text())["function_id"]
-    est = json.loads(ej.read_text())
-    rows.append((fid, est["mean"]["point_estimate"], est["mean"]["standard_error"]))
-base = {f: m for f, m, _ in rows}.get(baseline)
-if base is None:
-    sys.exit(f"baseline {baseline!r} not found in {root}")
-print(f"| benchmark | mean | ± s.e. | × {baseline} |")
-print("|---|---:|---:|---:|")
-for fid, mean, se in rows:
-    unit, scale = ("ns", 1.0) if mean < 1e4 else ("µs", 1e-3)
-    print(f"| `{fid}` | {mean * scale:.1f} {unit} | {se * scale:.1f} | {mean / base:.1f} |")
+# The groups of docs/benchmarks.md, in its order, with the baseline of each and the bench
+# target that writes it.
+GROUPS = {
+    "geometry": ("baseline/quat_mul", "geometry"),
+    "session": ("iom_mapping_only", "session"),
+    "frame": ("baseline/empty_frame", "frame"),
+    "plots": ("baseline/empty_frame", "plots"),
+}
+
+# What a row measures where its id does not say it; printed after the id, as in the docs.
+ROW_NOTES = {
+    ("frame", "frame/app"): "geometry mode",
+    ("frame", "frame/robot_side_by_side"): (
+        "1/60 s = ~17 control steps × 3 lanes, linked geometry, three 3D scenes, panel, summary"
+    ),
+    ("frame", "frame/robot_side_by_side_plots"): (
+        "the same with the live plots open: 3 lanes × 3 plots, 10 s window, "
+        "history fed by the simulation"
+    ),
+    ("plots", "history/record_3_lanes"): "one step of three lanes into the rings",
+    ("plots", "decimate/60k_to_2000"): "one line, 60 s, sample by sample",
+    ("plots", "decimate/60k_11_series_to_800"): "one lane's row, 60 s, from the blocks",
+}
+
+# Printing the table this long after criterion wrote its results means the load average
+# no longer describes the run.
+STALE_AFTER_S = 15 * 60
+
+
+def criterion_root(arg):
+    if arg:
+        return pathlib.Path(arg)
+    target = os.environ.get("CARGO_TARGET_DIR")
+    if target:
+        return pathlib.Path(target) / "criterion"
+    return pathlib.Path(__file__).resolve().parent.parent / "target" / "criterion"
+
+
+def cpu_model():
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "CPU model unknown"
+
+
+def machine_line(written_at):
+    """`_Measured … · N CPUs, model · load L (1-min average)_`, the docs' header format."""
+    when = datetime.datetime.fromtimestamp(written_at, datetime.timezone.utc)
+    try:
+        load = f"{os.getloadavg()[0]:.2f} (1-min average)"
+    except OSError:
+        load = "not available"
+    return (
+        f"_Measured {when:%Y-%m-%d %H:%M} UTC · {os.cpu_count()} CPUs, {cpu_model()}"
+        f" · load {load}_"
+    )
+
+
+def read_group(root, group):
+    """Rows (function id, mean ns, s.e. ns) and the newest results' time, or an error."""
+    gdir = root / group
+    if not gdir.is_dir():
+        bench = GROUPS.get(group, (None, group))[1]
+        return None, (
+            f"no criterion results for group {group!r} in {gdir}: "
+            f"run `cargo bench --bench {bench}` first"
+        )
+    rows, newest = [], 0.0
+    for d in sorted(gdir.iterdir()):
+        bj, ej = d / "new" / "benchmark.json", d / "new" / "estimates.json"
+        if not (bj.is_file() and ej.is_file()):
+            continue
+        try:
+            fid = json.loads(bj.read_text())["function_id"]
+            mean = json.loads(ej.read_text())["mean"]
+            rows.append((fid, mean["point_estimate"], mean["standard_error"]))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            return None, f"unreadable criterion result in {d}: {e}"
+        newest = max(newest, ej.stat().st_mtime)
+    if not rows:
+        return None, f"{gdir} holds no finished criterion results (new/estimates.json)"
+    return (rows, newest), None
+
+
+def fmt_time(ns):
+    return f"{ns:.1f} ns" if ns < 1e4 else f"{ns * 1e-3:.1f} µs"
+
+
+def fmt_se(ns, mean_ns):
+    # The standard error is given in the unit of its mean.
+    return f"{ns:.1f}" if mean_ns < 1e4 else f"{ns * 1e-3:.1f}"
+
+
+def fmt_ratio(r):
+    return f"{r:.2f}" if r < 0.1 else f"{r:.1f}"
+
+
+def table(root, group, baseline):
+    """The table's lines, or an error message."""
+    data, err = read_group(root, group)
+    if err:
+        return None, err
+    rows, newest = data
+    base = {fid: mean for fid, mean, _ in rows}.get(baseline)
+    if base is None:
+        found = ", ".join(fid for fid, _, _ in rows)
+        return None, f"baseline {baseline!r} not in group {group!r} (found: {found})"
+    if time.time() - newest > STALE_AFTER_S:
+        age_min = (time.time() - newest) / 60
+        print(
+            f"note: {group}: results are {age_min:.0f} min old; the load shown is today's, "
+            "not the run's",
+            file=sys.stderr,
+        )
+    out = [
+        machine_line(newest),
+        "",
+        f"| benchmark | mean | ± s.e. | × {baseline} |",
+        "|---|---:|---:|---:|",
+    ]
+    for fid, mean, se in rows:
+        note = ROW_NOTES.get((group, fid))
+        name = f"`{fid}`" + (f" ({note})" if note else "")
+        out.append(f"| {name} | {fmt_time(mean)} | {fmt_se(se, mean)} | {fmt_ratio(mean / base)} |")
+    return out, None
+
+
+def main(argv):
+    p = argparse.ArgumentParser(
+        description="Print docs/benchmarks.md's tables from criterion's results.",
+        epilog="groups: " + ", ".join(f"{g} (baseline {b})" for g, (b, _) in GROUPS.items()),
+    )
+    p.add_argument("group", nargs="?", help="criterion group, e.g. geometry")
+    p.add_argument("baseline", nargs="?", help="function id of the baseline row")
+    p.add_argument("--all", action="store_true", help="every group of docs/benchmarks.md")
+    p.add_argument("--criterion-dir", help="criterion's output directory")
+    a = p.parse_args(argv)
+    root = criterion_root(a.criterion_dir)
+
+    if a.all:
+        if a.group:
+            p.error("--all takes no GROUP")
+        jobs = [(g, b) for g, (b, _) in GROUPS.items()]
+    elif a.group:
+        baseline = a.baseline or GROUPS.get(a.group, (None,))[0]
+        if baseline is None:
+            p.error(f"group {a.group!r} has no default baseline: give BASELINE_ID")
+        jobs = [(a.group, baseline)]
+    else:
+        p.error("give GROUP [BASELINE_ID] or --all")
+
+    failed = 0
+    for i, (group, baseline) in enumerate(jobs):
+        lines, err = table(root, group, baseline)
+        if err:
+            print(f"table.py: {err}", file=sys.stderr)
+            failed += 1
+            continue
+        if i:
+            print()
+        if a.all:
+            print(f"### {group}\n")
+        print("\n".join(lines))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

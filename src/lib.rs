@@ -1,8 +1,11 @@
 //! iom-viz: a visualiser, tuning app and real-time mapping node for Incomplete
 //! Orientation Mapping (IOM, Li et al., IEEE RA-L 2020).
 //!
-//! The core ([`geometry`]) is pure and platform-free; the command line and, later, the
-//! app and the network node are shells around it.
+//! The core is pure and platform-free: [`geometry`] (the mapping methods), [`robot`] (the
+//! simulated Teleop-Man and its controller), [`session`] (the engine that runs them per
+//! master sample) and [`experiment`] (the paper's Section VI runs). The command line, the
+//! rosbridge mapping node and the app are shells around it, and nothing in the core
+//! depends on them.
 #![warn(missing_docs)]
 
 #[cfg(feature = "app")]
