@@ -3,9 +3,9 @@
 //!
 //! The core is pure and platform-free: [`geometry`] (the mapping methods), [`robot`] (the
 //! simulated Teleop-Man and its controller), [`session`] (the engine that runs them per
-//! master sample) and [`experiment`] (the paper's Section VI runs). The command line, the
-//! rosbridge mapping node and the app are shells around it, and nothing in the core
-//! depends on them.
+//! master sample) and [`experiment`] (the paper's Section VI runs; its figures need the
+//! `cli` feature). The command line, the rosbridge mapping node and the app are shells
+//! around it, and nothing in the core depends on them.
 #![warn(missing_docs)]
 
 #[cfg(feature = "app")]
