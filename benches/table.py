@@ -20,6 +20,7 @@ import datetime
 import json
 import os
 import pathlib
+import subprocess
 import sys
 import time
 
@@ -35,6 +36,7 @@ GROUPS = {
 # What a row measures where its id does not say it; printed after the id, as in the docs.
 ROW_NOTES = {
     ("frame", "frame/app"): "geometry mode",
+    ("frame", "frame/app_lesson"): "lesson mode, Lemma 1 step",
     ("frame", "frame/robot_side_by_side"): (
         "1/60 s = ~17 control steps × 3 lanes, linked geometry, three 3D scenes, panel, summary"
     ),
@@ -71,16 +73,33 @@ def cpu_model():
     return "CPU model unknown"
 
 
+def commit():
+    """The measured code's commit, if this is a git checkout."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=pathlib.Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return out.stdout.strip() or None
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
 def machine_line(written_at):
-    """`_Measured … · N CPUs, model · load L (1-min average)_`, the docs' header format."""
+    """`_Measured … · commit … · N CPUs, model · load L (1-min average)_`, the docs' format."""
     when = datetime.datetime.fromtimestamp(written_at, datetime.timezone.utc)
+    rev = commit()
     try:
         load = f"{os.getloadavg()[0]:.2f} (1-min average)"
     except OSError:
         load = "not available"
     return (
-        f"_Measured {when:%Y-%m-%d %H:%M} UTC · {os.cpu_count()} CPUs, {cpu_model()}"
-        f" · load {load}_"
+        f"_Measured {when:%Y-%m-%d %H:%M} UTC"
+        + (f" · commit {rev}" if rev else "")
+        + f" · {os.cpu_count()} CPUs, {cpu_model()} · load {load}_"
     )
 
 
