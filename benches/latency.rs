@@ -20,12 +20,12 @@ use std::time::{Duration, Instant};
 
 use iom_viz::geometry::Method;
 use iom_viz::net::engine::SessionEngine;
-use iom_viz::net::motion::Script;
 use iom_viz::net::pace::Pacer;
 use iom_viz::net::protocol::{Flavour, Header, Stamp, pose_stamped_frame};
 use iom_viz::net::server::{RunningServer, RuntimeMode, ServerConfig, pin_current_thread};
 use iom_viz::robot::TeleopMan;
 use iom_viz::session::SessionConfig;
+use iom_viz::session::script::motion::BuiltinMotion;
 use serde::Deserialize;
 use tokio_tungstenite::tungstenite::stream::MaybeTlsStream;
 use tokio_tungstenite::tungstenite::{self, Message, WebSocket};
@@ -163,7 +163,7 @@ fn one_run(
             recv
         })
     };
-    let (p, r) = Script::Smooth.pose_at(0.0);
+    let (p, r) = BuiltinMotion::Smooth.pose_at(0.0);
     let probe = |ws: &mut Ws| {
         let h = Header {
             seq: Some(u32::MAX),
@@ -187,7 +187,7 @@ fn one_run(
     // Pre-build the frames: the measured path starts at the send.
     let frames: Vec<String> = (0..n)
         .map(|k| {
-            let (p, r) = Script::Smooth.pose_at(k as f64 / rate);
+            let (p, r) = BuiltinMotion::Smooth.pose_at(k as f64 / rate);
             let h = Header {
                 seq: Some(k as u32),
                 stamp: Stamp::from_nanos(k as u128),
@@ -255,8 +255,8 @@ fn one_run(
 /// The node's work per sample without sockets or scheduling: parse the frame, decode the
 /// pose, one session step, serialise the R_sd frame — what the server does under its lock.
 fn processing_cost() {
-    use iom_viz::net::engine::{MasterSample, NodeEngine};
-    use iom_viz::net::protocol::{Request, decode_pose_stamped, parse_request};
+    use iom_viz::net::engine::{NodeEngine, StampedMasterSample};
+    use iom_viz::net::protocol::{ClientOp, decode_pose_stamped, parse_request};
     let mut engine = SessionEngine::new(
         SessionConfig::default(),
         Method::Iom,
@@ -267,7 +267,7 @@ fn processing_cost() {
     let n = 20_000usize;
     let frames: Vec<String> = (0..n)
         .map(|k| {
-            let (p, r) = Script::Smooth.pose_at(k as f64 * 1e-3);
+            let (p, r) = BuiltinMotion::Smooth.pose_at(k as f64 * 1e-3);
             let h = Header {
                 seq: Some(k as u32),
                 stamp: Stamp::from_nanos(k as u128 * 1_000_000),
@@ -280,11 +280,11 @@ fn processing_cost() {
     let mut bytes = 0usize;
     for f in &frames {
         let t = Instant::now();
-        let Ok(Request::Publish { msg, .. }) = parse_request(f) else {
+        let Ok(ClientOp::Publish { msg, .. }) = parse_request(f) else {
             panic!("bench frame")
         };
         let pose = decode_pose_stamped(msg, Stamp::default()).expect("pose");
-        let s = MasterSample {
+        let s = StampedMasterSample {
             header: pose.header,
             p_m: pose.position,
             r_m: pose.orientation,
@@ -323,14 +323,17 @@ impl iom_viz::net::engine::NodeEngine for Probe {
     }
     fn step(
         &mut self,
-        s: &iom_viz::net::engine::MasterSample,
-    ) -> Result<iom_viz::net::engine::EngineOutput, String> {
+        s: &iom_viz::net::engine::StampedMasterSample,
+    ) -> Result<iom_viz::net::engine::EngineOutput, iom_viz::net::engine::EngineError> {
         if let Some(k) = s.header.seq {
             self.at.lock().unwrap().push((k, Instant::now()));
         }
         self.inner.step(s)
     }
-    fn joint_states(&mut self, js: &iom_viz::net::protocol::JointState) -> Result<String, String> {
+    fn joint_states(
+        &mut self,
+        js: &iom_viz::net::protocol::JointState,
+    ) -> Result<String, iom_viz::net::engine::EngineError> {
         self.inner.joint_states(js)
     }
     fn reclutch(&mut self) {

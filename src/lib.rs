@@ -11,9 +11,7 @@ pub mod app;
 pub mod cli;
 pub mod experiment;
 pub mod geometry;
-pub mod jsonl;
-// --- net (issue 6) ---
 pub mod net;
-// --- end net ---
 pub mod robot;
 pub mod session;
+pub mod url_query;

@@ -1,6 +1,6 @@
 //! Every kind of bad input gets a `status` error to the sender alone, with the request's
 //! id; the connection stays open, and the session and other clients are untouched.
-#![cfg(feature = "net")]
+#![cfg(native_net)]
 
 #[path = "net_support/mod.rs"]
 mod support;

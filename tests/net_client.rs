@@ -1,6 +1,6 @@
 //! The poll-based rosbridge client (feature `ws-client`, ewebsock) against the node:
 //! master poses in, R_sd back out on a topic of its own.
-#![cfg(all(feature = "net", feature = "ws-client"))]
+#![cfg(all(native_net, feature = "ws-client"))]
 
 #[path = "net_support/mod.rs"]
 mod support;

@@ -1,6 +1,6 @@
 //! Load: a slow subscriber loses only its own oldest frames (counted, reported) and never
 //! delays the mapping or the others; 50 clients; clients vanishing mid-stream; throttling.
-#![cfg(feature = "net")]
+#![cfg(native_net)]
 
 #[path = "net_support/mod.rs"]
 mod support;

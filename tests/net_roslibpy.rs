@@ -2,7 +2,7 @@
 //! `.ci/test.sh` installs it into a venv and sets IOM_VIZ_PYTHON and
 //! IOM_VIZ_REQUIRE_ROSLIBPY=1; elsewhere the test is skipped (with a message) when the
 //! interpreter has no roslibpy.
-#![cfg(feature = "net")]
+#![cfg(native_net)]
 
 #[path = "net_support/mod.rs"]
 mod support;

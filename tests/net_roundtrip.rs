@@ -1,6 +1,6 @@
 //! Poses in, R_sd out: the node's outputs equal the core's own result to 1e-12, carry the
 //! master's stamp, and come in both ROS 1 and ROS 2 shapes.
-#![cfg(feature = "net")]
+#![cfg(native_net)]
 
 #[path = "net_support/mod.rs"]
 mod support;
@@ -8,9 +8,9 @@ mod support;
 use iom_viz::geometry::mapping::{kappa_from_q5, map};
 use iom_viz::geometry::so3::{self, rot_from_wxyz, rot_to_wxyz};
 use iom_viz::geometry::{BiasCompensation, FopOptions, MapInput, Method, Rot};
-use iom_viz::net::motion::Script;
 use iom_viz::net::node::NodeConfig;
 use iom_viz::net::server::ServerConfig;
+use iom_viz::session::script::motion::BuiltinMotion;
 use nalgebra::Vector3;
 use serde_json::json;
 use support::*;
@@ -18,7 +18,7 @@ use support::*;
 const N: u32 = 300;
 
 fn sample(k: u32) -> (Vector3<f64>, Rot) {
-    Script::Smooth.pose_at(f64::from(k) * 0.01)
+    BuiltinMotion::Smooth.pose_at(f64::from(k) * 0.01)
 }
 
 fn xyzw(r: &Rot) -> [f64; 4] {

@@ -1,6 +1,6 @@
 //! Security: loopback by default, a token for anything else, the auth op and the query
 //! parameter, the Origin allow-list, the client limit; and the stale-input rule.
-#![cfg(feature = "net")]
+#![cfg(native_net)]
 
 #[path = "net_support/mod.rs"]
 mod support;

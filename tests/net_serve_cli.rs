@@ -1,6 +1,6 @@
 //! `iom-viz serve` fed by `iom-viz master-sim`, as processes; Ctrl-C (SIGINT) stops the
 //! node cleanly.
-#![cfg(all(feature = "net", feature = "cli"))]
+#![cfg(all(native_net, feature = "cli"))]
 
 #[path = "net_support/mod.rs"]
 mod support;

@@ -123,7 +123,8 @@ pub mod embedded {
     use super::MasterPose;
     use crate::geometry::Method;
     use crate::net::engine::{
-        EngineOutput, MasterSample, NodeEngine, SessionEngine, SimEngine, SimEngineConfig,
+        EngineError, EngineOutput, NodeEngine, SessionEngine, SimEngine, SimEngineConfig,
+        StampedMasterSample,
     };
     use crate::net::protocol::JointState;
     use crate::net::server::{RunningServer, ServerConfig};
@@ -174,14 +175,14 @@ pub mod embedded {
         fn method(&self) -> Method {
             self.inner.method()
         }
-        fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
+        fn step(&mut self, s: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
             let out = self.inner.step(s)?;
             if let Ok(mut g) = self.last.lock() {
                 *g = Some(MasterPose { p: s.p_m, r: s.r_m });
             }
             Ok(out)
         }
-        fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
+        fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
             self.inner.joint_states(js)
         }
         fn reclutch(&mut self) {

@@ -8,18 +8,19 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use tokio_tungstenite::tungstenite::stream::MaybeTlsStream;
 use tokio_tungstenite::tungstenite::{self, Message, WebSocket};
 
-use crate::net::motion::Motion;
+use crate::net::names::{DEFAULT_WS_URL, topics};
 use crate::net::pace::Pacer;
 use crate::net::protocol::{
-    Flavour, Header, MsgKind, ServerFrame, Stamp, advertise_frame, parse_server_frame,
-    pose_stamped_frame,
+    Flavour, Header, MsgKind, ServerFrame, Stamp, advertise_frame, auth_token_frame,
+    parse_server_frame, pose_stamped_frame,
 };
+use crate::session::script::motion::Motion;
 
 /// Arguments of `iom-viz master-sim`.
 #[derive(Debug, clap::Args)]
 pub struct MasterSimArgs {
     /// rosbridge URL (a ?token=T query parameter is allowed).
-    #[arg(long, default_value = "ws://127.0.0.1:9090")]
+    #[arg(long, default_value = DEFAULT_WS_URL)]
     pub url: String,
     /// Samples per second.
     #[arg(long, default_value_t = 1000.0)]
@@ -35,7 +36,7 @@ pub struct MasterSimArgs {
     #[arg(long)]
     pub count: Option<u64>,
     /// Topic to publish on.
-    #[arg(long, default_value = "/iom/master_pose")]
+    #[arg(long, default_value = topics::MASTER_POSE)]
     pub topic: String,
     /// Publish ROS 2 shapes (geometry_msgs/msg/PoseStamped, sec/nanosec).
     #[arg(long)]
@@ -99,9 +100,7 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
             .filter(|t| !t.is_empty())
     });
     if let Some(t) = token {
-        ws.send(Message::text(
-            serde_json::json!({"op":"auth","token":t}).to_string(),
-        ))?;
+        ws.send(Message::text(auth_token_frame(&t)))?;
     }
     ws.send(Message::text(advertise_frame(
         &a.topic,

@@ -8,15 +8,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::geometry::{FopOptions, Method};
-use crate::jsonl;
 
 pub mod experiment;
-// --- net (issue 6) ---
-#[cfg(feature = "net")]
+pub mod jsonl;
+#[cfg(native_net)]
 pub mod master_sim;
-#[cfg(feature = "net")]
+#[cfg(native_net)]
 pub mod serve;
-// --- end net ---
 
 /// iom-viz: Incomplete Orientation Mapping visualiser, tools and mapping node.
 #[derive(Debug, Parser)]
@@ -34,14 +32,12 @@ pub enum Command {
     Map(MapArgs),
     /// Reproduce the paper's Section VI experiments headless (CSV, PNG/SVG, summary).
     Experiment(experiment::ExperimentArgs),
-    // --- net (issue 6) ---
     /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
-    #[cfg(feature = "net")]
+    #[cfg(native_net)]
     Serve(serve::ServeArgs),
     /// Publish an operator motion as master poses to a rosbridge server.
-    #[cfg(feature = "net")]
+    #[cfg(native_net)]
     MasterSim(master_sim::MasterSimArgs),
-    // --- end net ---
 }
 
 /// Arguments of `iom-viz map`.
@@ -101,18 +97,15 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
         Some(Command::Experiment(a)) => experiment::run_experiment(&a),
-        // --- net (issue 6) ---
-        #[cfg(feature = "net")]
+        #[cfg(native_net)]
         Some(Command::Serve(a)) => serve::run_serve(&a),
-        #[cfg(feature = "net")]
+        #[cfg(native_net)]
         Some(Command::MasterSim(a)) => master_sim::run_master_sim(&a),
-        // --- end net ---
-        // --- app (issue 3): no subcommand opens the visualiser ---
+        // No subcommand opens the visualiser.
         #[cfg(feature = "app")]
         None => crate::app::run_native()
             .map(|()| ExitCode::SUCCESS)
             .map_err(|e| anyhow::anyhow!("cannot open the app: {e}")),
-        // --- end app ---
         #[cfg(not(feature = "app"))]
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");

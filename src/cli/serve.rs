@@ -7,6 +7,7 @@ use std::time::Duration;
 use crate::geometry::Method;
 use crate::geometry::so3::axis_from;
 use crate::net::engine::{KappaSource, NodeEngine, SessionEngine, SimEngine, SimEngineConfig};
+use crate::net::names::{DEFAULT_BIND, topics};
 use crate::net::node::{NodeConfig, Topics};
 use crate::net::protocol::Flavour;
 use crate::net::server::{RuntimeMode, Server, ServerConfig};
@@ -18,7 +19,7 @@ use crate::session::{KappaMode, SessionConfig};
 #[derive(Debug, clap::Args)]
 pub struct ServeArgs {
     /// Address to listen on. Anything but loopback needs --token or --insecure.
-    #[arg(long, default_value = "127.0.0.1:9090")]
+    #[arg(long, default_value = DEFAULT_BIND)]
     pub bind: SocketAddr,
     /// What maps the samples: `session` (the session engine: Teleop-Man with its two-layer
     /// controller) or `ideal` (a slave that reaches R_sd at once).
@@ -89,22 +90,22 @@ pub struct ServeArgs {
     #[arg(long, requires = "busy_poll")]
     pub pin_cpu: Option<usize>,
     /// Topic of the master pose (in).
-    #[arg(long, default_value = "/iom/master_pose")]
+    #[arg(long, default_value = topics::MASTER_POSE)]
     pub master_topic: String,
     /// Topic of the slave's joint states (in).
-    #[arg(long, default_value = "/iom/slave_joint_states")]
+    #[arg(long, default_value = topics::SLAVE_JOINT_STATES)]
     pub joint_states_topic: String,
     /// Topic of the re-clutch request (in).
-    #[arg(long, default_value = "/iom/reclutch")]
+    #[arg(long, default_value = topics::RECLUTCH)]
     pub reclutch_topic: String,
     /// Topic of the desired slave pose (out).
-    #[arg(long, default_value = "/iom/slave_pose_desired")]
+    #[arg(long, default_value = topics::SLAVE_POSE_DESIRED)]
     pub desired_topic: String,
     /// Topic of the slave's pose (out).
-    #[arg(long, default_value = "/iom/slave_pose")]
+    #[arg(long, default_value = topics::SLAVE_POSE)]
     pub slave_topic: String,
     /// Topic of the mapping report (out).
-    #[arg(long, default_value = "/iom/mapping")]
+    #[arg(long, default_value = topics::MAPPING)]
     pub mapping_topic: String,
 }
 

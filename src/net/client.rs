@@ -9,9 +9,10 @@
 use nalgebra::Vector3;
 use serde_json::Value;
 
+use super::names::{DEFAULT_WS_URL, topics};
 use super::protocol::{
     self, Flavour, Header, Level, MsgKind, PoseStamped, ServerFrame, Stamp, advertise_frame,
-    parse_server_frame, pose_stamped_frame, subscribe_frame,
+    auth_token_frame, parse_server_frame, pose_stamped_frame, subscribe_frame,
 };
 use crate::geometry::Rot;
 
@@ -35,8 +36,8 @@ pub struct ClientConfig {
 impl Default for ClientConfig {
     fn default() -> Self {
         Self {
-            url: "ws://127.0.0.1:9090".into(),
-            master_topic: "/iom/master_pose".into(),
+            url: DEFAULT_WS_URL.into(),
+            master_topic: topics::MASTER_POSE.into(),
             master_type: Some(protocol::types::POSE_STAMPED_ROS1.into()),
             extra_topics: Vec::new(),
             throttle_ms: 0,
@@ -100,7 +101,7 @@ impl RosbridgeClient {
             .map_err(|e| format!("cannot connect to {}: {e}", cfg.url))?;
         let mut pending = Vec::new();
         if let Some(t) = &cfg.token {
-            pending.push(serde_json::json!({"op": "auth", "token": t}).to_string());
+            pending.push(auth_token_frame(t));
         }
         pending.push(subscribe_frame(
             &cfg.master_topic,

@@ -3,8 +3,8 @@
 //! The server only sees [`NodeEngine`]: a master sample goes in, the desired slave pose, the
 //! slave's pose and the mapping report come out; joint states and re-clutch requests are
 //! forwarded. [`SimEngine`] is this module's own minimal engine (a [`Mapper`], eq 30 bias
-//! compensation and an ideal simulated slave); the session engine plugs in behind the same
-//! trait.
+//! compensation and an ideal simulated slave); [`SessionEngine`] runs one lane of a
+//! [`Session`] behind the same trait.
 //!
 //! Pure: no clocks, no I/O, builds for wasm32.
 
@@ -16,13 +16,13 @@ use crate::geometry::so3;
 use crate::geometry::{Axis, BiasCompensation, MapInput, MapOutput, Mapper, Method, Rot};
 use crate::robot::Joints;
 use crate::session::{
-    KappaMode, MasterSample as SessionSample, Session, SessionConfig, SessionError, SlaveMode,
-    StepRecord,
+    KappaMode, MasterSample, Session, SessionConfig, SessionError, SlaveMode, StepRecord,
 };
 
-/// One raw master reading, as it arrived.
+/// One raw master reading as it arrived on the wire: the pose with its message header
+/// (the session layer's [`MasterSample`] has a time in seconds instead).
 #[derive(Debug, Clone, PartialEq)]
-pub struct MasterSample {
+pub struct StampedMasterSample {
     /// The sample's header; every output computed from it carries its stamp.
     pub header: Header,
     /// Raw master position p_m(t).
@@ -44,15 +44,45 @@ pub struct EngineOutput {
     pub r_s: Rot,
 }
 
+/// Why an engine refused a master sample or a joint state.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The session refused the step or the joints.
+    #[error("{0}")]
+    Session(#[from] SessionError),
+    /// A session step reported no record for the lane.
+    #[error("the session produced no record")]
+    NoRecord,
+    /// κ is fixed, so joint states have nothing to set.
+    #[error("κ is fixed (--kappa); joint states are ignored")]
+    KappaFixed,
+    /// The joint state lacks the joint κ is taken from (eq 27).
+    #[error("joint state has no joint named {joint:?} (names: {names:?})")]
+    NoSuchJoint {
+        /// The joint κ is taken from.
+        joint: String,
+        /// The names the joint state has.
+        names: Vec<String>,
+    },
+    /// The joint state does not name all of the slave's joints.
+    #[error("the slave's joint state must name all of {expected:?}; missing {missing:?}")]
+    MissingJoints {
+        /// The slave's joint names.
+        expected: [String; 5],
+        /// The ones the joint state lacks.
+        missing: Vec<String>,
+    },
+}
+
 /// Maps master samples for the node. Implementations are pure and deterministic: the same
 /// sequence of calls gives the same outputs, so tests can replay a stream offline.
 pub trait NodeEngine: Send {
     /// The mapping method in use.
     fn method(&self) -> Method;
     /// Map one master sample and advance the slave; an error leaves the engine as it was.
-    fn step(&mut self, sample: &MasterSample) -> Result<EngineOutput, String>;
+    fn step(&mut self, sample: &StampedMasterSample) -> Result<EngineOutput, EngineError>;
     /// A joint state from a real slave. Returns what was used, or why it was refused.
-    fn joint_states(&mut self, js: &JointState) -> Result<String, String>;
+    fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError>;
     /// Re-capture the bias offsets of eq 30 at the next master sample.
     fn reclutch(&mut self);
     /// One line describing the engine (for logs and the stats API).
@@ -145,7 +175,7 @@ impl NodeEngine for SimEngine {
         self.cfg.method
     }
 
-    fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
+    fn step(&mut self, s: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
         let (p_m, r_m) = if self.cfg.bias_compensation {
             let (p_s, r_s, o) = (self.p_s, self.r_s, self.cfg.o_r_m);
             let b = self
@@ -172,19 +202,19 @@ impl NodeEngine for SimEngine {
         })
     }
 
-    fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
+    fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
         match &mut self.cfg.kappa {
             KappaSource::FromQ5 { joint, q5 } => match js.position_of(joint) {
                 Some(v) => {
                     *q5 = v;
                     Ok(format!("κ from {joint} = {v} (eq 27)"))
                 }
-                None => Err(format!(
-                    "joint state has no joint named {joint:?} (names: {:?})",
-                    js.name
-                )),
+                None => Err(EngineError::NoSuchJoint {
+                    joint: joint.clone(),
+                    names: js.name.clone(),
+                }),
             },
-            KappaSource::Fixed(_) => Err("κ is fixed (--kappa); joint states are ignored".into()),
+            KappaSource::Fixed(_) => Err(EngineError::KappaFixed),
         }
     }
 
@@ -210,7 +240,7 @@ impl NodeEngine for SimEngine {
     }
 }
 
-/// The session engine (issue 4) behind the node's seam: one lane of a
+/// The session engine behind the node's seam: one lane of a
 /// [`Session`] — eq 30, the mapping, the Teleop-Man two-layer controller and FK. A joint
 /// state naming all five joints switches the lane to measured mode: the real slave's
 /// joints then replace the simulated ones.
@@ -255,19 +285,18 @@ impl NodeEngine for SessionEngine {
             .map_or(Method::Iom, |l| l.method())
     }
 
-    fn step(&mut self, s: &MasterSample) -> Result<EngineOutput, String> {
-        let before = self.session.slave_pose(0).map_err(|e| e.to_string())?;
+    fn step(&mut self, s: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
+        let before = self.session.slave_pose(0)?;
         let t = s.header.stamp.sec as f64 + f64::from(s.header.stamp.nanosec) * 1e-9;
-        let sample = SessionSample {
+        let sample = MasterSample {
             t,
             p: s.p_m,
             r: s.r_m,
         };
         let mut rec: Option<StepRecord> = None;
         self.session
-            .step_with(&sample, &mut |_lane: usize, r: &StepRecord| rec = Some(*r))
-            .map_err(|e| e.to_string())?;
-        let rec = rec.ok_or("the session produced no record")?;
+            .step_with(&sample, &mut |_lane: usize, r: &StepRecord| rec = Some(*r))?;
+        let rec = rec.ok_or(EngineError::NoRecord)?;
         // d∠(R_s, R_sd) with the R_s the mapping saw (before the controller moved).
         let distance = so3::distance(&before.r, &rec.r_sd);
         let iom = matches!(self.method(), Method::Iom | Method::IomPaper);
@@ -286,26 +315,24 @@ impl NodeEngine for SessionEngine {
         })
     }
 
-    fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
+    fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
         let mut q = Joints::zeros();
         let mut missing = Vec::new();
         for (i, n) in self.joint_names.iter().enumerate() {
             match js.position_of(n) {
                 Some(v) => q[i] = v,
-                None => missing.push(n.as_str()),
+                None => missing.push(n.clone()),
             }
         }
         if !missing.is_empty() {
-            return Err(format!(
-                "the slave's joint state must name all of {:?}; missing {missing:?}",
-                self.joint_names
-            ));
+            return Err(EngineError::MissingJoints {
+                expected: self.joint_names.clone(),
+                missing,
+            });
         }
-        self.session.set_joints(0, q).map_err(|e| e.to_string())?;
+        self.session.set_joints(0, q)?;
         if !self.measured {
-            self.session
-                .set_mode(0, SlaveMode::Measured)
-                .map_err(|e| e.to_string())?;
+            self.session.set_mode(0, SlaveMode::Measured)?;
             self.measured = true;
         }
         Ok("measured joints replace the simulated slave".into())
@@ -339,8 +366,8 @@ mod tests {
     use crate::geometry::{FopOptions, MapInput};
     use crate::robot::TeleopMan;
 
-    fn sample(w: [f64; 3], p: [f64; 3]) -> MasterSample {
-        MasterSample {
+    fn sample(w: [f64; 3], p: [f64; 3]) -> StampedMasterSample {
+        StampedMasterSample {
             header: Header::default(),
             p_m: Vector3::from(p),
             r_m: so3::exp(&Vector3::from(w)),
@@ -435,7 +462,7 @@ mod tests {
         for k in 0..200 {
             let t = k as f64 * 1e-3;
             let m = script.sample(t);
-            let s = MasterSample {
+            let s = StampedMasterSample {
                 header: Header {
                     seq: Some(k),
                     stamp: crate::net::protocol::Stamp::from_nanos(k as u128 * 1_000_000),
@@ -467,6 +494,8 @@ mod tests {
             position: vec![0.1],
             ..Default::default()
         };
-        assert!(e.joint_states(&partial).unwrap_err().contains("missing"));
+        let err = e.joint_states(&partial).unwrap_err();
+        assert!(matches!(err, EngineError::MissingJoints { .. }));
+        assert!(err.to_string().contains("missing"));
     }
 }

@@ -6,13 +6,14 @@
 
 use nalgebra::Vector3;
 
-use super::engine::{EngineOutput, MasterSample, NodeEngine};
+use super::engine::{EngineError, EngineOutput, NodeEngine, StampedMasterSample};
+use super::names::topics;
 use super::protocol::{
     Flavour, Header, JointState, Mapping, MsgKind, mapping_frame, pose_stamped_frame,
 };
 use crate::geometry::{Axis, Method, Rot};
 
-/// Topic names of the node (all configurable).
+/// Topic names of the node (all configurable; the defaults are in [`topics`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Topics {
     /// In: the master's pose (PoseStamped).
@@ -32,12 +33,12 @@ pub struct Topics {
 impl Default for Topics {
     fn default() -> Self {
         Self {
-            master_pose: "/iom/master_pose".into(),
-            slave_joint_states: "/iom/slave_joint_states".into(),
-            reclutch: "/iom/reclutch".into(),
-            slave_pose_desired: "/iom/slave_pose_desired".into(),
-            slave_pose: "/iom/slave_pose".into(),
-            mapping: "/iom/mapping".into(),
+            master_pose: topics::MASTER_POSE.into(),
+            slave_joint_states: topics::SLAVE_JOINT_STATES.into(),
+            reclutch: topics::RECLUTCH.into(),
+            slave_pose_desired: topics::SLAVE_POSE_DESIRED.into(),
+            slave_pose: topics::SLAVE_POSE.into(),
+            mapping: topics::MAPPING.into(),
         }
     }
 }
@@ -156,7 +157,7 @@ pub struct Node {
     last: Option<OutputSet>,
     last_sample_ns: Option<u64>,
     /// Latest sample (fixed-rate mode): mapped at every tick while the input is live.
-    latest: Option<MasterSample>,
+    latest: Option<StampedMasterSample>,
     state: InputState,
     stale_events: u64,
 }
@@ -233,7 +234,7 @@ impl Node {
         }
     }
 
-    fn map_now(&mut self, s: &MasterSample) -> Result<OutputSet, String> {
+    fn map_now(&mut self, s: &StampedMasterSample) -> Result<OutputSet, EngineError> {
         let e = self.engine.step(s)?;
         let out = self.output(&s.header, &e, false);
         self.last = Some(out.clone());
@@ -247,14 +248,18 @@ impl Node {
 
     /// Arrival mode: map a master sample now. A sample the engine refuses does not count
     /// as fresh input.
-    pub fn on_master(&mut self, s: &MasterSample, now_ns: u64) -> Result<OutputSet, String> {
+    pub fn on_master(
+        &mut self,
+        s: &StampedMasterSample,
+        now_ns: u64,
+    ) -> Result<OutputSet, EngineError> {
         let out = self.map_now(s)?;
         self.mark_fresh(now_ns);
         Ok(out)
     }
 
     /// Fixed-rate mode: keep the latest sample for the next [`Node::tick`].
-    pub fn store_master(&mut self, s: MasterSample, now_ns: u64) {
+    pub fn store_master(&mut self, s: StampedMasterSample, now_ns: u64) {
         self.mark_fresh(now_ns);
         self.latest = Some(s);
     }
@@ -306,7 +311,7 @@ impl Node {
     }
 
     /// A joint state from a real slave.
-    pub fn joint_states(&mut self, js: &JointState) -> Result<String, String> {
+    pub fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
         self.engine.joint_states(js)
     }
 
@@ -340,8 +345,8 @@ mod tests {
         )
     }
 
-    fn sample(k: u32) -> MasterSample {
-        MasterSample {
+    fn sample(k: u32) -> StampedMasterSample {
+        StampedMasterSample {
             header: Header {
                 seq: Some(k),
                 stamp: Stamp {

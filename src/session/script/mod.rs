@@ -10,6 +10,10 @@
 //!   10s³ − 15s⁴ + 6s⁵ (zero speed and acceleration at both ends);
 //! - [`Segment::Sines`]: "free motion", a sum of sinusoids of incommensurate frequencies
 //!   around the current offset, faded in and out by sin²(πs) so speed stays continuous.
+//!
+//! [`motion`] wraps these scripts and a few endless built-in motions for `master-sim`.
+
+pub mod motion;
 
 use std::f64::consts::PI;
 

@@ -1,5 +1,6 @@
-//! Built-in operator motions for `iom-viz master-sim`: the master's raw pose as a smooth,
-//! deterministic function of time. Pure (no clock: the caller passes t).
+//! The operator motions `iom-viz master-sim --script` plays: endless built-in motions and
+//! the experiment [`Script`]s, the master's raw pose as a smooth, deterministic function of
+//! time. Pure (no clock: the caller passes t).
 
 use std::f64::consts::TAU;
 use std::fmt;
@@ -7,13 +8,13 @@ use std::str::FromStr;
 
 use nalgebra::Vector3;
 
+use super::{Script, free_motion, rotations};
 use crate::geometry::{Rot, so3};
 use crate::robot::Configuration;
-use crate::session::script::{self as session_script, Script as SessionScript};
 
-/// A built-in motion.
+/// A built-in endless motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Script {
+pub enum BuiltinMotion {
     /// Free motion in all 6 DoF (the Section VI-B "move freely" task, smooth): the rotation
     /// vector is a sum of sines on each axis with incommensurate periods (7 s, 11 s, 13 s),
     /// amplitudes 0.9, 0.6, 0.7 rad; the position a Lissajous figure of ±0.1 m.
@@ -27,22 +28,22 @@ pub enum Script {
     Still,
 }
 
-impl Script {
-    /// All built-in scripts.
-    pub const ALL: [Script; 4] = [
-        Script::Smooth,
-        Script::KappaSpin,
-        Script::PerpSpin,
-        Script::Still,
+impl BuiltinMotion {
+    /// All built-in motions.
+    pub const ALL: [BuiltinMotion; 4] = [
+        BuiltinMotion::Smooth,
+        BuiltinMotion::KappaSpin,
+        BuiltinMotion::PerpSpin,
+        BuiltinMotion::Still,
     ];
 
     /// The `--script` name.
     pub fn name(self) -> &'static str {
         match self {
-            Script::Smooth => "smooth",
-            Script::KappaSpin => "kappa-spin",
-            Script::PerpSpin => "perp-spin",
-            Script::Still => "still",
+            BuiltinMotion::Smooth => "smooth",
+            BuiltinMotion::KappaSpin => "kappa-spin",
+            BuiltinMotion::PerpSpin => "perp-spin",
+            BuiltinMotion::Still => "still",
         }
     }
 
@@ -50,38 +51,38 @@ impl Script {
     pub fn pose_at(self, t: f64) -> (Vector3<f64>, Rot) {
         let s = |period: f64, phase: f64| (TAU * t / period + phase).sin();
         match self {
-            Script::Smooth => {
+            BuiltinMotion::Smooth => {
                 let w = Vector3::new(0.9 * s(7.0, 0.0), 0.6 * s(11.0, 1.0), 0.7 * s(13.0, 2.0));
                 let p = Vector3::new(0.1 * s(5.0, 0.0), 0.1 * s(3.0, 0.5), 0.05 * s(8.0, 0.0));
                 (p, so3::exp(&w))
             }
-            Script::KappaSpin => (
+            BuiltinMotion::KappaSpin => (
                 Vector3::zeros(),
                 so3::exp(&Vector3::new(1.2 * s(4.0, 0.0), 0.0, 0.0)),
             ),
-            Script::PerpSpin => (
+            BuiltinMotion::PerpSpin => (
                 Vector3::zeros(),
                 so3::exp(&Vector3::new(0.0, 1.2 * s(4.0, 0.0), 0.0)),
             ),
-            Script::Still => (Vector3::zeros(), Rot::identity()),
+            BuiltinMotion::Still => (Vector3::zeros(), Rot::identity()),
         }
     }
 }
 
-impl fmt::Display for Script {
+impl fmt::Display for BuiltinMotion {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
     }
 }
 
-impl FromStr for Script {
+impl FromStr for BuiltinMotion {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Script::ALL
+        BuiltinMotion::ALL
             .into_iter()
             .find(|x| x.name() == s)
             .ok_or_else(|| {
-                let names: Vec<&str> = Script::ALL.iter().map(|x| x.name()).collect();
+                let names: Vec<&str> = BuiltinMotion::ALL.iter().map(|x| x.name()).collect();
                 format!("unknown script {s:?}; built-in: {}", names.join(", "))
             })
     }
@@ -93,15 +94,15 @@ impl FromStr for Script {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
     /// A built-in motion (endless).
-    Builtin(Script),
+    Builtin(BuiltinMotion),
     /// An experiment script (finite; holds its last pose after the end).
-    Session(SessionScript),
+    Session(Script),
 }
 
 impl Motion {
     /// Every accepted name.
     pub fn names() -> Vec<&'static str> {
-        let mut v: Vec<&str> = Script::ALL.iter().map(|s| s.name()).collect();
+        let mut v: Vec<&str> = BuiltinMotion::ALL.iter().map(|s| s.name()).collect();
         v.extend(["fig6", "fig7", "fig9", "fig9-1", "fig9-2", "fig9-3"]);
         v
     }
@@ -139,10 +140,10 @@ impl FromStr for Motion {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Ok(match s {
-            "fig6" | "fig7" | "free-motion" => Motion::Session(session_script::free_motion()),
-            "fig9" | "fig9-1" => Motion::Session(session_script::rotations(Configuration::One)),
-            "fig9-2" => Motion::Session(session_script::rotations(Configuration::Two)),
-            "fig9-3" => Motion::Session(session_script::rotations(Configuration::Three)),
+            "fig6" | "fig7" | "free-motion" => Motion::Session(free_motion()),
+            "fig9" | "fig9-1" => Motion::Session(rotations(Configuration::One)),
+            "fig9-2" => Motion::Session(rotations(Configuration::Two)),
+            "fig9-3" => Motion::Session(rotations(Configuration::Three)),
             other => Motion::Builtin(other.parse().map_err(|_| {
                 format!(
                     "unknown script {other:?}; one of {}",
@@ -171,8 +172,8 @@ mod tests {
 
     #[test]
     fn scripts_are_smooth_and_named() {
-        for sc in Script::ALL {
-            assert_eq!(sc.name().parse::<Script>().unwrap(), sc);
+        for sc in BuiltinMotion::ALL {
+            assert_eq!(sc.name().parse::<BuiltinMotion>().unwrap(), sc);
             let mut prev = sc.pose_at(0.0);
             for k in 1..2000 {
                 let cur = sc.pose_at(k as f64 * 1e-3);
@@ -182,6 +183,6 @@ mod tests {
                 prev = cur;
             }
         }
-        assert!("fig6".parse::<Script>().is_err());
+        assert!("fig6".parse::<BuiltinMotion>().is_err());
     }
 }
