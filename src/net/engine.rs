@@ -68,7 +68,7 @@ pub enum EngineError {
     #[error("the slave's joint state must name all of {expected:?}; missing {missing:?}")]
     MissingJoints {
         /// The slave's joint names.
-        expected: [String; 5],
+        expected: Vec<String>,
         /// The ones the joint state lacks.
         missing: Vec<String>,
     },
@@ -326,7 +326,7 @@ impl NodeEngine for SessionEngine {
         }
         if !missing.is_empty() {
             return Err(EngineError::MissingJoints {
-                expected: self.joint_names.clone(),
+                expected: self.joint_names.to_vec(),
                 missing,
             });
         }
