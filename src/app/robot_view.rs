@@ -47,8 +47,7 @@ pub fn method_color(m: Method) -> Color32 {
     }
 }
 
-/// Where the joints of the chain are, from the model's link lengths (the same formulas
-/// as `TeleopMan::fk`, split at each joint).
+/// Where the arm is drawn, from the chain's joint frames ([`TeleopMan::joint_frames`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmGeometry {
     /// Base (joint 1 at the floor), shoulder (joints 2), elbow (joint 3), wrist centre
@@ -56,34 +55,41 @@ pub struct ArmGeometry {
     pub points: [Vector3<f64>; 4],
     /// Where each joint is drawn.
     pub joint_pos: [Vector3<f64>; N_JOINTS],
-    /// Each joint's axis in the world (unit).
+    /// The direction each joint's axle is drawn along, world frame (unit; the joint
+    /// axis up to its sign).
     pub joint_axis: [Vector3<f64>; N_JOINTS],
+    /// The wrist orientation (the last joint frame, = `TeleopMan::fk`).
+    pub world_from_wrist: Rot,
 }
 
 impl ArmGeometry {
     /// The geometry at `q`.
-    pub fn new(m: &TeleopMan, q: &Joints) -> Self {
-        let (s1, c1) = q[0].sin_cos();
-        let u = Vector3::new(c1, s1, 0.0);
-        let z = Vector3::z();
-        let base = Vector3::zeros();
-        let shoulder = Vector3::new(0.0, 0.0, m.shoulder_height);
-        let elbow = shoulder + m.upper_arm * (q[1].cos() * u + q[1].sin() * z);
-        let a23 = q[1] + q[2];
-        let wrist = elbow + m.forearm * (a23.cos() * u + a23.sin() * z);
-        let pitch = Vector3::new(-s1, c1, 0.0);
-        let phi = q[0] + q[3];
-        let j5 = Vector3::new(phi.sin(), -phi.cos(), 0.0);
+    pub fn new(model: &TeleopMan, q: &Joints) -> Self {
+        let frames = model.joint_frames(q);
+        let origin = |j: usize| frames[j].world_from_joint.p;
+        let (base, shoulder, elbow, wrist) = (origin(0), origin(1), origin(2), origin(4));
         Self {
             points: [base, shoulder, elbow, wrist],
+            // Joint 1 halfway up the pedestal and joint 4 on the yaw housing, so that the
+            // joints on one axis or at one point stay apart on screen.
             joint_pos: [
                 base + 0.5 * (shoulder - base),
                 shoulder,
                 elbow,
-                wrist + WRIST_STUB * z,
+                wrist + WRIST_STUB * Vector3::z(),
                 wrist,
             ],
-            joint_axis: [z, pitch, pitch, z, j5],
+            // The shoulder and elbow axles are drawn from their link's −y end to its +y
+            // end (against the joint axis), the others along it: the pixels of a segment
+            // depend on the order of its ends, and the snapshots fix that order.
+            joint_axis: [
+                frames[0].axis_world,
+                -frames[1].axis_world,
+                -frames[2].axis_world,
+                frames[3].axis_world,
+                frames[4].axis_world,
+            ],
+            world_from_wrist: frames[N_JOINTS - 1].world_from_joint.r,
         }
     }
 }
@@ -157,7 +163,7 @@ fn arm(
     );
     // A tool along the wrist x axis with a fork across y, so that the wrist's
     // orientation (q4, q5) shows on every arm, ghosts included.
-    let r = model.fk(q).r;
+    let r = g.world_from_wrist;
     let (x, y) = (r * Vector3::x(), r * Vector3::y());
     let tip = g.points[3] + TOOL_LEN * x;
     s.segment(&g.points[3], &tip, col, w * 0.6);

@@ -311,6 +311,22 @@ impl BiasCompensation {
         let r = (self.o_r_m * r_mt) * ((self.o_r_m * self.r_m0).inverse() * self.r_s0);
         (p, r)
     }
+
+    /// The inverse of [`BiasCompensation::apply`]: the raw master reading (p_m(t), R_m(t))
+    /// whose eq 30 image is (`p_compensated`, `r_compensated`). Lets a user move the
+    /// compensated master (drawn next to the slave) while every lane still receives the
+    /// same raw reading.
+    pub fn raw_from_compensated(
+        &self,
+        p_compensated: &Vector3<f64>,
+        r_compensated: &Rot,
+    ) -> (Vector3<f64>, Rot) {
+        let o_inv = self.o_r_m.inverse();
+        let p_raw = o_inv * (p_compensated - (self.p_s0 - self.o_r_m * self.p_m0));
+        let offset = (self.o_r_m * self.r_m0).inverse() * self.r_s0;
+        let r_raw = o_inv * (r_compensated * offset.inverse());
+        (p_raw, r_raw)
+    }
 }
 
 #[cfg(test)]
@@ -340,6 +356,27 @@ mod tests {
         let (p, r) = b.apply(&Vector3::new(1.0, 2.0, 3.0), &r_m0);
         assert!((p - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-15);
         assert!(so3::distance(&r, &r_s0) < 1e-15);
+    }
+
+    #[test]
+    fn raw_from_compensated_inverts_eq_30() {
+        let b = BiasCompensation::capture(
+            so3::exp(&Vector3::new(0.2, -0.7, 0.4)),
+            Vector3::new(0.5, -1.0, 0.25),
+            so3::exp(&Vector3::new(-0.6, 0.2, 0.9)),
+            Vector3::new(0.6, 0.1, 0.3),
+            so3::exp(&Vector3::new(0.1, 1.2, -0.3)),
+        );
+        let p_raw = Vector3::new(-0.3, 0.8, 1.7);
+        let r_raw = so3::exp(&Vector3::new(1.1, -0.4, 2.0));
+        let (p, r) = b.apply(&p_raw, &r_raw);
+        let (p_back, r_back) = b.raw_from_compensated(&p, &r);
+        assert!((p_back - p_raw).norm() < 1e-14);
+        assert!(so3::distance(&r_back, &r_raw) < 1e-14);
+        // And the other way round: compensating the recovered raw reading gives (p, r).
+        let (p2, r2) = b.apply(&p_back, &r_back);
+        assert!((p2 - p).norm() < 1e-14);
+        assert!(so3::distance(&r2, &r) < 1e-14);
     }
 
     #[test]

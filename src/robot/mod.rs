@@ -65,13 +65,27 @@ pub type Joints = SVector<f64, N_JOINTS>;
 /// angular velocity, both in the base frame.
 pub type Jacobian = SMatrix<f64, 6, N_JOINTS>;
 
-/// A pose of the wrist in the base frame.
+/// A pose in the base frame: the wrist's ([`TeleopMan::fk`]) unless said otherwise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
     /// Position, metres.
     pub p: Vector3<f64>,
-    /// Orientation (wrist frame relative to base frame).
+    /// Orientation (the posed frame relative to the base frame).
     pub r: Rot,
+}
+
+/// One joint of the chain at a joint vector ([`TeleopMan::joint_frames`]), in the base
+/// frame (the world of the robot view).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointFrame {
+    /// The frame of the link the joint turns, its origin on the joint's axis: base yaw
+    /// at the base origin, shoulder and elbow at their pivots, wrist yaw and pitch at the
+    /// wrist centre. Link 2 (3) has its x axis along the upper arm (forearm); the wrist
+    /// yaw link stays level (the parallelogram); joint 5's frame is the wrist frame.
+    pub world_from_joint: Pose,
+    /// The joint's axis, base frame, unit: a positive q turns about it by the right-hand
+    /// rule (z for joints 1 and 4, the link's −y for joints 2, 3 and 5).
+    pub axis_world: Vector3<f64>,
 }
 
 /// The pose and the Jacobian at one joint vector, computed together
@@ -172,6 +186,39 @@ impl TeleopMan {
             p: Vector3::new(rho * c1, rho * s1, z),
             r: wrist_rotation(q),
         }
+    }
+
+    /// Every joint's frame at `q`, joint 1 first (see [`JointFrame`]): the chain of the
+    /// module docs link by link. The last frame is the wrist, [`TeleopMan::fk`]; the
+    /// axes and origins give the Jacobian's columns (the tests check both).
+    pub fn joint_frames(&self, q: &Joints) -> [JointFrame; N_JOINTS] {
+        let (s1, c1) = q[0].sin_cos();
+        let radial = Vector3::new(c1, s1, 0.0);
+        let up = Vector3::z();
+        let shoulder = Vector3::new(0.0, 0.0, self.shoulder_height);
+        let elbow = shoulder + self.upper_arm * (q[1].cos() * radial + q[1].sin() * up);
+        let forearm_angle = q[1] + q[2];
+        let wrist =
+            elbow + self.forearm * (forearm_angle.cos() * radial + forearm_angle.sin() * up);
+        let yaw = |angle: f64| Rot::from_axis_angle(&Vector3::z_axis(), angle);
+        let pitch = |angle: f64| Rot::from_axis_angle(&Vector3::y_axis(), -angle);
+        // −y turned by the yaw: the pitch axes of the shoulder/elbow (yaw q1) and of the
+        // wrist (yaw q1 + q4).
+        let pitch_axis = |yaw_angle: f64| {
+            let (s, c) = yaw_angle.sin_cos();
+            Vector3::new(s, -c, 0.0)
+        };
+        let frame = |p: Vector3<f64>, r: Rot, axis_world: Vector3<f64>| JointFrame {
+            world_from_joint: Pose { p, r },
+            axis_world,
+        };
+        [
+            frame(Vector3::zeros(), yaw(q[0]), up),
+            frame(shoulder, yaw(q[0]) * pitch(q[1]), pitch_axis(q[0])),
+            frame(elbow, yaw(q[0]) * pitch(forearm_angle), pitch_axis(q[0])),
+            frame(wrist, yaw(q[0] + q[3]), up),
+            frame(wrist, wrist_rotation(q), pitch_axis(q[0] + q[3])),
+        ]
     }
 
     /// Radial distance ρ from the base axis and height z of the wrist centre.
@@ -357,7 +404,6 @@ mod tests {
         let h = 1e-6;
         for q in configs().take(50) {
             let j = m.jacobian(&q);
-            let p0 = m.fk(&q);
             for i in 0..N_JOINTS {
                 let mut qp = q;
                 let mut qm = q;
@@ -371,7 +417,6 @@ mod tests {
                     assert!((j[(r, i)] - v[r]).abs() < 1e-8, "{q:?} col {i}");
                     assert!((j[(r + 3, i)] - w[r]).abs() < 1e-8, "{q:?} col {i}");
                 }
-                let _ = p0;
             }
         }
     }
@@ -408,6 +453,45 @@ mod tests {
             assert!(so3::distance(&k.pose.r, &pose.r) < 1e-15);
             assert!((k.pose.r.norm() - 1.0).abs() < 1e-15);
             assert!((k.jacobian - j).norm() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn joint_frames_end_at_fk_and_give_the_jacobian() {
+        let m = TeleopMan::default();
+        let y_neg = -Vector3::y();
+        let local_axes = [Vector3::z(), y_neg, y_neg, Vector3::z(), y_neg];
+        for q in configs().take(100) {
+            let frames = m.joint_frames(&q);
+            let fk = m.fk(&q);
+            let wrist = frames[N_JOINTS - 1].world_from_joint;
+            assert!((wrist.p - fk.p).norm() < 1e-12, "{q:?}");
+            assert!(so3::distance(&wrist.r, &fk.r) < 1e-12, "{q:?}");
+            let j = m.jacobian(&q);
+            for (i, f) in frames.iter().enumerate() {
+                let axis = f.axis_world;
+                assert!((axis.norm() - 1.0).abs() < 1e-15);
+                // The axis is fixed in its link.
+                assert!((f.world_from_joint.r * local_axes[i] - axis).norm() < 1e-12);
+                // Revolute joint: the wrist moves by axis × (wrist − joint origin).
+                let v = axis.cross(&(wrist.p - f.world_from_joint.p));
+                let col_v: Vector3<f64> = j.fixed_view::<3, 1>(0, i).into_owned();
+                assert!((col_v - v).norm() < 1e-12, "{q:?} joint {}", i + 1);
+                // The parallelogram keeps joints 2 and 3 from turning the wrist.
+                let w = if i == 1 || i == 2 {
+                    Vector3::zeros()
+                } else {
+                    axis
+                };
+                let col_w: Vector3<f64> = j.fixed_view::<3, 1>(3, i).into_owned();
+                assert!((col_w - w).norm() < 1e-12, "{q:?} joint {}", i + 1);
+            }
+            // Links 2 and 3 point along their frame's x.
+            let (shoulder, elbow) = (frames[1].world_from_joint, frames[2].world_from_joint);
+            let upper = shoulder.r * Vector3::x() * m.upper_arm;
+            assert!((elbow.p - shoulder.p - upper).norm() < 1e-12);
+            let fore = elbow.r * Vector3::x() * m.forearm;
+            assert!((wrist.p - elbow.p - fore).norm() < 1e-12);
         }
     }
 
