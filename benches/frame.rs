@@ -13,6 +13,7 @@ use iom_viz::app::model::{Derived, Inputs};
 use iom_viz::app::palette::Emphasis;
 use iom_viz::app::{IomApp, ball_view, frames_view, lesson};
 use iom_viz::geometry::FopOptions;
+use iom_viz::session::driver::{Drive, ScriptChoice};
 
 #[path = "support/mod.rs"]
 mod support;
@@ -72,9 +73,11 @@ fn benches(c: &mut Criterion) {
         app.has_renderer = true;
         app.robot.on = true;
         app.set_robot_lanes(iom_viz::geometry::Method::Iom, true);
-        app.robot.sim.set_drive(iom_viz::app::sim::Drive::Script(
-            iom_viz::app::sim::ScriptChoice::Rotations(iom_viz::robot::Configuration::Two),
-        ));
+        app.robot
+            .sim
+            .set_drive(Drive::Script(ScriptChoice::Rotations(
+                iom_viz::robot::Configuration::Two,
+            )));
         app.robot.sim.paused = false;
         for _ in 0..3 {
             frame(&ctx, |ui| app.ui(ui));

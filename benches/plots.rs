@@ -9,9 +9,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use eframe::egui;
-use iom_viz::app::history::{self, History, Series};
 use iom_viz::app::plots::PlotsPanel;
 use iom_viz::geometry::{EpdmAxis, Method};
+use iom_viz::session::history::{self, History, Series};
 use iom_viz::session::script;
 use iom_viz::session::{Session, SessionConfig, StepSink};
 

@@ -117,7 +117,7 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
 /// simulation's own, on γ(θ) = R_m exp(θκ) (IOM) to 1e-9.
 #[test]
 fn robot_mode_takes_live_poses_as_the_master() {
-    use iom_viz::app::sim::{Drive, kappa_alignment};
+    use iom_viz::session::driver::{Drive, kappa_alignment};
     let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let mut app = IomApp::default();

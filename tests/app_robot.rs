@@ -13,8 +13,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
 use iom_viz::app::camera;
-use iom_viz::app::sim::{Drive, ScriptChoice, kappa_alignment};
 use iom_viz::geometry::so3;
+use iom_viz::session::driver::{Drive, ScriptChoice, kappa_alignment};
 use nalgebra::Vector3;
 
 /// The harness's step: 1/4 s of wall time per frame (kittest's default), i.e. 250 control

@@ -1,12 +1,11 @@
 //! Recording into the plots' `History` does not allocate, also when the rings wrap and when
 //! a lane restarts (time going back): counted with a global allocator (this test binary
 //! only).
-#![cfg(feature = "app")]
 
 use std::sync::atomic::Ordering;
 
-use iom_viz::app::history::History;
 use iom_viz::geometry::Method;
+use iom_viz::session::history::History;
 use iom_viz::session::script::free_motion;
 use iom_viz::session::{Session, SessionConfig};
 

@@ -13,7 +13,6 @@ pub mod controls;
 pub mod frames_view;
 pub mod gizmo;
 // --- plots/tuning (issue 5, PLOTS) ---
-pub mod history;
 pub mod plots;
 pub mod tuning;
 // --- end plots/tuning ---
@@ -27,7 +26,6 @@ pub mod render3d;
 // --- robot (issue 5, helper ROBOT) ---
 pub mod robot_panel;
 pub mod robot_view;
-pub mod sim;
 // --- end robot ---
 #[cfg(target_arch = "wasm32")]
 pub mod web;
@@ -37,6 +35,7 @@ use transform_gizmo_egui::prelude::*;
 
 use crate::geometry::{FopOptions, Method};
 use crate::session;
+use crate::session::history;
 use camera::OrbitCamera;
 use model::{Derived, Inputs, Settings};
 use palette::Emphasis;
@@ -304,7 +303,7 @@ impl IomApp {
         let got = self.net.poll(now);
         if let Some(m) = got {
             if self.robot.on {
-                if self.robot.sim.drive() == sim::Drive::Manual {
+                if self.robot.sim.drive() == session::driver::Drive::Manual {
                     self.robot.sim.set_master_raw(m.p, m.r);
                 }
             } else {

@@ -16,8 +16,8 @@
 use eframe::egui;
 use egui_plot::{Corner, HLine, Legend, Line, LineStyle, Plot, PlotPoints};
 
-use super::history::{DEFAULT_MAX_POINTS, History, Series};
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
+use crate::session::history::{DEFAULT_MAX_POINTS, History, Series};
 
 /// Which quantity a plot column shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

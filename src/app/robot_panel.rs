@@ -14,10 +14,10 @@ use transform_gizmo_egui::prelude::*;
 
 use super::camera::OrbitCamera;
 use super::model::{Inputs, KappaSource};
-use super::sim::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use super::{IomApp, robot_view};
 use crate::geometry::{EpdmAxis, Method};
 use crate::robot::Joints;
+use crate::session::driver::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use crate::session::{KappaMode, SessionConfig};
 
 /// The app's robot-mode state.

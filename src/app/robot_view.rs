@@ -14,9 +14,9 @@ use nalgebra::Vector3;
 
 use super::palette::{AXIS_COLORS, Emphasis, Layer, mix};
 use super::render3d::{MarkerStyle, Scene3d};
-use super::sim::Sim;
 use crate::geometry::{Method, Rot};
 use crate::robot::{Joints, N_JOINTS, TeleopMan};
+use crate::session::driver::Sim;
 
 /// Margin to a joint limit (rad) below which a joint is drawn amber.
 pub const LIMIT_WARN: f64 = 0.25;

@@ -9,9 +9,10 @@
 //! # Driving it
 //! - A simulation or the GUI: build samples from a [`script::Script`] (seekable, a pure
 //!   function of t) or from the user, call [`Session::step`] once per control period
-//!   (1 kHz by default), as many times per frame as the simulated time needs. Pausing is
-//!   simply not stepping. Joint sliders: [`Session::set_joints`] then
-//!   [`Session::reclutch`] so the master's current pose maps to the new slave pose.
+//!   (1 kHz by default), as many times per frame as the simulated time needs
+//!   ([`driver::Sim`] does this in simulated time). Pausing is simply not stepping.
+//!   Joint sliders: [`Session::set_joints`] then [`Session::reclutch`] so the master's
+//!   current pose maps to the new slave pose.
 //! - A network node: feed live samples one at a time; with a real robot, put the lane in
 //!   [`SlaveMode::Measured`] and call [`Session::set_joints`] with each measurement: the
 //!   controller's output is then only reported as [`StepRecord::q_cmd`], not integrated.
@@ -30,6 +31,8 @@
 //!    κ is right-multiplied (γ(θ) = R_m exp(θκ)), so it is passed in the wrist frame.
 //! 5. One controller period towards (p_sd, R_sd) → new q, then R_s = FK(q).
 
+pub mod driver;
+pub mod history;
 pub mod script;
 
 use nalgebra::Vector3;
