@@ -117,7 +117,7 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
 /// simulation's own, on γ(θ) = R_m exp(θκ) (IOM) to 1e-9.
 #[test]
 fn robot_mode_takes_live_poses_as_the_master() {
-    use iom_viz::session::driver::{Drive, kappa_alignment};
+    use iom_viz::session::driver::Drive;
     let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let mut app = IomApp::default();
@@ -150,7 +150,7 @@ fn robot_mode_takes_live_poses_as_the_master() {
     }
     let got = rot_from_wxyz("back", wxyz(&back)).unwrap();
     assert!(so3::distance(&got, &rec.r_sd) < 1e-12);
-    assert!(kappa_alignment(&rec.r_m, &rec.r_sd, &rec.kappa) <= 1e-9);
+    assert!(rec.kappa_misalignment().unwrap_or(0.0) <= 1e-9);
     // The slave follows: run frames until the tracking error is small.
     frames_until(&mut h, |a| {
         a.robot

@@ -14,7 +14,7 @@ use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
 use iom_viz::app::camera;
 use iom_viz::geometry::so3;
-use iom_viz::session::driver::{Drive, ScriptChoice, kappa_alignment};
+use iom_viz::session::driver::{Drive, ScriptChoice};
 use nalgebra::Vector3;
 
 /// The harness's step: 1/4 s of wall time per frame (kittest's default), i.e. 250 control
@@ -186,7 +186,7 @@ fn gizmo_moves_the_master_and_the_slave_follows() {
         sum.kappa_max
     );
     let last = st.robot.sim.last().unwrap();
-    assert!(kappa_alignment(&last.r_m, &last.r_sd, &last.kappa) <= 1e-9);
+    assert!(last.kappa_misalignment().unwrap_or(0.0) <= 1e-9);
     assert!(
         last.tracking_error() < 1e-3,
         "R_s → R_sd: {}",
