@@ -11,10 +11,10 @@ use app_support::app_harness;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
-use iom_viz::app::tuning::{KappaChoice, builtin_presets};
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::history::{self, CSV_HEADER, History};
 use iom_viz::session::script;
+use iom_viz::session::tuning::{KappaChoice, builtin_presets};
 use iom_viz::session::{Session, SessionConfig};
 
 /// The fig6/7 preset (DMM vs IOM, κ = x) run over the free-motion script.

@@ -301,7 +301,7 @@ fn plots_follow_the_simulation() {
     );
     // The tuning's lanes are the simulation's: DMM alone.
     let mut t = h.state().tuning.applied.clone();
-    t.lanes = iom_viz::app::tuning::Lanes {
+    t.lanes = iom_viz::session::tuning::Lanes {
         dmm: true,
         epdm: false,
         iom: false,

@@ -413,7 +413,7 @@ impl IomApp {
     /// configure the simulation.
     pub fn set_robot_lanes(&mut self, method: Method, side_by_side: bool) {
         let mut t = self.tuning.applied.clone();
-        let mut lanes = tuning::Lanes {
+        let mut lanes = session::tuning::Lanes {
             dmm: side_by_side,
             epdm: side_by_side,
             iom: side_by_side,

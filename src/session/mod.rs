@@ -34,6 +34,7 @@
 pub mod driver;
 pub mod history;
 pub mod script;
+pub mod tuning;
 
 use nalgebra::Vector3;
 
