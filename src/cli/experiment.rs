@@ -23,12 +23,12 @@ pub struct ExperimentArgs {
     pub max_steps: Option<usize>,
 }
 
-fn parse_which(s: &str) -> anyhow::Result<Vec<Experiment>> {
-    if s == "all" {
+fn parse_which(name: &str) -> anyhow::Result<Vec<Experiment>> {
+    if name == "all" {
         return Ok(Experiment::ALL.to_vec());
     }
     Ok(vec![
-        s.parse::<Experiment>()
+        name.parse::<Experiment>()
             .map_err(|e| anyhow::anyhow!("{e} (or all)"))?,
     ])
 }

@@ -53,11 +53,11 @@ pub struct ErrorJson {
     pub error: String,
 }
 
-fn arr<const N: usize>(what: &'static str, v: &[f64]) -> Result<[f64; N], GeometryError> {
-    v.try_into().map_err(|_| GeometryError::WrongLength {
+fn arr<const N: usize>(what: &'static str, values: &[f64]) -> Result<[f64; N], GeometryError> {
+    values.try_into().map_err(|_| GeometryError::WrongLength {
         what,
         expected: N,
-        got: v.len(),
+        got: values.len(),
     })
 }
 
@@ -77,13 +77,13 @@ impl CaseJson {
 }
 
 impl From<&MapOutput> for ResultJson {
-    fn from(o: &MapOutput) -> Self {
+    fn from(out: &MapOutput) -> Self {
         ResultJson {
-            r_sd: rot_to_wxyz(&o.r_sd),
-            p_sd: [o.p_sd.x, o.p_sd.y, o.p_sd.z],
-            theta_min: o.theta_min,
-            distance: o.distance,
-            degenerate: o.degenerate(),
+            r_sd: rot_to_wxyz(&out.r_sd),
+            p_sd: [out.p_sd.x, out.p_sd.y, out.p_sd.z],
+            theta_min: out.theta_min,
+            distance: out.distance,
+            degenerate: out.degenerate(),
         }
     }
 }
@@ -117,12 +117,12 @@ enum Line {
 
 /// Read one line into `buf` (without the newline), refusing to hold more than
 /// [`MAX_LINE_BYTES`]: an over-long line is consumed and dropped.
-fn read_line_bounded<R: BufRead>(r: &mut R, buf: &mut Vec<u8>) -> io::Result<Line> {
+fn read_line_bounded<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>) -> io::Result<Line> {
     buf.clear();
     let mut too_long = false;
     let mut any = false;
     loop {
-        let chunk = r.fill_buf()?;
+        let chunk = reader.fill_buf()?;
         if chunk.is_empty() {
             break;
         }
@@ -144,7 +144,7 @@ fn read_line_bounded<R: BufRead>(r: &mut R, buf: &mut Vec<u8>) -> io::Result<Lin
                 buf.extend_from_slice(body);
             }
         }
-        r.consume(take);
+        reader.consume(take);
         if done {
             break;
         }

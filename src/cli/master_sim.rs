@@ -84,17 +84,21 @@ fn drain(ws: &mut Ws, quiet_after: &mut u32) -> anyhow::Result<()> {
 }
 
 /// Run `iom-viz master-sim`.
-pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
-    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 100_000.0) {
+pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
+    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
         anyhow::bail!("--rate must be in (0, 100000]");
     }
-    let (mut ws, _) =
-        tungstenite::connect(a.url.as_str()).map_err(|e| anyhow::anyhow!("{}: {e}", a.url))?;
+    let (mut ws, _) = tungstenite::connect(args.url.as_str())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.url))?;
     if let MaybeTlsStream::Plain(s) = ws.get_mut() {
         s.set_nodelay(true)?;
     }
-    let flavour = if a.ros2 { Flavour::Ros2 } else { Flavour::Ros1 };
-    let token = a.token.clone().or_else(|| {
+    let flavour = if args.ros2 {
+        Flavour::Ros2
+    } else {
+        Flavour::Ros1
+    };
+    let token = args.token.clone().or_else(|| {
         std::env::var("IOM_VIZ_TOKEN")
             .ok()
             .filter(|t| !t.is_empty())
@@ -103,24 +107,24 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
         ws.send(Message::text(auth_token_frame(&t)))?;
     }
     ws.send(Message::text(advertise_frame(
-        &a.topic,
+        &args.topic,
         MsgKind::PoseStamped.type_name(flavour),
     )))?;
     eprintln!(
         "iom-viz master-sim: {} at {} Hz on {} ({})",
-        a.script, a.rate, a.topic, a.url
+        args.script, args.rate, args.topic, args.url
     );
-    let duration = a
+    let duration = args
         .duration
-        .unwrap_or_else(|| a.script.duration().unwrap_or(10.0));
-    let mut pacer = Pacer::new(a.rate, Duration::from_micros(a.spin_us));
+        .unwrap_or_else(|| args.script.duration().unwrap_or(10.0));
+    let mut pacer = Pacer::new(args.rate, Duration::from_micros(args.spin_us));
     let start = Instant::now();
     let mut last_drain = start;
     let mut quiet_after = 20u32;
     let mut late = 0u64;
     let mut sent = 0u64;
     loop {
-        if a.count.is_some_and(|n| sent >= n)
+        if args.count.is_some_and(|n| sent >= n)
             || (duration > 0.0 && start.elapsed().as_secs_f64() >= duration)
         {
             break;
@@ -129,8 +133,8 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
         if deadline.elapsed() > pacer.period() {
             late += 1;
         }
-        let t = k as f64 / a.rate;
-        let (p, r) = a.script.pose_at(t);
+        let t = k as f64 / args.rate;
+        let (p, r) = args.script.pose_at(t);
         let stamp = Stamp::from_nanos(
             SystemTime::now()
                 .duration_since(UNIX_EPOCH)
@@ -140,10 +144,14 @@ pub fn run_master_sim(a: &MasterSimArgs) -> anyhow::Result<ExitCode> {
         let header = Header {
             seq: Some(k as u32),
             stamp,
-            frame_id: a.frame_id.clone(),
+            frame_id: args.frame_id.clone(),
         };
         ws.send(Message::text(pose_stamped_frame(
-            &a.topic, &header, &p, &r, flavour,
+            &args.topic,
+            &header,
+            &p,
+            &r,
+            flavour,
         )))?;
         sent += 1;
         if last_drain.elapsed() > Duration::from_millis(100) {

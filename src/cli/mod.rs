@@ -55,12 +55,12 @@ pub struct MapArgs {
 }
 
 /// clap value parser for [`Method`].
-pub fn parse_method(s: &str) -> Result<Method, String> {
-    s.parse::<Method>().map_err(|e| e.to_string())
+pub fn parse_method(name: &str) -> Result<Method, String> {
+    name.parse::<Method>().map_err(|e| e.to_string())
 }
 
-fn is_dash(p: &Path) -> bool {
-    p.as_os_str() == "-"
+fn is_dash(path: &Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 /// Run `iom-viz map`.

@@ -109,12 +109,12 @@ pub struct ServeArgs {
     pub mapping_topic: String,
 }
 
-fn parse_kappa(s: &str) -> anyhow::Result<crate::geometry::Axis> {
-    let v: Vec<f64> = s
+fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
+    let v: Vec<f64> = text
         .split(',')
         .map(|x| x.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|e| anyhow::anyhow!("--kappa {s:?}: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("--kappa {text:?}: {e}"))?;
     let a: [f64; 3] = v
         .try_into()
         .map_err(|_| anyhow::anyhow!("--kappa needs three numbers x,y,z"))?;

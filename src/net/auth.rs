@@ -15,15 +15,15 @@ use super::protocol::MacAuth;
 pub const MAC_TIME_TOLERANCE_S: f64 = 5.0;
 
 /// The MAC a client with `secret` sends for these fields (lowercase hex).
-pub fn rosauth_mac(secret: &str, a: &MacAuth) -> String {
+pub fn rosauth_mac(secret: &str, request: &MacAuth) -> String {
     let mut h = Sha512::new();
     h.update(secret.as_bytes());
-    h.update(a.client.as_bytes());
-    h.update(a.dest.as_bytes());
-    h.update(a.rand.as_bytes());
-    h.update(a.t.to_string().as_bytes());
-    h.update(a.level.as_bytes());
-    h.update(a.end.to_string().as_bytes());
+    h.update(request.client.as_bytes());
+    h.update(request.dest.as_bytes());
+    h.update(request.rand.as_bytes());
+    h.update(request.t.to_string().as_bytes());
+    h.update(request.level.as_bytes());
+    h.update(request.end.to_string().as_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
@@ -42,15 +42,15 @@ pub enum MacError {
 }
 
 /// Check a rosauth request against `secret` at `now` (s since the Unix epoch).
-pub fn check_mac(secret: &str, a: &MacAuth, now: f64) -> Result<(), MacError> {
-    if (a.t as f64 - now).abs() >= MAC_TIME_TOLERANCE_S {
+pub fn check_mac(secret: &str, request: &MacAuth, now: f64) -> Result<(), MacError> {
+    if (request.t as f64 - now).abs() >= MAC_TIME_TOLERANCE_S {
         return Err(MacError::Time);
     }
-    if (a.end as f64) <= now {
+    if (request.end as f64) <= now {
         return Err(MacError::Expired);
     }
-    let want = rosauth_mac(secret, a);
-    if constant_time_eq(a.mac.to_ascii_lowercase().as_bytes(), want.as_bytes()) {
+    let want = rosauth_mac(secret, request);
+    if constant_time_eq(request.mac.to_ascii_lowercase().as_bytes(), want.as_bytes()) {
         Ok(())
     } else {
         Err(MacError::Mismatch)
@@ -58,11 +58,14 @@ pub fn check_mac(secret: &str, a: &MacAuth, now: f64) -> Result<(), MacError> {
 }
 
 /// Equality whose time does not depend on where the inputs differ (only on their length).
-pub fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
-    if a.len() != b.len() {
+pub fn constant_time_eq(left: &[u8], right: &[u8]) -> bool {
+    if left.len() != right.len() {
         return false;
     }
-    a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+    left.iter()
+        .zip(right)
+        .fold(0u8, |acc, (x, y)| acc | (x ^ y))
+        == 0
 }
 
 #[cfg(test)]

@@ -187,8 +187,8 @@ impl RosbridgeClient {
         out
     }
 
-    fn on_text(&self, t: &str) -> ClientEvent {
-        match parse_server_frame(t) {
+    fn on_text(&self, text: &str) -> ClientEvent {
+        match parse_server_frame(text) {
             Ok(ServerFrame::Status { level, msg, .. }) => ClientEvent::Status { level, msg },
             Ok(ServerFrame::Publish { topic, msg }) => {
                 let is_pose = msg.get("pose").is_some();

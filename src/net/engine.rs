@@ -175,15 +175,15 @@ impl NodeEngine for SimEngine {
         self.cfg.method
     }
 
-    fn step(&mut self, s: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
+    fn step(&mut self, sample: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
         let (p_m, r_m) = if self.cfg.bias_compensation {
             let (p_s, r_s, o) = (self.p_s, self.r_s, self.cfg.o_r_m);
-            let b = self
-                .bias
-                .get_or_insert_with(|| BiasCompensation::capture(o, s.p_m, s.r_m, p_s, r_s));
-            b.apply(&s.p_m, &s.r_m)
+            let b = self.bias.get_or_insert_with(|| {
+                BiasCompensation::capture(o, sample.p_m, sample.r_m, p_s, r_s)
+            });
+            b.apply(&sample.p_m, &sample.r_m)
         } else {
-            (s.p_m, s.r_m)
+            (sample.p_m, sample.r_m)
         };
         let kappa = self.kappa();
         let map = self.mapper.map(&MapInput {
@@ -285,13 +285,13 @@ impl NodeEngine for SessionEngine {
             .map_or(Method::Iom, |l| l.method())
     }
 
-    fn step(&mut self, s: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
+    fn step(&mut self, master: &StampedMasterSample) -> Result<EngineOutput, EngineError> {
         let before = self.session.slave_pose(0)?;
-        let t = s.header.stamp.sec as f64 + f64::from(s.header.stamp.nanosec) * 1e-9;
+        let t = master.header.stamp.sec as f64 + f64::from(master.header.stamp.nanosec) * 1e-9;
         let sample = MasterSample {
             t,
-            p: s.p_m,
-            r: s.r_m,
+            p: master.p_m,
+            r: master.r_m,
         };
         let mut rec: Option<StepRecord> = None;
         self.session
@@ -366,11 +366,11 @@ mod tests {
     use crate::geometry::{FopOptions, MapInput};
     use crate::robot::TeleopMan;
 
-    fn sample(w: [f64; 3], p: [f64; 3]) -> StampedMasterSample {
+    fn sample(rotation_vector: [f64; 3], position: [f64; 3]) -> StampedMasterSample {
         StampedMasterSample {
             header: Header::default(),
-            p_m: Vector3::from(p),
-            r_m: so3::exp(&Vector3::from(w)),
+            p_m: Vector3::from(position),
+            r_m: so3::exp(&Vector3::from(rotation_vector)),
         }
     }
 

@@ -207,7 +207,12 @@ impl Node {
         self.last.as_ref()
     }
 
-    fn output(&mut self, sample_header: &Header, e: &EngineOutput, stale: bool) -> OutputSet {
+    fn output(
+        &mut self,
+        sample_header: &Header,
+        engine_out: &EngineOutput,
+        stale: bool,
+    ) -> OutputSet {
         self.seq += 1;
         let header = Header {
             seq: sample_header.seq,
@@ -215,28 +220,28 @@ impl Node {
             frame_id: self.cfg.frame_id.clone(),
         };
         OutputSet {
-            p_sd: e.map.p_sd,
-            r_sd: e.map.r_sd,
-            p_s: e.p_s,
-            r_s: e.r_s,
+            p_sd: engine_out.map.p_sd,
+            r_sd: engine_out.map.r_sd,
+            p_s: engine_out.p_s,
+            r_s: engine_out.r_s,
             mapping: Mapping {
                 header: header.clone(),
                 seq: self.seq,
                 method: self.engine.method().name().to_string(),
-                theta_min: e.map.theta_min,
-                kappa: e.kappa,
-                distance: e.map.distance,
-                degenerate_margin: e.map.degenerate_margin,
-                status: e.map.status,
+                theta_min: engine_out.map.theta_min,
+                kappa: engine_out.kappa,
+                distance: engine_out.map.distance,
+                degenerate_margin: engine_out.map.degenerate_margin,
+                status: engine_out.map.status,
                 stale,
             },
             header,
         }
     }
 
-    fn map_now(&mut self, s: &StampedMasterSample) -> Result<OutputSet, EngineError> {
-        let e = self.engine.step(s)?;
-        let out = self.output(&s.header, &e, false);
+    fn map_now(&mut self, sample: &StampedMasterSample) -> Result<OutputSet, EngineError> {
+        let engine_out = self.engine.step(sample)?;
+        let out = self.output(&sample.header, &engine_out, false);
         self.last = Some(out.clone());
         Ok(out)
     }
@@ -250,18 +255,18 @@ impl Node {
     /// as fresh input.
     pub fn on_master(
         &mut self,
-        s: &StampedMasterSample,
+        sample: &StampedMasterSample,
         now_ns: u64,
     ) -> Result<OutputSet, EngineError> {
-        let out = self.map_now(s)?;
+        let out = self.map_now(sample)?;
         self.mark_fresh(now_ns);
         Ok(out)
     }
 
     /// Fixed-rate mode: keep the latest sample for the next [`Node::tick`].
-    pub fn store_master(&mut self, s: StampedMasterSample, now_ns: u64) {
+    pub fn store_master(&mut self, sample: StampedMasterSample, now_ns: u64) {
         self.mark_fresh(now_ns);
-        self.latest = Some(s);
+        self.latest = Some(sample);
     }
 
     fn held(&mut self) -> Option<OutputSet> {

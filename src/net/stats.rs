@@ -77,9 +77,9 @@ pub struct Rates {
 }
 
 impl Rates {
-    /// Rates from `a` (earlier) to `b` (later); zero when no time passed.
-    pub fn between(a: &StatsSnapshot, b: &StatsSnapshot) -> Rates {
-        let dt = b.uptime_secs - a.uptime_secs;
+    /// Rates from `earlier` to `later`; zero when no time passed.
+    pub fn between(earlier: &StatsSnapshot, later: &StatsSnapshot) -> Rates {
+        let dt = later.uptime_secs - earlier.uptime_secs;
         let r = |x: u64, y: u64| {
             if dt > 0.0 {
                 y.saturating_sub(x) as f64 / dt
@@ -88,11 +88,11 @@ impl Rates {
             }
         };
         Rates {
-            msgs_in_hz: r(a.msgs_in, b.msgs_in),
-            msgs_out_hz: r(a.msgs_out, b.msgs_out),
-            master_hz: r(a.master_samples, b.master_samples),
-            dropped_hz: r(a.dropped, b.dropped),
-            errors_hz: r(a.errors, b.errors),
+            msgs_in_hz: r(earlier.msgs_in, later.msgs_in),
+            msgs_out_hz: r(earlier.msgs_out, later.msgs_out),
+            master_hz: r(earlier.master_samples, later.master_samples),
+            dropped_hz: r(earlier.dropped, later.dropped),
+            errors_hz: r(earlier.errors, later.errors),
         }
     }
 }

@@ -73,8 +73,8 @@ fn bad_value(msg: impl Into<String>) -> ProtocolError {
     ProtocolError::new(ErrorKind::BadValue, msg)
 }
 
-fn decode_stamp(s: &StampJson) -> Result<Stamp, ProtocolError> {
-    let (sec, ns) = match (s.secs, s.nsecs, s.sec, s.nanosec) {
+fn decode_stamp(stamp: &StampJson) -> Result<Stamp, ProtocolError> {
+    let (sec, ns) = match (stamp.secs, stamp.nsecs, stamp.sec, stamp.nanosec) {
         (Some(a), Some(b), None, None) | (None, None, Some(a), Some(b)) => (a, b),
         (Some(a), None, None, None) | (None, None, Some(a), None) => (a, 0),
         _ => {
@@ -95,17 +95,17 @@ fn decode_stamp(s: &StampJson) -> Result<Stamp, ProtocolError> {
     })
 }
 
-fn decode_header(h: Option<HeaderJson>, now: Stamp) -> Result<Header, ProtocolError> {
-    match h {
+fn decode_header(header: Option<HeaderJson>, now: Stamp) -> Result<Header, ProtocolError> {
+    match header {
         None => Ok(Header {
             seq: Some(0),
             stamp: now,
             frame_id: String::new(),
         }),
-        Some(h) => Ok(Header {
-            seq: h.seq,
-            stamp: decode_stamp(&h.stamp)?,
-            frame_id: h.frame_id.unwrap_or_default(),
+        Some(header) => Ok(Header {
+            seq: header.seq,
+            stamp: decode_stamp(&header.stamp)?,
+            frame_id: header.frame_id.unwrap_or_default(),
         }),
     }
 }

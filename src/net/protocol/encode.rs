@@ -39,22 +39,22 @@ enum HeaderOut<'a> {
 }
 
 impl<'a> HeaderOut<'a> {
-    fn new(h: &'a Header, flavour: Flavour) -> Self {
+    fn new(header: &'a Header, flavour: Flavour) -> Self {
         match flavour {
             Flavour::Ros1 => HeaderOut::Ros1 {
-                seq: h.seq.unwrap_or(0),
+                seq: header.seq.unwrap_or(0),
                 stamp: StampOut1 {
-                    secs: h.stamp.sec,
-                    nsecs: h.stamp.nanosec,
+                    secs: header.stamp.sec,
+                    nsecs: header.stamp.nanosec,
                 },
-                frame_id: &h.frame_id,
+                frame_id: &header.frame_id,
             },
             Flavour::Ros2 => HeaderOut::Ros2 {
                 stamp: StampOut2 {
-                    sec: h.stamp.sec,
-                    nanosec: h.stamp.nanosec,
+                    sec: header.stamp.sec,
+                    nanosec: header.stamp.nanosec,
                 },
-                frame_id: &h.frame_id,
+                frame_id: &header.frame_id,
             },
         }
     }
@@ -68,11 +68,11 @@ struct Xyz {
 }
 
 impl From<&Vector3<f64>> for Xyz {
-    fn from(v: &Vector3<f64>) -> Self {
+    fn from(vector: &Vector3<f64>) -> Self {
         Xyz {
-            x: v.x,
-            y: v.y,
-            z: v.z,
+            x: vector.x,
+            y: vector.y,
+            z: vector.z,
         }
     }
 }
@@ -86,8 +86,8 @@ struct Xyzw {
 }
 
 impl From<&Rot> for Xyzw {
-    fn from(q: &Rot) -> Self {
-        let [w, x, y, z] = rot_to_wxyz(q);
+    fn from(rotation: &Rot) -> Self {
+        let [w, x, y, z] = rot_to_wxyz(rotation);
         Xyzw { x, y, z, w }
     }
 }
@@ -187,7 +187,7 @@ pub fn joint_state_frame(topic: &str, js: &JointState, flavour: Flavour) -> Stri
 }
 
 /// A complete `publish` frame carrying an `iom_viz/Mapping`.
-pub fn mapping_frame(topic: &str, m: &Mapping, flavour: Flavour) -> String {
+pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String {
     #[derive(Serialize)]
     struct M<'a> {
         header: HeaderOut<'a>,
@@ -204,16 +204,16 @@ pub fn mapping_frame(topic: &str, m: &Mapping, flavour: Flavour) -> String {
     frame(
         topic,
         M {
-            header: HeaderOut::new(&m.header, flavour),
-            seq: m.seq,
-            method: &m.method,
-            theta_min: m.theta_min,
-            kappa: (&m.kappa.into_inner()).into(),
-            distance: m.distance,
-            degenerate_margin: m.degenerate_margin,
-            status: m.status,
-            degenerate: m.status == Degeneracy::Degenerate,
-            stale: m.stale,
+            header: HeaderOut::new(&mapping.header, flavour),
+            seq: mapping.seq,
+            method: &mapping.method,
+            theta_min: mapping.theta_min,
+            kappa: (&mapping.kappa.into_inner()).into(),
+            distance: mapping.distance,
+            degenerate_margin: mapping.degenerate_margin,
+            status: mapping.status,
+            degenerate: mapping.status == Degeneracy::Degenerate,
+            stale: mapping.stale,
         },
     )
 }

@@ -74,8 +74,11 @@ impl fmt::Display for ProtocolError {
 impl std::error::Error for ProtocolError {}
 
 /// Deserialize `T` from a JSON value, with the JSON path of the first problem in the error.
-pub(super) fn from_value<T: DeserializeOwned>(v: Value, what: &str) -> Result<T, ProtocolError> {
-    serde_path_to_error::deserialize::<_, T>(v).map_err(|e| {
+pub(super) fn from_value<T: DeserializeOwned>(
+    value: Value,
+    what: &str,
+) -> Result<T, ProtocolError> {
+    serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
         let path = if path == "." || path.is_empty() {

@@ -144,16 +144,16 @@ const UNSUPPORTED_OPS: [&str; 6] = [
 ];
 
 /// A rosbridge `id` as text: strings as they are, numbers and other JSON as JSON text.
-pub(super) fn id_to_string(v: &Value) -> Option<String> {
-    match v {
+pub(super) fn id_to_string(id: &Value) -> Option<String> {
+    match id {
         Value::Null => None,
         Value::String(s) => Some(s.clone()),
         other => Some(other.to_string()),
     }
 }
 
-fn request_id(v: &Option<Value>) -> Option<String> {
-    v.as_ref().and_then(id_to_string)
+fn request_id(id: &Option<Value>) -> Option<String> {
+    id.as_ref().and_then(id_to_string)
 }
 
 /// Parse a text frame into a client op.
@@ -398,15 +398,15 @@ fn parse_auth(fields: Value) -> Result<ClientOp, ProtocolError> {
 }
 
 /// Whole seconds of a rosbridge time value: a number, or `{secs, nsecs}` / `{sec, nanosec}`.
-fn time_secs(v: &Value, what: &str) -> Result<i64, ProtocolError> {
+fn time_secs(value: &Value, what: &str) -> Result<i64, ProtocolError> {
     let bad = || {
         ProtocolError::new(
             ErrorKind::BadField,
             format!("auth.{what}: expected seconds (a number or {{secs, nsecs}})"),
         )
     };
-    let n = match v {
-        Value::Number(n) => n.as_f64().ok_or_else(bad)?,
+    let secs = match value {
+        Value::Number(number) => number.as_f64().ok_or_else(bad)?,
         Value::Object(o) => o
             .get("secs")
             .or_else(|| o.get("sec"))
@@ -414,10 +414,10 @@ fn time_secs(v: &Value, what: &str) -> Result<i64, ProtocolError> {
             .ok_or_else(bad)?,
         _ => return Err(bad()),
     };
-    if !n.is_finite() || n.abs() > 1e15 {
+    if !secs.is_finite() || secs.abs() > 1e15 {
         return Err(bad());
     }
-    Ok(n.trunc() as i64)
+    Ok(secs.trunc() as i64)
 }
 
 #[cfg(test)]

@@ -205,13 +205,13 @@ fn refuse_and_close(
 }
 
 /// A `status` error to the client (if its level wants errors), counted.
-pub(super) fn reply_error(shared: &Shared, client: &Client, e: &ProtocolError) {
+pub(super) fn reply_error(shared: &Shared, client: &Client, error: &ProtocolError) {
     client.errors.fetch_add(1, Relaxed);
     shared.counters.errors.fetch_add(1, Relaxed);
     client.status(
         Level::Error,
-        &e.to_string(),
-        e.id.as_deref(),
+        &error.to_string(),
+        error.id.as_deref(),
         &shared.counters.dropped,
     );
 }

@@ -80,8 +80,8 @@ pub(super) fn check_credential(expected: &str, credential: &AuthCredential) -> R
 }
 
 /// Compare two secrets in time independent of where they differ.
-fn ct_eq(a: &str, b: &str) -> bool {
-    auth::constant_time_eq(a.as_bytes(), b.as_bytes())
+fn ct_eq(given: &str, expected: &str) -> bool {
+    auth::constant_time_eq(given.as_bytes(), expected.as_bytes())
 }
 
 /// The `token` query parameter of a request URI (the first one with a value; the key is

@@ -119,9 +119,9 @@ pub(super) fn level_to_u8(level: Level) -> u8 {
 }
 
 /// Lock a mutex, also when a panic poisoned it.
-pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(super) fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
     // A panic while holding a lock would be a bug; keep serving rather than cascade.
-    m.lock().unwrap_or_else(|e| e.into_inner())
+    mutex.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl Client {
@@ -148,24 +148,24 @@ impl Client {
         }
     }
 
-    fn push_locked(&self, q: &mut OutQueue, f: Utf8Bytes, total_drops: &AtomicU64) {
-        if q.frames.len() >= q.cap {
-            q.frames.pop_front();
-            q.unreported_drops += 1;
+    fn push_locked(&self, queue: &mut OutQueue, frame: Utf8Bytes, total_drops: &AtomicU64) {
+        if queue.frames.len() >= queue.cap {
+            queue.frames.pop_front();
+            queue.unreported_drops += 1;
             self.dropped.fetch_add(1, Relaxed);
             total_drops.fetch_add(1, Relaxed);
         }
-        q.frames.push_back(f);
+        queue.frames.push_back(frame);
     }
 
-    /// Queue a frame for this client (status replies, relays without a subscription state).
-    pub(super) fn push(&self, f: Utf8Bytes, total_drops: &AtomicU64) {
+    /// Queue a frame for this client outside any subscription (status replies).
+    fn push(&self, frame: Utf8Bytes, total_drops: &AtomicU64) {
         {
-            let mut q = lock(&self.q);
-            if q.close.is_some() {
+            let mut queue = lock(&self.q);
+            if queue.close.is_some() {
                 return;
             }
-            self.push_locked(&mut q, f, total_drops);
+            self.push_locked(&mut queue, frame, total_drops);
         }
         self.notify.notify_one();
     }
@@ -333,11 +333,11 @@ impl<'a> LazyFrames<'a> {
         }
     }
 
-    pub(super) fn get(&self, f: Flavour) -> Utf8Bytes {
-        let cell = match f {
+    pub(super) fn get(&self, flavour: Flavour) -> Utf8Bytes {
+        let cell = match flavour {
             Flavour::Ros1 => &self.ros1,
             Flavour::Ros2 => &self.ros2,
         };
-        cell.get_or_init(|| (self.make)(f).into()).clone()
+        cell.get_or_init(|| (self.make)(flavour).into()).clone()
     }
 }

@@ -121,14 +121,14 @@ impl Script {
         self.segments.iter().map(Segment::duration).sum()
     }
 
-    /// The offset at time t (clamped to [0, duration]).
-    pub fn offset(&self, t: f64) -> Offset {
+    /// The offset at time `t_s` seconds (clamped to [0, duration]).
+    pub fn offset(&self, t_s: f64) -> Offset {
         let mut from = [0.0; 6];
         let mut start = 0.0;
         for seg in self.segments {
             let d = seg.duration();
-            if t < start + d {
-                return seg.at(&from, t - start);
+            if t_s < start + d {
+                return seg.at(&from, t_s - start);
             }
             from = seg.end(&from);
             start += d;
@@ -136,21 +136,21 @@ impl Script {
         from
     }
 
-    /// The raw master sample at time t.
-    pub fn sample(&self, t: f64) -> MasterSample {
-        let d = self.offset(t);
+    /// The raw master sample at time `t_s` seconds.
+    pub fn sample(&self, t_s: f64) -> MasterSample {
+        let d = self.offset(t_s);
         let r0 = so3::exp(&Vector3::from(self.r0));
         let r: Rot = so3::exp(&Vector3::new(d[3], d[4], d[5])) * r0;
         MasterSample {
-            t,
+            t: t_s,
             p: Vector3::from(self.p0) + Vector3::new(d[0], d[1], d[2]),
             r,
         }
     }
 
-    /// Number of steps of length `dt` that cover the script (t = 0, dt, …, < duration).
-    pub fn steps(&self, dt: f64) -> usize {
-        (self.duration() / dt).round() as usize
+    /// Number of steps of length `dt_s` that cover the script (t = 0, dt_s, …, < duration).
+    pub fn steps(&self, dt_s: f64) -> usize {
+        (self.duration() / dt_s).round() as usize
     }
 }
 
@@ -163,12 +163,13 @@ const fn mj(duration: f64, to: Offset) -> Segment {
     Segment::MinJerk { duration, to }
 }
 
-const fn out_back(i: usize, a: f64) -> [Segment; 3] {
-    let mut p = [0.0; 6];
-    let mut m = [0.0; 6];
-    p[i] = a;
-    m[i] = -a;
-    [mj(0.8, p), mj(1.2, m), mj(0.8, [0.0; 6])]
+/// Out to +`amplitude` on one offset component, over to −`amplitude`, back to rest.
+const fn out_back(component: usize, amplitude: f64) -> [Segment; 3] {
+    let mut plus = [0.0; 6];
+    let mut minus = [0.0; 6];
+    plus[component] = amplitude;
+    minus[component] = -amplitude;
+    [mj(0.8, plus), mj(1.2, minus), mj(0.8, [0.0; 6])]
 }
 
 const fn cat(parts: [[Segment; 3]; 6], head: Segment, tail: [Segment; 2]) -> [Segment; 21] {

@@ -47,9 +47,9 @@ impl BuiltinMotion {
         }
     }
 
-    /// The master's raw pose (p_m(t), R_m(t)) at time `t` seconds.
-    pub fn pose_at(self, t: f64) -> (Vector3<f64>, Rot) {
-        let s = |period: f64, phase: f64| (TAU * t / period + phase).sin();
+    /// The master's raw pose (p_m(t), R_m(t)) at time `t_s` seconds.
+    pub fn pose_at(self, t_s: f64) -> (Vector3<f64>, Rot) {
+        let s = |period: f64, phase: f64| (TAU * t_s / period + phase).sin();
         match self {
             BuiltinMotion::Smooth => {
                 let w = Vector3::new(0.9 * s(7.0, 0.0), 0.6 * s(11.0, 1.0), 0.7 * s(13.0, 2.0));
@@ -108,12 +108,12 @@ impl Motion {
     }
 
     /// The master's raw pose at t seconds.
-    pub fn pose_at(&self, t: f64) -> (Vector3<f64>, Rot) {
+    pub fn pose_at(&self, t_s: f64) -> (Vector3<f64>, Rot) {
         match self {
-            Motion::Builtin(s) => s.pose_at(t),
-            Motion::Session(s) => {
-                let m = s.sample(t);
-                (m.p, m.r)
+            Motion::Builtin(builtin) => builtin.pose_at(t_s),
+            Motion::Session(script) => {
+                let sample = script.sample(t_s);
+                (sample.p, sample.r)
             }
         }
     }
