@@ -10,7 +10,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use eframe::egui;
 use iom_viz::app::model::{Derived, Inputs};
-use iom_viz::app::palette::Emphasis;
+use iom_viz::app::render::palette::Emphasis;
 use iom_viz::app::{IomApp, ball_view, frames_view, lesson};
 use iom_viz::geometry::FopOptions;
 

@@ -261,7 +261,7 @@ fn plot_and_tuning_texts_have_glyphs() {
             .iter()
             .map(|s| s.to_string()),
     );
-    let missing = iom_viz::app::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 

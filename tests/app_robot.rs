@@ -12,7 +12,7 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
-use iom_viz::app::camera;
+use iom_viz::app::render::camera;
 use iom_viz::app::sim::{Drive, ScriptChoice, kappa_alignment};
 use iom_viz::geometry::so3;
 use nalgebra::Vector3;
@@ -225,7 +225,7 @@ fn robot_texts_have_glyphs() {
         ]
         .map(String::from),
     );
-    let missing = iom_viz::app::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 

@@ -138,7 +138,7 @@ fn malformed_url_is_reported_not_fatal() {
 /// as a box, which is how "∠", "⊥" and "ᵀ" first appeared).
 #[test]
 fn ui_texts_have_glyphs() {
-    use iom_viz::app::{lesson, palette::Layer};
+    use iom_viz::app::{lesson, render::palette::Layer};
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
@@ -154,7 +154,7 @@ fn ui_texts_have_glyphs() {
         "R_sd",
         &app.derived.out.r_sd,
     ));
-    let missing = iom_viz::app::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 

@@ -6,7 +6,7 @@ use eframe::egui;
 use nalgebra::Vector3;
 
 use super::model::KappaSource;
-use super::palette::Layer;
+use super::render::palette::{self, Layer};
 use super::{GizmoTarget, IomApp};
 use crate::geometry::Method;
 use crate::geometry::so3::{self, Rot};
@@ -138,7 +138,7 @@ pub fn legend(ui: &mut egui::Ui) {
         });
     }
     ui.horizontal(|ui| {
-        for (c, n) in super::palette::AXIS_COLORS.iter().zip(["x", "y", "z"]) {
+        for (c, n) in palette::AXIS_COLORS.iter().zip(["x", "y", "z"]) {
             ui.colored_label(*c, format!("■ {n}"));
         }
         ui.label("triad axes: R_m solid, R_s thin, R_sd dashed");

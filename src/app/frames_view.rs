@@ -6,8 +6,8 @@
 use nalgebra::Vector3;
 
 use super::model::{Derived, Inputs};
-use super::palette::{AXIS_COLORS, Emphasis, Layer};
-use super::render3d::{MarkerStyle, Scene3d};
+use super::render::palette::{AXIS_COLORS, Emphasis, Layer};
+use super::render::{MarkerStyle, Scene3d};
 use crate::geometry::curve;
 use crate::geometry::so3::Rot;
 

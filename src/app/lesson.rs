@@ -5,7 +5,7 @@
 use eframe::egui;
 
 use super::IomApp;
-use super::palette::Layer;
+use super::render::palette::Layer;
 
 /// One lesson step.
 #[derive(Debug, Clone, Copy)]

@@ -8,10 +8,8 @@
 //! [`IomApp::set_inputs`]; plots and a network panel would be more side panels.
 
 pub mod ball_view;
-pub mod camera;
 pub mod controls;
 pub mod frames_view;
-pub mod gizmo;
 // --- plots/tuning (issue 5, PLOTS) ---
 pub mod history;
 pub mod plots;
@@ -21,9 +19,8 @@ pub mod lesson;
 pub mod model;
 #[cfg(feature = "ws-client")]
 pub mod net_panel;
-pub mod palette;
 pub mod readouts;
-pub mod render3d;
+pub mod render;
 // --- robot (issue 5, helper ROBOT) ---
 pub mod robot_panel;
 pub mod robot_view;
@@ -37,9 +34,12 @@ use transform_gizmo_egui::prelude::*;
 
 use crate::geometry::{FopOptions, Method};
 use crate::session;
-use camera::OrbitCamera;
 use model::{Derived, Inputs, Settings};
-use palette::Emphasis;
+use render::camera::OrbitCamera;
+use render::gizmo;
+use render::palette::{self, Emphasis};
+// `robot_view` imports these by their paths before the render folder.
+use render::scene as render3d;
 
 /// Storage key of the persisted [`Settings`].
 pub const STORAGE_KEY: &str = "iom-viz/settings";
@@ -144,7 +144,7 @@ impl IomApp {
         // use the dark theme everywhere, also where the browser prefers light.
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
-            render3d::install(rs);
+            render::install(rs);
             app.has_renderer = true;
         }
         if let Some(json) = cc.storage.and_then(|s| s.get_string(STORAGE_KEY)) {
@@ -226,7 +226,7 @@ impl IomApp {
     }
 
     fn emphasis(&self, ui: &egui::Ui) -> Emphasis {
-        let bg = view_background(ui);
+        let bg = palette::view_background(ui);
         match self.lesson {
             Some(i) => Emphasis {
                 highlight: Some(
@@ -505,15 +505,12 @@ impl IomApp {
         if !self.messages.is_empty() {
             let mut clear = false;
             egui::Frame::new()
-                .fill(egui::Color32::from_rgb(0x5a, 0x1e, 0x1e))
+                .fill(palette::MESSAGE_FILL)
                 .inner_margin(6.0)
                 .corner_radius(4.0)
                 .show(ui, |ui| {
                     for m in &self.messages {
-                        ui.colored_label(
-                            egui::Color32::from_rgb(0xff, 0xcd, 0xd2),
-                            format!("⚠ {m}"),
-                        );
+                        ui.colored_label(palette::MESSAGE_TEXT, format!("⚠ {m}"));
                     }
                     clear = ui.small_button("Dismiss").clicked();
                 });
@@ -582,7 +579,7 @@ impl IomApp {
         rect: egui::Rect,
         id: &str,
         title: &str,
-        scene: render3d::Scene3d,
+        scene: render::Scene3d,
         is_ball: bool,
         e: &Emphasis,
     ) {
@@ -622,10 +619,10 @@ impl IomApp {
         }
         let cam = *cam;
         if !self.has_renderer {
-            no_renderer_notice(ui, view);
+            render::no_renderer_notice(ui, view);
             return;
         }
-        render3d::show(
+        render::show(
             ui,
             view,
             egui::Id::new(("iom_view", id)),
@@ -664,26 +661,6 @@ impl IomApp {
             }
             self.recompute();
         }
-    }
-}
-
-/// What a 3D view shows instead of its scene when no wgpu render state exists.
-pub(crate) fn no_renderer_notice(ui: &egui::Ui, view: egui::Rect) {
-    ui.painter_at(view).text(
-        view.center(),
-        egui::Align2::CENTER_CENTER,
-        "3D view needs the wgpu renderer",
-        egui::FontId::proportional(14.0),
-        ui.visuals().warn_fg_color,
-    );
-}
-
-/// Background of the 3D views (a little darker/lighter than the panels).
-pub fn view_background(ui: &egui::Ui) -> egui::Color32 {
-    if ui.visuals().dark_mode {
-        egui::Color32::from_rgb(0x14, 0x17, 0x1c)
-    } else {
-        egui::Color32::from_rgb(0xf2, 0xf3, 0xf5)
     }
 }
 

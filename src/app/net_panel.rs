@@ -13,6 +13,8 @@
 
 use eframe::egui;
 
+use super::render::palette;
+
 use crate::geometry::Rot;
 use crate::net::client::{ClientConfig, ClientEvent, RosbridgeClient};
 use crate::net::protocol::{Flavour, Header, Stamp};
@@ -504,9 +506,9 @@ pub fn ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Method, 
     });
     ui.horizontal_wrapped(|ui| {
         let colour = match p.state {
-            ClientState::Connected => egui::Color32::from_rgb(0x81, 0xc7, 0x84),
-            ClientState::Connecting => egui::Color32::from_rgb(0xff, 0xd5, 0x4f),
-            ClientState::Closed => egui::Color32::from_rgb(0xe5, 0x73, 0x73),
+            ClientState::Connected => palette::STATUS_ON,
+            ClientState::Connecting => palette::STATUS_PENDING,
+            ClientState::Closed => palette::STATUS_CLOSED,
             ClientState::Off => ui.visuals().weak_text_color(),
         };
         ui.colored_label(colour, format!("[{}]", p.state.name()));
@@ -577,10 +579,7 @@ fn server_ui(p: &mut NetPanel, ui: &mut egui::Ui, method: crate::geometry::Metho
         let st = &s.stats;
         let r = &s.rates;
         ui.horizontal_wrapped(|ui| {
-            ui.colored_label(
-                egui::Color32::from_rgb(0x81, 0xc7, 0x84),
-                format!("[on] {}", st.local_addr),
-            );
+            ui.colored_label(palette::STATUS_ON, format!("[on] {}", st.local_addr));
             ui.label(format!(
                 "clients {} ({} total, {} refused)  input {}  master {:.0} Hz  in {:.0} Hz  out {:.0} Hz",
                 st.clients, st.clients_total, st.rejected, st.input, r.master_hz, r.msgs_in_hz, r.msgs_out_hz

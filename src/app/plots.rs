@@ -17,6 +17,9 @@ use eframe::egui;
 use egui_plot::{Corner, HLine, Legend, Line, LineStyle, Plot, PlotPoints};
 
 use super::history::{DEFAULT_MAX_POINTS, History, Series};
+use super::render::palette::{
+    PLOT_AXIS_COLORS, PLOT_KAPPA_COLORS, PLOT_MARGIN, PLOT_THETA, PLOT_THRESHOLD,
+};
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
 
 /// Which quantity a plot column shows.
@@ -62,17 +65,6 @@ impl Quantity {
     }
 }
 
-const AXIS_COLORS: [egui::Color32; 3] = [
-    egui::Color32::from_rgb(0xef, 0x53, 0x50),
-    egui::Color32::from_rgb(0x66, 0xbb, 0x6a),
-    egui::Color32::from_rgb(0x42, 0xa5, 0xf5),
-];
-/// κ̄ is drawn wide and translucent under the error lines.
-const KAPPA_COLORS: [egui::Color32; 3] = [
-    egui::Color32::from_rgba_premultiplied(0x78, 0x2a, 0x28, 0x80),
-    egui::Color32::from_rgba_premultiplied(0x33, 0x5e, 0x35, 0x80),
-    egui::Color32::from_rgba_premultiplied(0x21, 0x53, 0x7b, 0x80),
-];
 /// Plot height (points) below which the legends give way to one colour key.
 pub const LEGEND_MIN_HEIGHT: f32 = 150.0;
 
@@ -83,27 +75,25 @@ fn colour_key(ui: &mut egui::Ui) {
         ui.small("key:");
         for (i, n) in ["x", "y", "z"].iter().enumerate() {
             ui.colored_label(
-                AXIS_COLORS[i],
+                PLOT_AXIS_COLORS[i],
                 egui::RichText::new(format!("e_{n}")).small(),
             );
         }
         for (i, n) in ["x", "y", "z"].iter().enumerate() {
             ui.colored_label(
-                KAPPA_COLORS[i],
+                PLOT_KAPPA_COLORS[i],
                 egui::RichText::new(format!("κ_{n} (wide)")).small(),
             );
         }
-        ui.colored_label(THETA_COLOR, egui::RichText::new("θ_min").small());
-        ui.colored_label(MARGIN_COLOR, egui::RichText::new("margin").small());
+        ui.colored_label(PLOT_THETA, egui::RichText::new("θ_min").small());
+        ui.colored_label(PLOT_MARGIN, egui::RichText::new("margin").small());
         ui.colored_label(
-            egui::Color32::GRAY,
+            PLOT_THRESHOLD,
             egui::RichText::new("warn below").small(),
         );
     });
 }
 
-const THETA_COLOR: egui::Color32 = egui::Color32::from_rgb(0xff, 0xb7, 0x4d);
-const MARGIN_COLOR: egui::Color32 = egui::Color32::from_rgb(0xba, 0x68, 0xc8);
 const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// What the app should do after the panel was drawn.
@@ -485,7 +475,7 @@ fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item
     let mut take = |i: usize| std::mem::take(&mut data[i]);
     let vector = |out: &mut Vec<Item>, take: &mut dyn FnMut(usize) -> Vec<[f64; 2]>, at: usize| {
         for (i, axis) in AXES.iter().enumerate() {
-            out.push(line(format!("e_{axis}"), take(at + i), AXIS_COLORS[i], 1.5));
+            out.push(line(format!("e_{axis}"), take(at + i), PLOT_AXIS_COLORS[i], 1.5));
         }
     };
     match q {
@@ -495,18 +485,18 @@ fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item
             // (IOM) the error line runs inside it. (A dashed line would cost a shape per
             // dash, thousands per frame.)
             for (i, axis) in AXES.iter().enumerate() {
-                out.push(line(format!("κ_{axis}"), take(i), KAPPA_COLORS[i], 5.0));
+                out.push(line(format!("κ_{axis}"), take(i), PLOT_KAPPA_COLORS[i], 5.0));
             }
             vector(&mut out, &mut take, 3);
         }
         Quantity::Theta => {
-            out.push(line("θ_min".into(), take(0), THETA_COLOR, 1.5));
+            out.push(line("θ_min".into(), take(0), PLOT_THETA, 1.5));
             let margin = take(1);
             if !margin.is_empty() {
-                out.push(line("margin".into(), margin, MARGIN_COLOR, 1.5));
+                out.push(line("margin".into(), margin, PLOT_MARGIN, 1.5));
                 out.push(Item::HLine(
                     HLine::new("warn below", warn_below)
-                        .color(egui::Color32::GRAY)
+                        .color(PLOT_THRESHOLD)
                         .style(LineStyle::Dashed { length: 4.0 }),
                 ));
             }

@@ -6,7 +6,7 @@ use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 
 use super::IomApp;
-use super::palette::Layer;
+use super::render::palette::{self, Layer};
 use crate::geometry::Degeneracy;
 use crate::geometry::so3::{self, Rot};
 
@@ -72,7 +72,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
         }
         Degeneracy::NearDegenerate => {
             ui.colored_label(
-                egui::Color32::from_rgb(0xff, 0xb3, 0x00),
+                palette::WARN,
                 "⚠ NEAR DEGENERATE: θ_min is sensitive to R_s",
             );
         }

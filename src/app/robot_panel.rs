@@ -12,7 +12,8 @@
 use eframe::egui;
 use transform_gizmo_egui::prelude::*;
 
-use super::camera::OrbitCamera;
+use super::render::camera::OrbitCamera;
+use super::render::{self, gizmo, palette};
 use super::model::{Inputs, KappaSource};
 use super::sim::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use super::{IomApp, robot_view};
@@ -178,13 +179,13 @@ impl IomApp {
             self.robot.cam = default_camera();
         }
         if !self.has_renderer {
-            super::no_renderer_notice(ui, view);
+            render::no_renderer_notice(ui, view);
             return;
         }
         let e = self.emphasis(ui);
         let scene = robot_view::build(&self.robot.sim, &e);
         let cam = self.robot.cam;
-        super::render3d::show(
+        render::show(
             ui,
             view,
             egui::Id::new(("iom_view", "robot")),
@@ -200,8 +201,8 @@ impl IomApp {
     fn robot_gizmo(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
         let aspect = view.width() / view.height().max(1.0);
         self.robot.gizmo.update_config(GizmoConfig {
-            view_matrix: super::gizmo::to_mint(cam.view_from_world()),
-            projection_matrix: super::gizmo::to_mint(cam.clip_from_view(aspect)),
+            view_matrix: gizmo::to_mint(cam.view_from_world()),
+            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
             viewport: view,
             modes: GizmoMode::all_rotate() | GizmoMode::all_translate(),
             orientation: GizmoOrientation::Global,
@@ -213,10 +214,10 @@ impl IomApp {
             ..Default::default()
         });
         let (p, r) = self.robot.sim.master_world();
-        let t = super::gizmo::transform(&p, &r);
+        let t = gizmo::transform(&p, &r);
         let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
         if let Some((_, out)) = self.robot.gizmo.interact(&sub, &[t])
-            && let Some((np, nr)) = out.first().and_then(super::gizmo::pose)
+            && let Some((np, nr)) = out.first().and_then(gizmo::pose)
         {
             self.robot.sim.set_master_world(np, nr);
             self.robot.gizmo_moves += 1;
@@ -368,7 +369,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
             let resp = ui.add(
                 egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {
                     egui::RichText::new(format!("{text} (near limit)"))
-                        .color(egui::Color32::from_rgb(0xff, 0xb3, 0x00))
+                        .color(palette::WARN)
                 } else {
                     egui::RichText::new(text)
                 }),

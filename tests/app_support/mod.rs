@@ -21,7 +21,7 @@ pub fn view_harness(
     view: fn(&mut IomApp, &mut egui::Ui),
 ) -> Harness<'static, IomApp> {
     let rs = create_render_state(default_wgpu_setup());
-    iom_viz::app::render3d::install(&rs);
+    iom_viz::app::render::install(&rs);
     let mut app = app;
     app.has_renderer = true;
     Harness::builder()

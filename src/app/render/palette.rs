@@ -1,5 +1,6 @@
-//! Layers of the drawings and their colours, shared by every view and the legend so that
-//! a curve or point has the same colour wherever it appears.
+//! Every colour of the app: the layers of the geometry drawings (shared by every view and
+//! the legend, so that a curve or point has the same colour wherever it appears), the
+//! triad and plot axes, the status and warning colours of the panels, and the backgrounds.
 
 use eframe::egui::{self, Color32};
 
@@ -98,6 +99,57 @@ pub const AXIS_COLORS: [Color32; 3] = [
     Color32::from_rgb(0x3c, 0xc8, 0x5a),
     Color32::from_rgb(0x42, 0x8c, 0xff),
 ];
+
+/// The x, y, z components of the plotted rotation vectors: lighter than [`AXIS_COLORS`],
+/// which are tuned for thin triad lines on the dark 3D background.
+pub const PLOT_AXIS_COLORS: [Color32; 3] = [
+    Color32::from_rgb(0xef, 0x53, 0x50),
+    Color32::from_rgb(0x66, 0xbb, 0x6a),
+    Color32::from_rgb(0x42, 0xa5, 0xf5),
+];
+
+/// The scaled κ̄ of eq 31 in the plots, drawn wide and translucent under the error lines.
+pub const PLOT_KAPPA_COLORS: [Color32; 3] = [
+    Color32::from_rgba_premultiplied(0x78, 0x2a, 0x28, 0x80),
+    Color32::from_rgba_premultiplied(0x33, 0x5e, 0x35, 0x80),
+    Color32::from_rgba_premultiplied(0x21, 0x53, 0x7b, 0x80),
+];
+
+/// θ_min in the plots.
+pub const PLOT_THETA: Color32 = Color32::from_rgb(0xff, 0xb7, 0x4d);
+
+/// The margin π − d_min from the degenerate set in the plots.
+pub const PLOT_MARGIN: Color32 = Color32::from_rgb(0xba, 0x68, 0xc8);
+
+/// The dashed "warn below" threshold in the margin plot.
+pub const PLOT_THRESHOLD: Color32 = Color32::GRAY;
+
+/// Text that warns: a near-degenerate case, a joint near its limit.
+pub const WARN: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
+
+/// A connection or server that runs.
+pub const STATUS_ON: Color32 = Color32::from_rgb(0x81, 0xc7, 0x84);
+
+/// A connection being opened.
+pub const STATUS_PENDING: Color32 = Color32::from_rgb(0xff, 0xd5, 0x4f);
+
+/// A connection that closed.
+pub const STATUS_CLOSED: Color32 = Color32::from_rgb(0xe5, 0x73, 0x73);
+
+/// Fill of the banner of problems (URL parameters, stored settings).
+pub const MESSAGE_FILL: Color32 = Color32::from_rgb(0x5a, 0x1e, 0x1e);
+
+/// Text of the banner of problems.
+pub const MESSAGE_TEXT: Color32 = Color32::from_rgb(0xff, 0xcd, 0xd2);
+
+/// Background of the 3D views (a little darker/lighter than the panels).
+pub fn view_background(ui: &egui::Ui) -> Color32 {
+    if ui.visuals().dark_mode {
+        Color32::from_rgb(0x14, 0x17, 0x1c)
+    } else {
+        Color32::from_rgb(0xf2, 0xf3, 0xf5)
+    }
+}
 
 /// Mix `c` toward `bg` by `t` ∈ [0, 1] (used to dim layers in lesson mode).
 pub fn mix(c: Color32, bg: Color32, t: f32) -> Color32 {

@@ -1,7 +1,6 @@
 //! A reusable orbit camera (z up): drag to rotate, scroll to zoom, reset.
 //!
-//! Right-handed world, wgpu clip space (depth 0..1). Used by every 3D view, and meant for
-//! the later robot view too.
+//! Right-handed world, wgpu clip space (depth 0..1). Used by every 3D view.
 
 use eframe::egui;
 use nalgebra::{Matrix4, Point3, Vector3, Vector4};

@@ -1,12 +1,11 @@
-//! A small reusable 3D renderer on top of egui-wgpu paint callbacks.
+//! The GPU half of the 3D renderer, on top of egui-wgpu paint callbacks.
 //!
-//! A view builds a [`Scene3d`] on the CPU (thick lines, markers, translucent surfaces,
-//! labels), then [`show`] paints it into a rect: the callback's `prepare` renders the
-//! scene into an offscreen colour + depth target of the rect's pixel size (depth-tested,
-//! lines as screen-space quads with an analytic anti-aliased edge), and `paint` blits that
-//! target into egui's render pass. Labels are egui text projected from 3D. Rendering
-//! offscreen keeps the renderer independent of egui's own pass settings (no depth buffer
-//! or MSAA needed there), on native Vulkan, lavapipe and WebGL2 alike.
+//! [`show`] paints a [`Scene3d`] into a rect: the callback's `prepare` renders the scene
+//! into an offscreen colour + depth target of the rect's pixel size (depth-tested, lines
+//! as screen-space quads with an analytic anti-aliased edge, see `shader.wgsl`), and
+//! `paint` blits that target into egui's render pass. Labels are egui text projected from
+//! 3D. Rendering offscreen keeps the renderer independent of egui's own pass settings (no
+//! depth buffer or MSAA needed there), on native Vulkan, lavapipe and WebGL2 alike.
 //!
 //! Every view keeps its own target, keyed by an id, so several views can share a frame.
 
@@ -16,287 +15,10 @@ use std::sync::Arc;
 use bytemuck::{Pod, Zeroable};
 use eframe::egui::{self, Color32};
 use eframe::egui_wgpu::{self, wgpu};
-use nalgebra::{Matrix4, Vector3};
+use nalgebra::Matrix4;
 
 use super::camera::{self, OrbitCamera};
-
-/// Vertex of a line quad (6 per segment).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct LineVertex {
-    a: [f32; 3],
-    b: [f32; 3],
-    color: [u8; 4],
-    params: [f32; 4],
-}
-
-/// Vertex of a surface triangle.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct TriVertex {
-    pos: [f32; 3],
-    normal: [f32; 3],
-    color: [u8; 4],
-}
-
-/// A text label anchored at a 3D point.
-#[derive(Debug, Clone)]
-pub struct Label3d {
-    /// Anchor.
-    pub pos: [f32; 3],
-    /// Text.
-    pub text: String,
-    /// Colour.
-    pub color: Color32,
-    /// Screen offset of the text's bottom-left corner from the anchor, points.
-    pub offset: [f32; 2],
-}
-
-/// Marker styles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MarkerStyle {
-    /// A filled disc.
-    Disc,
-    /// A ring.
-    Ring,
-}
-
-/// A scene built on the CPU each frame.
-#[derive(Debug, Clone, Default)]
-pub struct Scene3d {
-    lines: Vec<LineVertex>,
-    tris: Vec<TriVertex>,
-    /// Labels drawn with egui's painter on top of the 3D image.
-    pub labels: Vec<Label3d>,
-    overlay: bool,
-}
-
-fn v3(p: &Vector3<f64>) -> [f32; 3] {
-    [p.x as f32, p.y as f32, p.z as f32]
-}
-
-fn rgba(c: Color32) -> [u8; 4] {
-    c.to_srgba_unmultiplied()
-}
-
-impl Scene3d {
-    /// An empty scene.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Number of line-quad vertices and triangle vertices (for tests and the benchmark).
-    pub fn vertex_counts(&self) -> (usize, usize) {
-        (self.lines.len(), self.tris.len())
-    }
-
-    /// Draw the following lines as an overlay: pulled slightly toward the camera so they
-    /// win the depth test against lines at the same place (a part of a curve drawn over
-    /// the whole curve).
-    pub fn set_overlay(&mut self, on: bool) {
-        self.overlay = on;
-    }
-
-    fn quad(&mut self, a: [f32; 3], b: [f32; 3], color: Color32, width_px: f32, style: f32) {
-        let c = rgba(color);
-        let style = style + if self.overlay { 2.0 } else { 0.0 };
-        let mk = |end: f32, side: f32| LineVertex {
-            a,
-            b,
-            color: c,
-            params: [end, side, width_px, style],
-        };
-        self.lines.extend_from_slice(&[
-            mk(0.0, -1.0),
-            mk(1.0, -1.0),
-            mk(1.0, 1.0),
-            mk(0.0, -1.0),
-            mk(1.0, 1.0),
-            mk(0.0, 1.0),
-        ]);
-    }
-
-    /// A segment of `width_px` screen pixels.
-    pub fn segment(&mut self, a: &Vector3<f64>, b: &Vector3<f64>, color: Color32, width_px: f32) {
-        self.quad(v3(a), v3(b), color, width_px, 0.0);
-    }
-
-    /// A polyline.
-    pub fn polyline(&mut self, pts: &[Vector3<f64>], color: Color32, width_px: f32) {
-        for w in pts.windows(2) {
-            self.segment(&w[0], &w[1], color, width_px);
-        }
-    }
-
-    /// A dashed polyline; dash and gap lengths in world units.
-    pub fn dashed(&mut self, pts: &[Vector3<f64>], color: Color32, width_px: f32, dash: f64) {
-        let mut s = 0.0;
-        for w in pts.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let len = (b - a).norm();
-            let mut t = 0.0;
-            while t < len {
-                let phase = (s + t) % (2.0 * dash);
-                let step = if phase < dash {
-                    dash - phase
-                } else {
-                    2.0 * dash - phase
-                };
-                let t1 = (t + step).min(len);
-                if phase < dash && len > 0.0 {
-                    self.segment(
-                        &(a + (b - a) * (t / len)),
-                        &(a + (b - a) * (t1 / len)),
-                        color,
-                        width_px,
-                    );
-                }
-                t = t1 + 1e-12;
-            }
-            s += len;
-        }
-    }
-
-    /// A screen-space marker of `radius_px`.
-    pub fn marker(&mut self, p: &Vector3<f64>, color: Color32, radius_px: f32, style: MarkerStyle) {
-        let q = v3(p);
-        let st = match style {
-            MarkerStyle::Disc => 0.0,
-            MarkerStyle::Ring => 1.0,
-        };
-        self.quad(q, q, color, 2.0 * radius_px, st);
-    }
-
-    /// An arrow from `a` to `b` with a cone head of `head` world units.
-    pub fn arrow(
-        &mut self,
-        a: &Vector3<f64>,
-        b: &Vector3<f64>,
-        color: Color32,
-        width_px: f32,
-        head: f64,
-    ) {
-        let d = b - a;
-        let len = d.norm();
-        if len == 0.0 {
-            return;
-        }
-        let dir = d / len;
-        let base = b - dir * head.min(len);
-        self.segment(a, &base, color, width_px);
-        self.cone(&base, b, head * 0.35, color);
-    }
-
-    /// A solid cone from the disc at `base` (radius `r`) to `tip`.
-    pub fn cone(&mut self, base: &Vector3<f64>, tip: &Vector3<f64>, r: f64, color: Color32) {
-        let axis = (tip - base).normalize();
-        let helper = if axis.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = axis.cross(&helper).normalize();
-        let e2 = axis.cross(&e1);
-        let n = 16;
-        let c = rgba(color);
-        for i in 0..n {
-            let a0 = i as f64 / n as f64 * std::f64::consts::TAU;
-            let a1 = (i + 1) as f64 / n as f64 * std::f64::consts::TAU;
-            let p0 = base + r * (e1 * a0.cos() + e2 * a0.sin());
-            let p1 = base + r * (e1 * a1.cos() + e2 * a1.sin());
-            let nrm = (p0 - base).normalize();
-            for p in [p0, p1, *tip] {
-                self.tris.push(TriVertex {
-                    pos: v3(&p),
-                    normal: v3(&nrm),
-                    color: c,
-                });
-            }
-        }
-    }
-
-    /// A triangle with a flat normal.
-    pub fn triangle(&mut self, p: [Vector3<f64>; 3], color: Color32) {
-        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
-        let n = if n.norm() > 0.0 { n.normalize() } else { n };
-        let c = rgba(color);
-        for q in p {
-            self.tris.push(TriVertex {
-                pos: v3(&q),
-                normal: v3(&n),
-                color: c,
-            });
-        }
-    }
-
-    /// A sphere patch of radius `r` about the origin, keeping the cells whose centre
-    /// satisfies `keep`; smooth normals.
-    pub fn sphere(&mut self, r: f64, color: Color32, keep: impl Fn(&Vector3<f64>) -> bool) {
-        let (nu, nv) = (48, 24);
-        let c = rgba(color);
-        let pt = |i: usize, j: usize| {
-            let phi = i as f64 / nu as f64 * std::f64::consts::TAU;
-            let th = j as f64 / nv as f64 * std::f64::consts::PI;
-            Vector3::new(th.sin() * phi.cos(), th.sin() * phi.sin(), th.cos())
-        };
-        for i in 0..nu {
-            for j in 0..nv {
-                let (a, b, cc, d) = (pt(i, j), pt(i + 1, j), pt(i + 1, j + 1), pt(i, j + 1));
-                let centre = (a + b + cc + d) / 4.0;
-                if !keep(&centre) {
-                    continue;
-                }
-                for q in [a, b, cc, a, cc, d] {
-                    self.tris.push(TriVertex {
-                        pos: v3(&(q * r)),
-                        normal: v3(&q),
-                        color: c,
-                    });
-                }
-            }
-        }
-    }
-
-    /// A circle of radius `r` about `centre` in the plane spanned by `e1`, `e2`.
-    pub fn circle(
-        &mut self,
-        centre: &Vector3<f64>,
-        e1: &Vector3<f64>,
-        e2: &Vector3<f64>,
-        r: f64,
-        color: Color32,
-        width_px: f32,
-    ) {
-        let pts: Vec<Vector3<f64>> = (0..=96)
-            .map(|i| {
-                let a = i as f64 / 96.0 * std::f64::consts::TAU;
-                centre + r * (e1 * a.cos() + e2 * a.sin())
-            })
-            .collect();
-        self.polyline(&pts, color, width_px);
-    }
-
-    /// A text label at a 3D point.
-    pub fn label(&mut self, p: &Vector3<f64>, text: impl Into<String>, color: Color32) {
-        self.label_at(p, text, color, [7.0, -7.0]);
-    }
-
-    /// A text label with its bottom-left corner at `offset` points from the anchor.
-    pub fn label_at(
-        &mut self,
-        p: &Vector3<f64>,
-        text: impl Into<String>,
-        color: Color32,
-        offset: [f32; 2],
-    ) {
-        self.labels.push(Label3d {
-            pos: v3(p),
-            text: text.into(),
-            color,
-            offset,
-        });
-    }
-}
+use super::scene::{LineVertex, Scene3d, TriVertex};
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -338,7 +60,7 @@ pub fn install(rs: &egui_wgpu::RenderState) {
     let device = &rs.device;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("iom render3d"),
-        source: wgpu::ShaderSource::Wgsl(include_str!("render3d.wgsl").into()),
+        source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
     });
     let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("iom uniforms"),
@@ -781,3 +503,4 @@ pub fn show(
     }
     m
 }
+
