@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
 use iom_viz::app::IomApp;
-use iom_viz::app::net_panel::ClientState;
+use iom_viz::app::net::ClientState;
 use iom_viz::geometry::mapping::map;
 use iom_viz::geometry::so3::{self, rot_from_wxyz};
 use iom_viz::geometry::{FopOptions, MapInput};

@@ -227,7 +227,7 @@ fn network_panel_starts_and_stops_the_embedded_server() {
         let o = &mut h.state_mut().net.server_opts;
         o.bind = "127.0.0.1:0".into();
         o.token = "s3cret".into();
-        o.engine = iom_viz::app::net_panel::embedded::EngineKind::TeleopMan;
+        o.engine = iom_viz::app::net::embedded::EngineKind::TeleopMan;
     }
     // A few frames between the clicks: a third quick click at the same spot was not
     // registered as a click (likely egui's multi-click handling).

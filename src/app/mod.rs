@@ -18,7 +18,7 @@ pub mod tuning;
 pub mod lesson;
 pub mod model;
 #[cfg(feature = "ws-client")]
-pub mod net_panel;
+pub mod net;
 pub mod readouts;
 pub mod render;
 // --- robot (issue 5, helper ROBOT) ---
@@ -79,7 +79,7 @@ pub struct IomApp {
     pub frames: u64,
     /// The network panel (rosbridge client; embedded server natively).
     #[cfg(feature = "ws-client")]
-    pub net: net_panel::NetPanel,
+    pub net: net::NetPanel,
     // --- plots/tuning (issue 5, PLOTS) ---
     /// Recent step records of every lane (the simulation's sink).
     pub history: history::History,
@@ -124,7 +124,7 @@ impl IomApp {
             has_renderer: false,
             frames: 0,
             #[cfg(feature = "ws-client")]
-            net: net_panel::NetPanel::default(),
+            net: net::NetPanel::default(),
             history: history::History::default(),
             plots: plots::PlotsPanel::default(),
             tuning: tuning::TuningPanel::default(),
@@ -178,7 +178,7 @@ impl IomApp {
         // `ws=URL`: connect the rosbridge client at start (the web's live-pose entry).
         #[cfg(feature = "ws-client")]
         let q = &{
-            let (ws, rest) = net_panel::split_ws_param(q);
+            let (ws, rest) = net::split_ws_param(q);
             if let Some(url) = ws {
                 self.net.url = url;
                 self.net.open = true;
@@ -320,8 +320,7 @@ impl IomApp {
         }
         if self.net.open {
             let method = self.inputs.method;
-            egui::Panel::bottom("iom_net")
-                .show_inside(ui, |ui| net_panel::ui(&mut self.net, ui, method, now));
+            egui::Panel::bottom("iom_net").show_inside(ui, |ui| self.net.ui(ui, method, now));
         }
         got.is_some()
     }
@@ -685,7 +684,7 @@ impl eframe::App for IomApp {
         }
         // Every 10th frame is plenty for a test hook and keeps DOM writes off the hot path.
         #[cfg(all(target_arch = "wasm32", feature = "ws-client"))]
-        if self.net.state != net_panel::ClientState::Off && self.frames.is_multiple_of(10) {
+        if self.net.state != net::ClientState::Off && self.frames.is_multiple_of(10) {
             web::signal_live(
                 self.net.state.name(),
                 self.net.live.count,

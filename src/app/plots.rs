@@ -87,10 +87,7 @@ fn colour_key(ui: &mut egui::Ui) {
         }
         ui.colored_label(PLOT_THETA, egui::RichText::new("θ_min").small());
         ui.colored_label(PLOT_MARGIN, egui::RichText::new("margin").small());
-        ui.colored_label(
-            PLOT_THRESHOLD,
-            egui::RichText::new("warn below").small(),
-        );
+        ui.colored_label(PLOT_THRESHOLD, egui::RichText::new("warn below").small());
     });
 }
 
@@ -475,7 +472,12 @@ fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item
     let mut take = |i: usize| std::mem::take(&mut data[i]);
     let vector = |out: &mut Vec<Item>, take: &mut dyn FnMut(usize) -> Vec<[f64; 2]>, at: usize| {
         for (i, axis) in AXES.iter().enumerate() {
-            out.push(line(format!("e_{axis}"), take(at + i), PLOT_AXIS_COLORS[i], 1.5));
+            out.push(line(
+                format!("e_{axis}"),
+                take(at + i),
+                PLOT_AXIS_COLORS[i],
+                1.5,
+            ));
         }
     };
     match q {
@@ -485,7 +487,12 @@ fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item
             // (IOM) the error line runs inside it. (A dashed line would cost a shape per
             // dash, thousands per frame.)
             for (i, axis) in AXES.iter().enumerate() {
-                out.push(line(format!("κ_{axis}"), take(i), PLOT_KAPPA_COLORS[i], 5.0));
+                out.push(line(
+                    format!("κ_{axis}"),
+                    take(i),
+                    PLOT_KAPPA_COLORS[i],
+                    5.0,
+                ));
             }
             vector(&mut out, &mut take, 3);
         }

@@ -12,9 +12,9 @@
 use eframe::egui;
 use transform_gizmo_egui::prelude::*;
 
+use super::model::{Inputs, KappaSource};
 use super::render::camera::OrbitCamera;
 use super::render::{self, gizmo, palette};
-use super::model::{Inputs, KappaSource};
 use super::sim::{Drive, SPEED_RANGE, ScriptChoice, Sim};
 use super::{IomApp, robot_view};
 use crate::geometry::{EpdmAxis, Method};
@@ -368,8 +368,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
             let text = format!("q{}", j + 1);
             let resp = ui.add(
                 egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {
-                    egui::RichText::new(format!("{text} (near limit)"))
-                        .color(palette::WARN)
+                    egui::RichText::new(format!("{text} (near limit)")).color(palette::WARN)
                 } else {
                     egui::RichText::new(text)
                 }),
