@@ -9,9 +9,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use eframe::egui;
-use iom_viz::app::model::{Derived, Inputs};
+use iom_viz::app::geometry_mode::model::{Derived, Inputs};
+use iom_viz::app::geometry_mode::{ball_view, frames_view};
 use iom_viz::app::render::palette::Emphasis;
-use iom_viz::app::{IomApp, ball_view, frames_view, lesson};
+use iom_viz::app::{IomApp, Mode};
 use iom_viz::geometry::FopOptions;
 
 #[path = "support/mod.rs"]
@@ -47,9 +48,9 @@ fn benches(c: &mut Criterion) {
         // As if a renderer were installed: the views then also emit their paint
         // callbacks, lay out their labels and run the gizmo (the GPU work itself is not
         // measured: there is no GPU here).
-        app.has_renderer = true;
-        app.lesson = lesson_step;
-        lesson::apply_step(&mut app);
+        app.shell.has_renderer = true;
+        app.geometry.lesson = lesson_step;
+        app.geometry.apply_lesson_step();
         // Warm up fonts and layout caches like a running app.
         for _ in 0..3 {
             frame(&ctx, |ui| app.ui(ui));
@@ -62,15 +63,14 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
-    // --- robot (issue 5) ---
     // Robot mode with IOM, DMM and EPDM-x side by side on a moving master: each frame
     // advances the 1 kHz simulation by the frame's dt (1/60 s: ~17 steps × 3 lanes), links
     // the geometry views, builds the robot, ball and frames scenes and lays out the panel.
     {
         let ctx = egui::Context::default();
         let mut app = IomApp::default();
-        app.has_renderer = true;
-        app.robot.on = true;
+        app.shell.has_renderer = true;
+        app.mode = Mode::Robot;
         app.set_robot_lanes(iom_viz::geometry::Method::Iom, true);
         app.robot.sim.set_drive(iom_viz::app::sim::Drive::Script(
             iom_viz::app::sim::ScriptChoice::Rotations(iom_viz::robot::Configuration::Two),
@@ -109,7 +109,6 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
-    // --- end robot ---
     g.finish();
 }
 

@@ -30,7 +30,7 @@ fn main() -> std::process::ExitCode {
 
 #[cfg(all(target_arch = "wasm32", feature = "app"))]
 fn main() {
-    iom_viz::app::web::start();
+    iom_viz::app::start_web();
 }
 
 #[cfg(all(target_arch = "wasm32", not(feature = "app")))]

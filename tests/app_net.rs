@@ -78,8 +78,8 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
     let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let (mut h, mut probe, sd_topic) = connected_app(&rt, &srv, IomApp::default());
-    let r_s = h.state().inputs.r_s;
-    let kappa = h.state().derived.kappa;
+    let r_s = h.state().geometry.inputs.r_s;
+    let kappa = h.state().geometry.derived.kappa;
     // A master orientation far from the default R_m, so following it is visible.
     let q = [0.3f64.sin() * 0.6, 0.3f64.sin() * 0.8, 0.0, 0.3f64.cos()];
     rt.block_on(probe.send_json(publish(
@@ -89,7 +89,7 @@ fn app_publishes_r_sd_of_the_live_master_pose() {
     frames_until(&mut h, |a| a.net.published >= 1);
     let back = rt.block_on(probe.next_on(&sd_topic));
     let r_m = rot_from_wxyz("sent", [q[3], q[0], q[1], q[2]]).unwrap();
-    assert!(so3::distance(&h.state().inputs.r_m, &r_m) < 1e-12);
+    assert!(so3::distance(&h.state().geometry.inputs.r_m, &r_m) < 1e-12);
     // The stamp of the master sample rides along (latency measurement by the client).
     assert_eq!(back["header"]["stamp"]["secs"], 1041);
     let got = rot_from_wxyz("back", wxyz(&back)).unwrap();
@@ -121,7 +121,7 @@ fn robot_mode_takes_live_poses_as_the_master() {
     let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let mut app = IomApp::default();
-    app.robot.on = true;
+    app.mode = iom_viz::app::Mode::Robot;
     assert_eq!(app.robot.sim.drive(), Drive::Manual);
     let (mut h, mut probe, sd_topic) = connected_app(&rt, &srv, app);
     // Clutch on a first pose, then move the master by 0.4 rad about y and 5 cm in x.

@@ -308,12 +308,15 @@ fn url_parameters_open_the_panels() {
     app.apply_query("plots=demo&tuning=1&q5=0.3");
     assert!(app.plots.open && app.tuning.open);
     assert_eq!(app.history.len(0), script::free_motion().steps(1e-3));
-    assert!(app.messages.is_empty(), "{:?}", app.messages);
-    assert_eq!(app.inputs.kappa, iom_viz::app::model::KappaSource::Q5(0.3));
+    assert!(app.shell.messages.is_empty(), "{:?}", app.shell.messages);
+    assert_eq!(
+        app.geometry.inputs.kappa,
+        iom_viz::app::geometry_mode::model::KappaSource::Q5(0.3)
+    );
     let mut app = IomApp::default();
     app.apply_query("plots=yes&tuning=0");
     assert!(!app.plots.open && !app.tuning.open);
-    assert_eq!(app.messages.len(), 2, "{:?}", app.messages);
+    assert_eq!(app.shell.messages.len(), 2, "{:?}", app.shell.messages);
 }
 
 /// The plots panel keeps its height from frame to frame (a bottom panel takes the height

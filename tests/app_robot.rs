@@ -11,9 +11,9 @@ use app_support::{app_harness, view_harness};
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use iom_viz::app::IomApp;
 use iom_viz::app::render::camera;
 use iom_viz::app::sim::{Drive, ScriptChoice, kappa_alignment};
+use iom_viz::app::{IomApp, Mode};
 use iom_viz::geometry::so3;
 use nalgebra::Vector3;
 
@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 /// steps, which is also the per-frame cap.
 fn robot_harness(app: IomApp) -> Harness<'static, IomApp> {
     let mut app = app;
-    app.robot.on = true;
+    app.mode = Mode::Robot;
     view_harness(app, [640.0, 560.0], IomApp::robot_view_ui)
 }
 
@@ -88,7 +88,7 @@ fn snapshot_app_in_robot_mode() {
     h.run_steps(2);
     h.get_by_label("Robot").click();
     h.run_steps(2);
-    assert!(h.state().robot.on);
+    assert_eq!(h.state().mode, Mode::Robot);
     h.get_by_label("IOM, DMM, EPDM-x side by side").click();
     h.run_steps(2);
     assert_eq!(h.state().robot.sim.methods().len(), 3);
@@ -115,18 +115,18 @@ fn snapshot_app_in_robot_mode() {
     assert!(st.robot.sim.paused);
     // The geometry views show the selected lane (IOM) as it moves.
     let last = st.robot.sim.last().unwrap();
-    assert_eq!(st.inputs.r_m, last.r_m);
-    assert_eq!(st.inputs.r_s, last.r_s);
+    assert_eq!(st.geometry.inputs.r_m, last.r_m);
+    assert_eq!(st.geometry.inputs.r_s, last.r_s);
     h.snapshot("app_robot");
     // Step: exactly one control period.
     let k = h.state().robot.sim.steps();
     h.get_by_label("Step").click();
     h.run_steps(2);
     assert_eq!(h.state().robot.sim.steps(), k + 1);
-    // Back to geometry mode: the v1 controls return.
+    // Back to geometry mode: its controls return.
     h.get_by_label("Geometry").click();
     h.run_steps(2);
-    assert!(!h.state().robot.on);
+    assert_eq!(h.state().mode, Mode::Geometry);
     let _ = h.get_by_label("Method");
 }
 
@@ -157,7 +157,7 @@ fn gizmo_moves_the_master_and_the_slave_follows() {
 
     // Rotate: the view ring, swept through 1 rad around the centre.
     let c = master_on_screen(h.state());
-    let rad = iom_viz::app::robot_panel::GIZMO_SIZE + 12.0;
+    let rad = iom_viz::app::robot_mode::GIZMO_SIZE + 12.0;
     let a0 = 0.8f32;
     h.hover_at(c + rad * egui::vec2(a0.cos(), a0.sin()));
     h.run_steps(2);
@@ -198,8 +198,8 @@ fn gizmo_moves_the_master_and_the_slave_follows() {
         "R_s followed the master"
     );
     // The geometry views are linked to the lane.
-    assert_eq!(st.inputs.r_m, last.r_m);
-    assert_eq!(st.inputs.r_s, last.r_s);
+    assert_eq!(st.geometry.inputs.r_m, last.r_m);
+    assert_eq!(st.geometry.inputs.r_s, last.r_s);
 }
 
 /// Every character robot mode writes exists in egui's default fonts.
@@ -274,7 +274,7 @@ fn plots_follow_the_simulation() {
     }
     {
         let st = h.state();
-        assert!(st.robot.on && st.plots.open);
+        assert!(st.mode == Mode::Robot && st.plots.open);
         assert_eq!(st.robot.sim.methods().len(), 3);
         assert_eq!(st.history.lanes(), 3);
         assert!(

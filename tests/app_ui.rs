@@ -10,7 +10,7 @@ use app_support::{app_harness, view_harness};
 use egui_kittest::SnapshotResults;
 use egui_kittest::kittest::Queryable;
 use iom_viz::app::IomApp;
-use iom_viz::app::model::KappaSource;
+use iom_viz::app::geometry_mode::model::KappaSource;
 use iom_viz::geometry::{EpdmAxis, Method};
 
 #[test]
@@ -18,7 +18,7 @@ fn snapshot_whole_app() {
     let mut h = app_harness([1280.0, 800.0]);
     h.run_steps(3);
     assert!(
-        h.state().has_renderer,
+        h.state().shell.has_renderer,
         "the harness provides a wgpu render state"
     );
     h.snapshot("app_default");
@@ -34,7 +34,7 @@ fn snapshot_ball_view() {
 #[test]
 fn snapshot_ball_view_lemma() {
     let mut app = IomApp::default();
-    app.lemma = true;
+    app.geometry.lemma = true;
     let mut h = view_harness(app, [640.0, 560.0], IomApp::ball_view_ui);
     h.run_steps(2);
     h.snapshot("ball_view_lemma");
@@ -55,46 +55,50 @@ fn snapshot_lesson_mode() {
     h.run_steps(2);
     h.get_by_label("Next ▶").click();
     h.run_steps(2);
-    assert_eq!(h.state().lesson, Some(1));
+    assert_eq!(h.state().geometry.lesson, Some(1));
     h.get_by_label("Next ▶").click();
     h.run_steps(3);
-    assert_eq!(h.state().lesson, Some(2));
+    assert_eq!(h.state().geometry.lesson, Some(2));
     h.snapshot("lesson_step3");
     // Stepping to Lemma 1 switches the ball view to R_mᵀR_s.
     for _ in 0..3 {
         h.get_by_label("Next ▶").click();
         h.run_steps(2);
     }
-    assert_eq!(h.state().lesson, Some(5));
-    assert!(h.state().lemma);
+    assert_eq!(h.state().geometry.lesson, Some(5));
+    assert!(h.state().geometry.lemma);
     h.get_by_label("◀ Previous").click();
     h.run_steps(2);
-    assert_eq!(h.state().lesson, Some(4));
-    assert!(!h.state().lemma);
+    assert_eq!(h.state().geometry.lesson, Some(4));
+    assert!(!h.state().geometry.lemma);
 }
 
 #[test]
 fn driving_the_ui_changes_the_mapping() {
     let mut h = app_harness([1280.0, 800.0]);
     h.run_steps(2);
-    let iom_sd = h.state().derived.out.r_sd;
+    let iom_sd = h.state().geometry.derived.out.r_sd;
     // Change the method through the combo box.
     h.get_by_label("Method").click();
     h.run_steps(2);
     h.get_by_label("EPDM-y").click();
     h.run_steps(2);
     let st = h.state();
-    assert_eq!(st.inputs.method, Method::Epdm(EpdmAxis::Y));
-    let expect = iom_viz::geometry::mapping::epdm(&st.inputs.r_m, &st.inputs.r_s, EpdmAxis::Y);
-    assert!(iom_viz::geometry::so3::distance(&st.derived.out.r_sd, &expect) < 1e-12);
-    assert!(iom_viz::geometry::so3::distance(&st.derived.out.r_sd, &iom_sd) > 1e-3);
+    assert_eq!(st.geometry.inputs.method, Method::Epdm(EpdmAxis::Y));
+    let expect = iom_viz::geometry::mapping::epdm(
+        &st.geometry.inputs.r_m,
+        &st.geometry.inputs.r_s,
+        EpdmAxis::Y,
+    );
+    assert!(iom_viz::geometry::so3::distance(&st.geometry.derived.out.r_sd, &expect) < 1e-12);
+    assert!(iom_viz::geometry::so3::distance(&st.geometry.derived.out.r_sd, &iom_sd) > 1e-3);
 
     // Back to IOM, then move κ with the keyboard on the q5 slider.
     h.get_by_label("Method").click();
     h.run_steps(2);
     h.get_by_label("IOM (swing-twist)").click();
     h.run_steps(2);
-    let before = match h.state().inputs.kappa {
+    let before = match h.state().geometry.inputs.kappa {
         KappaSource::Q5(q) => q,
         k => panic!("default κ comes from q5, got {k:?}"),
     };
@@ -109,15 +113,19 @@ fn driving_the_ui_changes_the_mapping() {
         h.run_steps(1);
     }
     let st = h.state();
-    let KappaSource::Q5(after) = st.inputs.kappa else {
+    let KappaSource::Q5(after) = st.geometry.inputs.kappa else {
         panic!("κ source changed unexpectedly");
     };
     assert!(after > before + 0.01, "q5 {before} -> {after}");
     // The derived state follows: κ is eq 27 of the new q5 and R_sd is on the new curve.
     let k = iom_viz::geometry::mapping::kappa_from_q5(after);
-    assert!((st.derived.kappa.into_inner() - k.into_inner()).norm() < 1e-15);
-    let on_curve = iom_viz::geometry::fop::on_curve(&st.inputs.r_m, &k, st.derived.fop.theta_min);
-    assert!(iom_viz::geometry::so3::distance(&on_curve, &st.derived.out.r_sd) < 1e-12);
+    assert!((st.geometry.derived.kappa.into_inner() - k.into_inner()).norm() < 1e-15);
+    let on_curve = iom_viz::geometry::fop::on_curve(
+        &st.geometry.inputs.r_m,
+        &k,
+        st.geometry.derived.fop.theta_min,
+    );
+    assert!(iom_viz::geometry::so3::distance(&on_curve, &st.geometry.derived.out.r_sd) < 1e-12);
 }
 
 #[test]
@@ -125,12 +133,17 @@ fn malformed_url_is_reported_not_fatal() {
     let mut h = app_harness([1280.0, 800.0]);
     h.state_mut().apply_query("rm=1,2,3&method=nope&q5=0.3");
     h.run_steps(2);
-    assert_eq!(h.state().messages.len(), 2, "{:?}", h.state().messages);
-    assert_eq!(h.state().inputs.kappa, KappaSource::Q5(0.3));
+    assert_eq!(
+        h.state().shell.messages.len(),
+        2,
+        "{:?}",
+        h.state().shell.messages
+    );
+    assert_eq!(h.state().geometry.inputs.kappa, KappaSource::Q5(0.3));
     // The banner shows them and can be dismissed.
     h.get_by_label("Dismiss").click();
     h.run_steps(2);
-    assert!(h.state().messages.is_empty());
+    assert!(h.state().shell.messages.is_empty());
     let _ = SnapshotResults::new();
 }
 
@@ -138,7 +151,7 @@ fn malformed_url_is_reported_not_fatal() {
 /// as a box, which is how "∠", "⊥" and "ᵀ" first appeared).
 #[test]
 fn ui_texts_have_glyphs() {
-    use iom_viz::app::{lesson, render::palette::Layer};
+    use iom_viz::app::{geometry_mode::lesson, render::palette::Layer};
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
@@ -150,9 +163,9 @@ fn ui_texts_have_glyphs() {
         texts.push(l.description().into());
     }
     let app = IomApp::default();
-    texts.push(iom_viz::app::readouts::rotation_text(
+    texts.push(iom_viz::app::geometry_mode::readouts::rotation_text(
         "R_sd",
-        &app.derived.out.r_sd,
+        &app.geometry.derived.out.r_sd,
     ));
     let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
@@ -163,7 +176,7 @@ fn ui_texts_have_glyphs() {
 #[test]
 fn gizmo_drag_rotates_master() {
     let app = IomApp::default();
-    let (r_m0, r_s0) = (app.inputs.r_m, app.inputs.r_s);
+    let (r_m0, r_s0) = (app.geometry.inputs.r_m, app.geometry.inputs.r_s);
     let mut h = view_harness(app, [640.0, 560.0], IomApp::frames_view_ui);
     h.run_steps(2);
     // The frames view fills the central panel below its 24-point header; the gizmo sits
@@ -187,11 +200,17 @@ fn gizmo_drag_rotates_master() {
     h.drop_at(c + r * eframe::egui::vec2(1.2f32.cos(), 1.2f32.sin()));
     h.run_steps(2);
     let st = h.state();
-    let moved = iom_viz::geometry::so3::distance(&st.inputs.r_m, &r_m0);
+    let moved = iom_viz::geometry::so3::distance(&st.geometry.inputs.r_m, &r_m0);
     assert!(moved > 0.2, "R_m moved by {moved} rad");
-    assert_eq!(st.inputs.r_s, r_s0, "the gizmo edits R_m only");
-    let fresh = iom_viz::app::model::Derived::compute(&st.inputs, &st.opts, None);
-    assert!(iom_viz::geometry::so3::distance(&fresh.out.r_sd, &st.derived.out.r_sd) < 1e-9);
+    assert_eq!(st.geometry.inputs.r_s, r_s0, "the gizmo edits R_m only");
+    let fresh = iom_viz::app::geometry_mode::model::Derived::compute(
+        &st.geometry.inputs,
+        &st.geometry.opts,
+        None,
+    );
+    assert!(
+        iom_viz::geometry::so3::distance(&fresh.out.r_sd, &st.geometry.derived.out.r_sd) < 1e-9
+    );
 }
 
 /// The network panel: a snapshot with everything off, then the embedded server started

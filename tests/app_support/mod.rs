@@ -23,7 +23,7 @@ pub fn view_harness(
     let rs = create_render_state(default_wgpu_setup());
     iom_viz::app::render::install(&rs);
     let mut app = app;
-    app.has_renderer = true;
+    app.shell.has_renderer = true;
     Harness::builder()
         .with_size(size)
         .renderer(WgpuTestRenderer::from_render_state(rs))

@@ -3,7 +3,7 @@
 //! - Client mode (native and web, feature `ws-client`, which `app` enables): connect to a
 //!   rosbridge URL (`iom-viz serve`, or a real `rosbridge_server`), take a PoseStamped topic
 //!   as the master (R_m follows it) and optionally publish the app's R_sd back. On the web
-//!   a `ws=ws://host:port` URL parameter connects at start (a browser cannot host a server).
+//!   a `ws=ws://host:port` URL parameter connects at start ([`crate::app::shell::query`]) (a browser cannot host a server).
 //! - Embedded server (native only, feature `net`): start/stop the rosbridge server of
 //!   `src/net/server.rs` inside the app; master poses it receives drive R_m too.
 //!
@@ -23,26 +23,6 @@ use crate::net::protocol::{Flavour, Header};
 
 /// Default topic the client publishes R_sd on.
 pub const DEFAULT_SD_TOPIC: &str = "/iom/app/slave_pose_desired";
-
-/// Split the `ws=` parameter off a URL query: `(url, the rest of the query)`. The last
-/// `ws=` wins; an empty value is ignored. Percent-encoding (`ws%3A%2F%2F`) is decoded.
-pub fn split_ws_param(query: &str) -> (Option<String>, String) {
-    let query = query.strip_prefix('?').unwrap_or(query);
-    let mut ws = None;
-    let mut rest = Vec::new();
-    for pair in query.split('&').filter(|p| !p.is_empty()) {
-        match pair.split_once('=') {
-            Some(("ws", v)) => {
-                let v = crate::app::model::percent_decode(v);
-                if !v.is_empty() {
-                    ws = Some(v);
-                }
-            }
-            _ => rest.push(pair),
-        }
-    }
-    (ws, rest.join("&"))
-}
 
 /// State of the network panel.
 pub struct NetPanel {
@@ -241,17 +221,6 @@ impl NetPanel {
 mod tests {
     use super::*;
     use crate::net::protocol::Stamp;
-
-    #[test]
-    fn ws_param_is_split_off_and_decoded() {
-        let (ws, rest) = split_ws_param("?method=iom&ws=ws%3A%2F%2F127.0.0.1%3A9090&q5=0.3");
-        assert_eq!(ws.as_deref(), Some("ws://127.0.0.1:9090"));
-        assert_eq!(rest, "method=iom&q5=0.3");
-        let (ws, rest) = split_ws_param("ws=&rm=1,0,0,0");
-        assert_eq!(ws, None);
-        assert_eq!(rest, "rm=1,0,0,0");
-        assert_eq!(split_ws_param(""), (None, String::new()));
-    }
 
     #[test]
     fn events_drive_state_and_master() {

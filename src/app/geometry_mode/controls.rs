@@ -5,22 +5,12 @@
 use eframe::egui;
 use nalgebra::Vector3;
 
-use super::model::KappaSource;
-use super::render::palette::{self, Layer};
-use super::{GizmoTarget, IomApp};
-use crate::geometry::Method;
+use super::GizmoTarget;
+use super::model::{Inputs, KappaSource};
+use crate::app::labels::method_label_long;
+use crate::app::render::palette::{self, Layer};
 use crate::geometry::so3::{self, Rot};
-
-fn method_label(m: Method) -> &'static str {
-    match m {
-        Method::Iom => "IOM (swing-twist)",
-        Method::IomPaper => "IOM-paper (Lemma 1)",
-        Method::Dmm => "DMM (direct)",
-        Method::Epdm(crate::geometry::EpdmAxis::X) => "EPDM-x",
-        Method::Epdm(crate::geometry::EpdmAxis::Y) => "EPDM-y",
-        Method::Epdm(crate::geometry::EpdmAxis::Z) => "EPDM-z",
-    }
-}
+use crate::geometry::{Axis, Method};
 
 fn rotvec_editor(ui: &mut egui::Ui, id: &str, r: &mut Rot) -> bool {
     let mut w = so3::log(r);
@@ -45,30 +35,53 @@ fn rotvec_editor(ui: &mut egui::Ui, id: &str, r: &mut Rot) -> bool {
     changed
 }
 
-/// Draw the panel.
-pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
+/// The input panel of geometry mode.
+pub struct Controls<'a> {
+    /// What the panel edits.
+    pub inputs: &'a mut Inputs,
+    /// The unit κ the inputs give now (kept when switching between q5 and a free κ).
+    pub kappa: Axis,
+    /// Which frame the frames view's gizmo rotates.
+    pub gizmo_target: &'a mut GizmoTarget,
+}
+
+impl Controls<'_> {
+    /// Draw the panel; `true` when the inputs changed (the caller recomputes).
+    pub fn ui(&mut self, ui: &mut egui::Ui) -> bool {
+        let changed = inputs_ui(self.inputs, self.kappa, self.gizmo_target, ui);
+        ui.separator();
+        legend(ui);
+        changed
+    }
+}
+
+fn inputs_ui(
+    inputs: &mut Inputs,
+    k: Axis,
+    gizmo_target: &mut GizmoTarget,
+    ui: &mut egui::Ui,
+) -> bool {
     let mut changed = false;
     ui.heading("Inputs");
     egui::ComboBox::from_label("Method")
-        .selected_text(method_label(app.inputs.method))
+        .selected_text(method_label_long(inputs.method))
         .show_ui(ui, |ui| {
             for m in Method::ALL {
                 changed |= ui
-                    .selectable_value(&mut app.inputs.method, m, method_label(m))
+                    .selectable_value(&mut inputs.method, m, method_label_long(m))
                     .changed();
             }
         });
     ui.add_space(6.0);
     ui.label("Missing DoF κ");
-    let mut from_q5 = matches!(app.inputs.kappa, KappaSource::Q5(_));
+    let mut from_q5 = matches!(inputs.kappa, KappaSource::Q5(_));
     ui.horizontal(|ui| {
         if ui
             .radio_value(&mut from_q5, true, "from q5 (eq 27)")
             .changed()
             || ui.radio_value(&mut from_q5, false, "free").changed()
         {
-            let k = app.derived.kappa;
-            app.inputs.kappa = if from_q5 {
+            inputs.kappa = if from_q5 {
                 KappaSource::Q5((-k.z).atan2(k.x))
             } else {
                 KappaSource::Free([k.x, k.y, k.z])
@@ -76,7 +89,7 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
             changed = true;
         }
     });
-    match &mut app.inputs.kappa {
+    match &mut inputs.kappa {
         KappaSource::Q5(q5) => {
             changed |= ui
                 .add(egui::Slider::new(q5, -std::f64::consts::PI..=std::f64::consts::PI).text("q5"))
@@ -103,27 +116,22 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
             }
         }
     }
-    let k = app.derived.kappa;
     ui.monospace(format!(
         "κ = [{:.3}, {:.3}, {:.3}] (R_m frame)",
         k.x, k.y, k.z
     ));
     ui.add_space(6.0);
     ui.label("R_m (master), rotation vector");
-    changed |= rotvec_editor(ui, "R_m", &mut app.inputs.r_m);
+    changed |= rotvec_editor(ui, "R_m", &mut inputs.r_m);
     ui.label("R_s (slave), rotation vector");
-    changed |= rotvec_editor(ui, "R_s", &mut app.inputs.r_s);
+    changed |= rotvec_editor(ui, "R_s", &mut inputs.r_s);
     ui.horizontal(|ui| {
         ui.label("Gizmo rotates");
-        ui.radio_value(&mut app.gizmo_target, GizmoTarget::Master, "R_m");
-        ui.radio_value(&mut app.gizmo_target, GizmoTarget::Slave, "R_s");
+        ui.radio_value(gizmo_target, GizmoTarget::Master, "R_m");
+        ui.radio_value(gizmo_target, GizmoTarget::Slave, "R_s");
     });
     ui.small("Drag in a view to orbit, scroll to zoom, double-click to reset.");
-    if changed {
-        app.recompute();
-    }
-    ui.separator();
-    legend(ui);
+    changed
 }
 
 /// The legend: one row per layer, with the colour used in every view.

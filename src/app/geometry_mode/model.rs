@@ -1,8 +1,8 @@
 //! The app's model, free of any UI: the inputs (R_m, R_s, κ, method), everything derived
 //! from them for drawing, the persisted settings and the shareable URL query.
 //!
-//! Kept pure so that tests, the benchmark and a later session engine can drive it without
-//! a window.
+//! Kept pure so that tests, the benchmark and the robot simulation can drive it without a
+//! window.
 
 use std::f64::consts::PI;
 
@@ -320,6 +320,8 @@ fn parse_floats<const N: usize>(key: &str, v: &str) -> Result<[f64; N], String> 
     Ok(out)
 }
 
+/// Decode `%XX` escapes and `+` (a space) of a URL query part; a malformed escape is kept
+/// as written.
 pub(crate) fn percent_decode(s: &str) -> String {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
@@ -346,18 +348,15 @@ pub(crate) fn percent_decode(s: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
-/// Apply a URL query (`rm=w,x,y,z&rs=w,x,y,z&q5=0.6` or `kappa=x,y,z`, `method=iom`) to
-/// `inp`. Every malformed or unknown parameter is skipped and reported; the valid ones
-/// are applied. A leading `?` is accepted.
-pub fn apply_query(inp: &mut Inputs, query: &str) -> Vec<String> {
+/// Apply the geometry's URL parameters (`rm=w,x,y,z&rs=w,x,y,z&q5=0.6` or
+/// `kappa=x,y,z`, `method=iom`; keys and values decoded, see [`crate::app::shell::query`])
+/// to `inp`. Every malformed or unknown parameter is skipped and reported; the valid ones
+/// are applied.
+pub fn apply_params(inp: &mut Inputs, params: &[(String, String)]) -> Vec<String> {
     let mut errors = Vec::new();
-    let query = query.strip_prefix('?').unwrap_or(query);
-    for pair in query.split('&').filter(|p| !p.is_empty()) {
-        let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
-        let k = percent_decode(k);
-        let v = percent_decode(v);
+    for (k, v) in params {
         let r: Result<(), String> = match k.as_str() {
-            "rm" | "rs" => parse_floats::<4>(&k, &v).and_then(|c| {
+            "rm" | "rs" => parse_floats::<4>(k, v).and_then(|c| {
                 let what = if k == "rm" { "rm" } else { "rs" };
                 let r = so3::rot_from_wxyz(what, c).map_err(|e| format!("{k}={v:?}: {e}"))?;
                 if k == "rm" {
@@ -367,8 +366,8 @@ pub fn apply_query(inp: &mut Inputs, query: &str) -> Vec<String> {
                 }
                 Ok(())
             }),
-            "q5" => parse_floats::<1>(&k, &v).map(|[q]| inp.kappa = KappaSource::Q5(q)),
-            "kappa" => parse_floats::<3>(&k, &v).and_then(|c| {
+            "q5" => parse_floats::<1>(k, v).map(|[q]| inp.kappa = KappaSource::Q5(q)),
+            "kappa" => parse_floats::<3>(k, v).and_then(|c| {
                 so3::axis_from("kappa", c).map_err(|e| format!("{k}={v:?}: {e}"))?;
                 inp.kappa = KappaSource::Free(c);
                 Ok(())
@@ -386,7 +385,7 @@ pub fn apply_query(inp: &mut Inputs, query: &str) -> Vec<String> {
     errors
 }
 
-/// The URL query that [`apply_query`] turns back into `inp` (shortest round-trip floats).
+/// The URL query that [`apply_params`] turns back into `inp` (shortest round-trip floats).
 pub fn to_query(inp: &Inputs) -> String {
     let q = |r: &Rot| {
         let c = so3::rot_to_wxyz(r);
@@ -407,6 +406,11 @@ pub fn to_query(inp: &Inputs) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::app::shell::query;
+
+    fn apply_query(inp: &mut Inputs, q: &str) -> Vec<String> {
+        apply_params(inp, &query::split(q).geometry)
+    }
 
     #[test]
     fn query_round_trip() {

@@ -6,8 +6,8 @@
 use nalgebra::Vector3;
 
 use super::model::{Derived, Inputs};
-use super::render::palette::{AXIS_COLORS, Emphasis, Layer};
-use super::render::{MarkerStyle, Scene3d};
+use crate::app::render::palette::{AXIS_COLORS, Emphasis, Layer};
+use crate::app::render::{MarkerStyle, Scene3d};
 use crate::geometry::curve;
 use crate::geometry::so3::Rot;
 

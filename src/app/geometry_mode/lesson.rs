@@ -4,8 +4,7 @@
 
 use eframe::egui;
 
-use super::IomApp;
-use super::render::palette::Layer;
+use crate::app::render::palette::Layer;
 
 /// One lesson step.
 #[derive(Debug, Clone, Copy)]
@@ -99,42 +98,53 @@ pub const STEPS: [Step; 7] = [
     },
 ];
 
-/// Apply the current step's view settings.
-pub fn apply_step(app: &mut IomApp) {
-    if let Some(i) = app.lesson {
+/// Apply the view settings of the current step `step` (clamped to the last): whether the
+/// ball view shows Lemma 1's construction.
+pub fn apply_step(step: &mut Option<usize>, lemma: &mut bool) {
+    if let Some(i) = *step {
         let i = i.min(STEPS.len() - 1);
-        app.lesson = Some(i);
-        app.lemma = STEPS[i].lemma;
+        *step = Some(i);
+        *lemma = STEPS[i].lemma;
     }
 }
 
-/// Draw the lesson panel.
-pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
-    let Some(i) = app.lesson else { return };
-    let i = i.min(STEPS.len() - 1);
-    let s = &STEPS[i];
-    ui.add_space(4.0);
-    ui.horizontal(|ui| {
-        if ui
-            .add_enabled(i > 0, egui::Button::new("◀ Previous"))
-            .clicked()
-        {
-            app.lesson = Some(i - 1);
-            apply_step(app);
-        }
-        if ui
-            .add_enabled(i + 1 < STEPS.len(), egui::Button::new("Next ▶"))
-            .clicked()
-        {
-            app.lesson = Some(i + 1);
-            apply_step(app);
-        }
-        ui.label(format!("step {} of {}", i + 1, STEPS.len()));
-        ui.strong(s.title);
-        if ui.button("End lesson").clicked() {
-            app.lesson = None;
-        }
-    });
-    ui.label(s.text);
-    ui.add_space(4.0);
+/// The lesson panel: the current step's text with previous / next.
+pub struct LessonPanel<'a> {
+    /// The current step; `None` ends the lesson.
+    pub step: &'a mut Option<usize>,
+    /// Lemma 1's construction in the ball view (set by the steps).
+    pub lemma: &'a mut bool,
+}
+
+impl LessonPanel<'_> {
+    /// Draw the panel.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let Some(i) = *self.step else { return };
+        let i = i.min(STEPS.len() - 1);
+        let s = &STEPS[i];
+        ui.add_space(4.0);
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(i > 0, egui::Button::new("◀ Previous"))
+                .clicked()
+            {
+                *self.step = Some(i - 1);
+                apply_step(self.step, self.lemma);
+            }
+            if ui
+                .add_enabled(i + 1 < STEPS.len(), egui::Button::new("Next ▶"))
+                .clicked()
+            {
+                *self.step = Some(i + 1);
+                apply_step(self.step, self.lemma);
+            }
+            ui.label(format!("step {} of {}", i + 1, STEPS.len()));
+            ui.strong(s.title);
+            if ui.button("End lesson").clicked() {
+                *self.step = None;
+            }
+        });
+        ui.label(s.text);
+        ui.add_space(4.0);
+    }
 }

@@ -5,8 +5,8 @@
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 
-use super::IomApp;
-use super::render::palette::{self, Layer};
+use super::model::{Derived, Inputs};
+use crate::app::render::palette::{self, Layer};
 use crate::geometry::Degeneracy;
 use crate::geometry::so3::{self, Rot};
 
@@ -41,11 +41,24 @@ fn deg(x: f64) -> String {
     format!("{:.4} rad  ({:.2}°)", x, x.to_degrees())
 }
 
-/// Draw the panel.
-pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
-    let d = &app.derived;
+/// The readouts panel of some inputs and what was derived from them.
+pub struct Readouts<'a> {
+    /// R_m, R_s, κ and the method.
+    pub inputs: &'a Inputs,
+    /// The mapping and the geometry derived from `inputs`.
+    pub derived: &'a Derived,
+}
+
+impl Readouts<'_> {
+    /// Draw the panel.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        readouts_ui(self.inputs, self.derived, ui);
+    }
+}
+
+fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
     ui.heading("Readouts");
-    ui.label(format!("method: {}", app.inputs.method.name()));
+    ui.label(format!("method: {}", inputs.method.name()));
     egui::Grid::new("readouts")
         .num_columns(2)
         .striped(true)
@@ -85,8 +98,8 @@ pub fn ui(app: &mut IomApp, ui: &mut egui::Ui) {
     }
     ui.separator();
     for (name, r, l) in [
-        ("R_m", app.inputs.r_m, Layer::Master),
-        ("R_s", app.inputs.r_s, Layer::Slave),
+        ("R_m", inputs.r_m, Layer::Master),
+        ("R_s", inputs.r_s, Layer::Slave),
         ("R_sd", d.out.r_sd, Layer::Desired),
     ] {
         let text = rotation_text(name, &r);

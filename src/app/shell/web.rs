@@ -1,11 +1,12 @@
 //! The wasm32 entry point and the few browser calls the app needs (URL query, share
-//! link, ready signal).
+//! link); the page's test hooks are in [`super::test_hooks`].
 
 use eframe::wasm_bindgen::JsCast;
 
-use super::IomApp;
+use crate::app::IomApp;
 
-fn document() -> Option<web_sys::Document> {
+/// The page's document.
+pub(super) fn document() -> Option<web_sys::Document> {
     web_sys::window().and_then(|w| w.document())
 }
 
@@ -70,40 +71,4 @@ pub fn share_url(query: &str) -> String {
         .and_then(|l| Some(format!("{}{}", l.origin().ok()?, l.pathname().ok()?)))
         .unwrap_or_default();
     format!("{base}?{query}")
-}
-
-/// Tell the page (and tests) that the first frames are drawn: sets `document.title`,
-/// `data-iom-ready="1"` and `data-iom-method` (the method in use) on `<body>`.
-pub fn signal_ready(method: &str) {
-    if let Some(d) = document() {
-        d.set_title("iom-viz (ready)");
-        if let Some(b) = d.body() {
-            let _ = b.set_attribute("data-iom-method", method);
-            let _ = b.set_attribute("data-iom-ready", "1");
-        }
-    }
-}
-
-/// Tell tests what the network client sees: `data-iom-ws` (connection state),
-/// `data-iom-live` (master poses received) and `data-iom-rm` (R_m as w,x,y,z) on `<body>`.
-pub fn signal_live(state: &str, count: u64, r_m: [f64; 4]) {
-    if let Some(b) = document().and_then(|d| d.body()) {
-        let _ = b.set_attribute("data-iom-ws", state);
-        let _ = b.set_attribute("data-iom-live", &count.to_string());
-        let rm = format!("{:.6},{:.6},{:.6},{:.6}", r_m[0], r_m[1], r_m[2], r_m[3]);
-        let _ = b.set_attribute("data-iom-rm", &rm);
-    }
-}
-
-/// Tell tests what robot mode is doing: `data-iom-sim` = "drive,t,duration,steps,lanes"
-/// (simulated time and steps of the session; duration 0 in manual mode) and
-/// `data-iom-frames` (frames drawn, for a frame-rate estimate) on `<body>`.
-pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, frames: u64) {
-    if let Some(b) = document().and_then(|d| d.body()) {
-        let _ = b.set_attribute(
-            "data-iom-sim",
-            &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
-        );
-        let _ = b.set_attribute("data-iom-frames", &frames.to_string());
-    }
 }

@@ -1,0 +1,301 @@
+//! Geometry mode: R_m, R_s and κ set by hand (or followed from a live master or the
+//! robot simulation), the mapping of the chosen method, and the views and panels that
+//! explain it: the angle-axis ball, the frames view with its gizmo, the input controls, the
+//! readouts and the lesson.
+//!
+//! [`model`] is the UI-free part (inputs, everything derived from them, the persisted
+//! settings and the URL parameters).
+
+pub mod ball_view;
+pub mod controls;
+pub mod frames_view;
+pub mod lesson;
+pub mod model;
+pub mod readouts;
+
+use eframe::egui;
+use transform_gizmo_egui::prelude::*;
+
+use crate::app::render::camera::OrbitCamera;
+use crate::app::render::palette::{self, Emphasis};
+use crate::app::render::{self, Scene3d, gizmo};
+use crate::geometry::{FopOptions, Method};
+use model::{Derived, Inputs, Settings};
+
+/// Default camera distance for the ball (radius π).
+pub const BALL_CAM_DISTANCE: f32 = 13.5;
+/// Default camera distance for the frames view.
+pub const FRAMES_CAM_DISTANCE: f32 = 4.6;
+
+/// Which frame the gizmo rotates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GizmoTarget {
+    /// R_m.
+    Master,
+    /// R_s.
+    Slave,
+}
+
+/// The two 3D views of geometry mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum View {
+    Ball,
+    Frames,
+}
+
+impl View {
+    /// The view's egui id salt (also keys its GPU target).
+    fn id(self) -> &'static str {
+        match self {
+            View::Ball => "ball",
+            View::Frames => "frames",
+        }
+    }
+
+    fn default_camera(self) -> OrbitCamera {
+        OrbitCamera::new(match self {
+            View::Ball => BALL_CAM_DISTANCE,
+            View::Frames => FRAMES_CAM_DISTANCE,
+        })
+    }
+}
+
+/// The state of geometry mode.
+pub struct GeometryMode {
+    /// What the user set.
+    pub inputs: Inputs,
+    /// Degenerate-margin thresholds.
+    pub opts: FopOptions,
+    /// Everything derived from `inputs` (recomputed every frame; it is cheap).
+    pub derived: Derived,
+    /// Show Lemma 1's construction in the ball view.
+    pub lemma: bool,
+    /// Lesson mode: the current step.
+    pub lesson: Option<usize>,
+    /// Camera of the ball view.
+    pub ball_cam: OrbitCamera,
+    /// Camera of the frames view.
+    pub frames_cam: OrbitCamera,
+    /// Frame the gizmo edits.
+    pub gizmo_target: GizmoTarget,
+    gizmo: Gizmo,
+    /// θ_min of the previous mapping, which the mapping keeps near the degenerate set.
+    last_theta: Option<f64>,
+}
+
+impl Default for GeometryMode {
+    fn default() -> Self {
+        Self::with_inputs(Inputs::default())
+    }
+}
+
+impl GeometryMode {
+    /// Geometry mode with the given inputs.
+    pub fn with_inputs(inputs: Inputs) -> Self {
+        let opts = FopOptions::default();
+        Self {
+            derived: Derived::compute(&inputs, &opts, None),
+            inputs,
+            opts,
+            lemma: false,
+            lesson: None,
+            ball_cam: View::Ball.default_camera(),
+            frames_cam: View::Frames.default_camera(),
+            gizmo_target: GizmoTarget::Master,
+            gizmo: Gizmo::default(),
+            last_theta: None,
+        }
+    }
+
+    /// Replace the inputs and recompute.
+    pub fn set_inputs(&mut self, inputs: Inputs) {
+        self.inputs = inputs;
+        self.recompute();
+    }
+
+    /// Back to the default inputs, forgetting the previous θ_min.
+    pub fn reset_inputs(&mut self) {
+        self.last_theta = None;
+        self.set_inputs(Inputs::default());
+    }
+
+    /// Recompute everything derived from the inputs.
+    pub fn recompute(&mut self) {
+        self.derived = Derived::compute(&self.inputs, &self.opts, self.last_theta);
+        self.last_theta = self.derived.out.theta_min;
+    }
+
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.inputs.method
+    }
+
+    /// The persisted settings.
+    pub fn settings(&self) -> Settings {
+        Settings::from_inputs(&self.inputs, self.lemma, self.lesson)
+    }
+
+    /// Apply the current lesson step's view settings.
+    pub fn apply_lesson_step(&mut self) {
+        lesson::apply_step(&mut self.lesson, &mut self.lemma);
+    }
+
+    /// What the views stress: the current lesson step's layers, on the views' background.
+    pub fn emphasis(&self, ui: &egui::Ui) -> Emphasis {
+        let bg = palette::view_background(ui);
+        match self.lesson {
+            Some(i) => Emphasis {
+                highlight: Some(
+                    lesson::STEPS[i.min(lesson::STEPS.len() - 1)]
+                        .layers
+                        .to_vec(),
+                ),
+                background: bg,
+            },
+            None => Emphasis::normal(bg),
+        }
+    }
+
+    /// The central area: the ball and the frames view side by side (or stacked in a tall
+    /// area); the gizmo edits the inputs.
+    pub fn views(&mut self, ui: &mut egui::Ui, has_renderer: bool) {
+        let avail = ui.available_rect_before_wrap();
+        let side_by_side = avail.width() >= avail.height() * 0.9;
+        let (a, b) = if side_by_side {
+            let mid = avail.center().x;
+            (
+                egui::Rect::from_min_max(avail.min, egui::pos2(mid - 3.0, avail.max.y)),
+                egui::Rect::from_min_max(egui::pos2(mid + 3.0, avail.min.y), avail.max),
+            )
+        } else {
+            let mid = avail.center().y;
+            (
+                egui::Rect::from_min_max(avail.min, egui::pos2(avail.max.x, mid - 3.0)),
+                egui::Rect::from_min_max(egui::pos2(avail.min.x, mid + 3.0), avail.max),
+            )
+        };
+        self.ball_view_in(ui, a, has_renderer);
+        self.frames_view_in(ui, b, has_renderer, true);
+        ui.advance_cursor_after_rect(avail);
+    }
+
+    /// The ball view with its header in `rect`.
+    pub fn ball_view_in(&mut self, ui: &mut egui::Ui, rect: egui::Rect, has_renderer: bool) {
+        let e = self.emphasis(ui);
+        let title = if self.lemma {
+            "Angle-axis ball of R_m^TR_s (Lemma 1)"
+        } else {
+            "Angle-axis ball B_π"
+        };
+        let scene = ball_view::build(&self.derived, self.lemma, &e);
+        self.view_panel(ui, rect, View::Ball, title, scene, &e, has_renderer);
+    }
+
+    /// The frames view with its header in `rect`; with `gizmo` its gizmo edits the
+    /// inputs (off where R_m comes from elsewhere, e.g. the robot simulation).
+    pub fn frames_view_in(
+        &mut self,
+        ui: &mut egui::Ui,
+        rect: egui::Rect,
+        has_renderer: bool,
+        gizmo: bool,
+    ) {
+        let e = self.emphasis(ui);
+        let scene = frames_view::build(&self.inputs, &self.derived, &e);
+        self.view_panel(ui, rect, View::Frames, "Frames", scene, &e, has_renderer);
+        if gizmo && has_renderer {
+            let view = view_area(rect);
+            let cam = self.frames_cam;
+            self.gizmo_ui(ui, view, &cam);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn view_panel(
+        &mut self,
+        ui: &mut egui::Ui,
+        rect: egui::Rect,
+        which: View,
+        title: &str,
+        scene: Scene3d,
+        e: &Emphasis,
+        has_renderer: bool,
+    ) {
+        let header = egui::Rect::from_min_size(rect.min, egui::vec2(rect.width(), HEADER_H));
+        let view = view_area(rect);
+        let mut reset = false;
+        ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
+            ui.horizontal(|ui| {
+                ui.strong(title);
+                reset = ui.small_button("Reset camera").clicked();
+            });
+        });
+        let gizmo_active = which == View::Frames && self.gizmo.is_focused();
+        let cam = match which {
+            View::Ball => &mut self.ball_cam,
+            View::Frames => &mut self.frames_cam,
+        };
+        if reset {
+            *cam = which.default_camera();
+        }
+        let resp = ui.interact(
+            view,
+            ui.id().with(which.id()),
+            egui::Sense::click_and_drag(),
+        );
+        if !gizmo_active {
+            cam.handle(ui, &resp);
+        }
+        if resp.double_clicked() {
+            *cam = which.default_camera();
+        }
+        let cam = *cam;
+        if !has_renderer {
+            render::no_renderer_notice(ui, view);
+            return;
+        }
+        render::show(
+            ui,
+            view,
+            egui::Id::new(("iom_view", which.id())),
+            &cam,
+            scene,
+            e.background,
+        );
+    }
+
+    fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
+        let aspect = view.width() / view.height().max(1.0);
+        self.gizmo.update_config(GizmoConfig {
+            view_matrix: gizmo::to_mint(cam.view_from_world()),
+            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
+            viewport: view,
+            modes: GizmoMode::all_rotate(),
+            orientation: GizmoOrientation::Global,
+            ..Default::default()
+        });
+        let r = match self.gizmo_target {
+            GizmoTarget::Master => self.inputs.r_m,
+            GizmoTarget::Slave => self.inputs.r_s,
+        };
+        let t = gizmo::transform(&nalgebra::Vector3::zeros(), &r);
+        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+        if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
+            && let Some((_, nr)) = out.first().and_then(gizmo::pose)
+        {
+            match self.gizmo_target {
+                GizmoTarget::Master => self.inputs.r_m = nr,
+                GizmoTarget::Slave => self.inputs.r_s = nr,
+            }
+            self.recompute();
+        }
+    }
+}
+
+/// Height of a view's header (title and camera reset), points.
+const HEADER_H: f32 = 24.0;
+
+/// Where a view's 3D area is inside `rect` (below the header).
+fn view_area(rect: egui::Rect) -> egui::Rect {
+    egui::Rect::from_min_max(rect.min + egui::vec2(0.0, HEADER_H), rect.max)
+}

@@ -1,0 +1,283 @@
+//! Robot mode: the simulated Teleop-Man driven from the app.
+//!
+//! Each frame [`RobotMode::frame`] advances the [`Sim`] by the frame's wall time (× speed,
+//! in 1 ms control steps); the app then copies the selected lane's last record into the
+//! geometry mode's inputs, so that the ball, frames and readouts show the live R_m, R_s,
+//! R_sd and κ. The robot view's gizmo moves the master (translation and rotation of the
+//! eq 30 image drawn next to the slave); C or the panel's button re-clutches (eq 30). The
+//! side panel is [`crate::app::robot_panel`].
+
+use eframe::egui;
+use transform_gizmo_egui::prelude::*;
+
+use crate::app::history::History;
+use crate::app::render::camera::OrbitCamera;
+use crate::app::render::palette::Emphasis;
+use crate::app::render::{self, gizmo};
+use crate::app::robot_view;
+use crate::app::sim::{Drive, ScriptChoice, Sim};
+use crate::geometry::Method;
+use crate::session::SessionConfig;
+
+/// Gizmo size in points (smaller than the frames view's: the wrist sits under it). Its
+/// view ring, the rotation handle, has radius `GIZMO_SIZE + 9` (stroke 4 + 5).
+pub const GIZMO_SIZE: f32 = 42.0;
+
+/// Height of the robot view's header (title, camera reset, time), points.
+const HEADER_H: f32 = 24.0;
+
+/// The robot camera at its default place.
+pub fn default_camera() -> OrbitCamera {
+    let mut c = OrbitCamera::new(robot_view::CAM_DISTANCE);
+    c.target = robot_view::CAM_TARGET;
+    c.yaw = -0.75;
+    c.pitch = 0.42;
+    c
+}
+
+/// The state of robot mode.
+pub struct RobotMode {
+    /// The simulation.
+    pub sim: Sim,
+    /// The robot view's camera.
+    pub cam: OrbitCamera,
+    /// The method of the single-lane mode.
+    pub method: Method,
+    /// IOM, DMM and EPDM-x side by side instead of [`RobotMode::method`] alone.
+    pub side_by_side: bool,
+    /// Set by the UI when the master was moved by the gizmo this frame (tests).
+    pub gizmo_moves: u64,
+    gizmo: Gizmo,
+}
+
+impl Default for RobotMode {
+    fn default() -> Self {
+        let method = Method::Iom;
+        Self {
+            // One lane with the default configuration: always valid.
+            sim: Sim::new(SessionConfig::default(), &[method])
+                .expect("the default session configuration is valid"),
+            cam: default_camera(),
+            method,
+            side_by_side: false,
+            gizmo_moves: 0,
+            gizmo: Gizmo::default(),
+        }
+    }
+}
+
+/// What the robot-mode URL parameters asked for beyond the robot state itself.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobotParams {
+    /// `robot=` named a valid master source: switch to robot mode.
+    pub enter: bool,
+    /// The bad values, each reported and skipped.
+    pub errors: Vec<String>,
+}
+
+impl RobotMode {
+    /// One frame of robot mode before drawing: re-clutch key, advance the simulation by
+    /// the frame's time into `history` (kept in step with the simulation first).
+    pub fn frame(&mut self, ui: &egui::Ui, history: &mut History) {
+        let (dt_s, clutch) = ui.input(|i| (i.stable_dt as f64, i.key_pressed(egui::Key::C)));
+        if clutch && !ui.ctx().egui_wants_keyboard_input() {
+            self.sim.reclutch();
+        }
+        let running = !self.sim.paused;
+        self.sync_history(history);
+        self.sim.advance(dt_s, history);
+        if running {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// Keep the plots' history in step with the simulation: the same lanes, and nothing
+    /// from a timeline the simulation has left (a reset, a seek back, a new script).
+    pub fn sync_history(&self, history: &mut History) {
+        if !history.methods().eq(self.sim.methods().iter().copied()) {
+            history.set_methods(self.sim.methods());
+        }
+        if history.t_end().is_some_and(|t| t > self.sim.time() + 1e-9) {
+            history.clear();
+        }
+    }
+
+    /// Where the robot view's 3D area is inside `rect` (below the header).
+    pub fn view_area(rect: egui::Rect) -> egui::Rect {
+        egui::Rect::from_min_max(rect.min + egui::vec2(0.0, HEADER_H), rect.max)
+    }
+
+    /// The robot view with its header in `rect`, stressed as `e` says; the gizmo moves a
+    /// manual master.
+    pub fn view_in(
+        &mut self,
+        ui: &mut egui::Ui,
+        rect: egui::Rect,
+        e: &Emphasis,
+        has_renderer: bool,
+    ) {
+        let header = egui::Rect::from_min_size(rect.min, egui::vec2(rect.width(), HEADER_H));
+        let view = Self::view_area(rect);
+        let mut reset = false;
+        ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
+            ui.horizontal(|ui| {
+                ui.strong("Teleop-Man");
+                reset = ui.small_button("Reset camera").clicked();
+                let s = &self.sim;
+                ui.small(format!(
+                    "t = {:.3} s{}",
+                    s.time(),
+                    if s.paused { "  (paused)" } else { "" }
+                ));
+            });
+        });
+        if reset {
+            self.cam = default_camera();
+        }
+        let resp = ui.interact(view, ui.id().with("robot"), egui::Sense::click_and_drag());
+        if !self.gizmo.is_focused() {
+            self.cam.handle(ui, &resp);
+        }
+        if resp.double_clicked() {
+            self.cam = default_camera();
+        }
+        if !has_renderer {
+            render::no_renderer_notice(ui, view);
+            return;
+        }
+        let scene = robot_view::build(&self.sim, e);
+        let cam = self.cam;
+        render::show(
+            ui,
+            view,
+            egui::Id::new(("iom_view", "robot")),
+            &cam,
+            scene,
+            e.background,
+        );
+        if self.sim.script().is_none() {
+            self.gizmo_ui(ui, view, &cam);
+        }
+    }
+
+    fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
+        let aspect = view.width() / view.height().max(1.0);
+        self.gizmo.update_config(GizmoConfig {
+            view_matrix: gizmo::to_mint(cam.view_from_world()),
+            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
+            viewport: view,
+            modes: GizmoMode::all_rotate() | GizmoMode::all_translate(),
+            orientation: GizmoOrientation::Global,
+            visuals: GizmoVisuals {
+                gizmo_size: GIZMO_SIZE,
+                inactive_alpha: 0.55,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        let (p, r) = self.sim.master_world();
+        let t = gizmo::transform(&p, &r);
+        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+        if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
+            && let Some((np, nr)) = out.first().and_then(gizmo::pose)
+        {
+            self.sim.set_master_world(np, nr);
+            self.gizmo_moves += 1;
+        }
+    }
+
+    /// Apply the robot-mode URL parameters (values decoded, see
+    /// [`crate::app::shell::query`]): `robot=manual`, or a script
+    /// `robot=fig6|fig7|fig9-1|fig9-2|fig9-3` (robot mode on; a script starts playing),
+    /// `side=1` (IOM, DMM, EPDM-x side by side; the caller applies it to the lanes),
+    /// `speed=X` (simulated seconds per second). A bad value is reported and skipped, the
+    /// rest still applies.
+    pub fn apply_params(&mut self, params: &[(&str, String)]) -> RobotParams {
+        let mut out = RobotParams::default();
+        for (key, v) in params {
+            match *key {
+                "robot" => {
+                    let drive = if v == "fig7" {
+                        Some(Drive::Script(ScriptChoice::FreeMotion))
+                    } else {
+                        std::iter::once(Drive::Manual)
+                            .chain(ScriptChoice::ALL.map(Drive::Script))
+                            .find(|d| drive_query_name(*d) == v)
+                    };
+                    match drive {
+                        Some(d) => {
+                            out.enter = true;
+                            self.sim.set_drive(d);
+                            if d != Drive::Manual {
+                                self.sim.paused = false;
+                            }
+                        }
+                        None => out.errors.push(format!(
+                            "robot={v:?}: expected manual, fig6, fig7, fig9-1, fig9-2 or fig9-3"
+                        )),
+                    }
+                }
+                "side" => match v.as_str() {
+                    "1" | "true" => self.side_by_side = true,
+                    "0" | "false" => self.side_by_side = false,
+                    _ => out.errors.push(format!("side={v:?}: expected 1 or 0")),
+                },
+                "speed" => match v.parse::<f64>() {
+                    Ok(s) if s.is_finite() && s > 0.0 => self.sim.set_speed(s),
+                    _ => out
+                        .errors
+                        .push(format!("speed={v:?}: expected a number > 0")),
+                },
+                _ => out.errors.push(format!("unknown robot parameter {key:?}")),
+            }
+        }
+        out
+    }
+}
+
+/// The URL name of a master source (`robot=` parameter; the names of `master-sim`).
+pub fn drive_query_name(d: Drive) -> &'static str {
+    use crate::robot::Configuration;
+    match d {
+        Drive::Manual => "manual",
+        Drive::Script(ScriptChoice::FreeMotion) => "fig6",
+        Drive::Script(ScriptChoice::Rotations(Configuration::One)) => "fig9-1",
+        Drive::Script(ScriptChoice::Rotations(Configuration::Two)) => "fig9-2",
+        Drive::Script(ScriptChoice::Rotations(Configuration::Three)) => "fig9-3",
+    }
+}
+
+#[cfg(test)]
+mod query_tests {
+    use super::*;
+    use crate::app::shell::query;
+
+    #[test]
+    fn robot_parameters_are_taken_off_and_applied() {
+        let mut st = RobotMode::default();
+        let parts = query::split("?method=dmm&robot=fig9-2&side=1&speed=2");
+        let out = st.apply_params(&parts.robot);
+        assert!(out.errors.is_empty(), "{:?}", out.errors);
+        assert_eq!(parts.geometry, [("method".to_string(), "dmm".to_string())]);
+        assert!(out.enter && st.side_by_side && !st.sim.paused);
+        assert_eq!(
+            st.sim.drive(),
+            Drive::Script(ScriptChoice::Rotations(crate::robot::Configuration::Two))
+        );
+        assert_eq!(st.sim.speed(), 2.0);
+        let mut st = RobotMode::default();
+        let parts = query::split("robot=fig10&speed=-1&side=maybe&q5=1");
+        let out = st.apply_params(&parts.robot);
+        assert_eq!(out.errors.len(), 3, "{:?}", out.errors);
+        assert_eq!(parts.geometry, [("q5".to_string(), "1".to_string())]);
+        assert!(!out.enter, "a bad script name changes nothing");
+        for d in std::iter::once(Drive::Manual).chain(ScriptChoice::ALL.map(Drive::Script)) {
+            let mut st = RobotMode::default();
+            let q = format!("robot={}", drive_query_name(d));
+            let parts = query::split(&q);
+            let out = st.apply_params(&parts.robot);
+            assert!(out.errors.is_empty());
+            assert_eq!(st.sim.drive(), d);
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! The app's URL query, split once: each part of the app gets its own keys.
+//!
+//! - `ws=URL`: connect the network client at start (the web's live-pose entry);
+//! - `robot=`, `side=`, `speed=`: robot mode ([`crate::app::robot_mode::RobotMode::apply_params`]);
+//! - `plots=`, `tuning=`: open those panels;
+//! - everything else: the geometry inputs (`rm`, `rs`, `q5`, `kappa`, `method`,
+//!   [`crate::app::geometry_mode::model::apply_params`]), which report unknown keys.
+//!
+//! Keys are matched as written; `ws`, `plots` and `tuning` only with a `=`. Values are
+//! percent-decoded except those of `plots` and `tuning` (plain words); the geometry keys
+//! are decoded too.
+
+use crate::app::geometry_mode::model::percent_decode;
+
+/// The keys of robot mode.
+const ROBOT_KEYS: [&str; 3] = ["robot", "side", "speed"];
+/// The keys that open panels.
+const PANEL_KEYS: [&str; 2] = ["plots", "tuning"];
+
+/// A URL query split by the part of the app that takes each key, each part in the
+/// query's order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct QueryParts<'a> {
+    /// The last non-empty `ws=` value, decoded.
+    pub ws: Option<String>,
+    /// Robot-mode keys and their decoded values.
+    pub robot: Vec<(&'a str, String)>,
+    /// Panel keys and their values as written.
+    pub panels: Vec<(&'a str, &'a str)>,
+    /// Every other key and value, both decoded.
+    pub geometry: Vec<(String, String)>,
+}
+
+/// Split `query` (a leading `?` is accepted; empty pairs are skipped; a pair without `=`
+/// has an empty value).
+pub fn split(query: &str) -> QueryParts<'_> {
+    let query = query.strip_prefix('?').unwrap_or(query);
+    let mut parts = QueryParts::default();
+    for pair in query.split('&').filter(|p| !p.is_empty()) {
+        let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+        let has_value = pair.contains('=');
+        if has_value && key == "ws" {
+            let url = percent_decode(value);
+            if !url.is_empty() {
+                parts.ws = Some(url);
+            }
+        } else if ROBOT_KEYS.contains(&key) {
+            parts.robot.push((key, percent_decode(value)));
+        } else if has_value && PANEL_KEYS.contains(&key) {
+            parts.panels.push((key, value));
+        } else {
+            parts
+                .geometry
+                .push((percent_decode(key), percent_decode(value)));
+        }
+    }
+    parts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn geometry(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn ws_param_is_split_off_and_decoded() {
+        let parts = split("?method=iom&ws=ws%3A%2F%2F127.0.0.1%3A9090&q5=0.3");
+        assert_eq!(parts.ws.as_deref(), Some("ws://127.0.0.1:9090"));
+        assert_eq!(
+            parts.geometry,
+            geometry(&[("method", "iom"), ("q5", "0.3")])
+        );
+        let parts = split("ws=&rm=1,0,0,0");
+        assert_eq!(parts.ws, None);
+        assert_eq!(parts.geometry, geometry(&[("rm", "1,0,0,0")]));
+        assert_eq!(split(""), QueryParts::default());
+    }
+
+    #[test]
+    fn each_part_gets_its_keys_in_order() {
+        let parts = split("plots=demo&robot=fig%396&q%35=0.1&side&tuning=1&ws&plots&speed=2");
+        assert_eq!(
+            parts.robot,
+            [
+                ("robot", "fig96".into()),
+                ("side", String::new()),
+                ("speed", "2".into())
+            ]
+        );
+        assert_eq!(parts.panels, [("plots", "demo"), ("tuning", "1")]);
+        // Without `=`, `ws` and `plots` are geometry keys (reported as unknown there).
+        assert_eq!(
+            parts.geometry,
+            geometry(&[("q5", "0.1"), ("ws", ""), ("plots", "")])
+        );
+    }
+}

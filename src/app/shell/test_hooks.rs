@@ -1,0 +1,70 @@
+//! What the page tells its tests (`tests/e2e/browser.mjs`), as `data-iom-*` attributes
+//! on `<body>` and the document title.
+
+use super::web::document;
+use crate::app::robot_mode::drive_query_name;
+use crate::app::{IomApp, Mode};
+
+/// The hooks after a frame: ready after the second frame; every 10th frame (plenty for a
+/// test, and it keeps DOM writes off the hot path) what robot mode and the network client
+/// are doing.
+pub fn after_frame(app: &IomApp) {
+    let frames = app.shell.frames;
+    if frames == 2 {
+        signal_ready(app.geometry.inputs.method.name());
+    }
+    if app.mode == Mode::Robot && frames.is_multiple_of(10) {
+        let sim = &app.robot.sim;
+        signal_sim(
+            drive_query_name(sim.drive()),
+            sim.time(),
+            sim.script().map_or(0.0, |s| s.duration()),
+            sim.steps(),
+            sim.methods().len(),
+            frames,
+        );
+    }
+    if app.net.state != crate::app::net::ClientState::Off && frames.is_multiple_of(10) {
+        signal_live(
+            app.net.state.name(),
+            app.net.live.count,
+            crate::geometry::so3::rot_to_wxyz(&app.geometry.inputs.r_m),
+        );
+    }
+}
+
+/// Tell the page (and tests) that the first frames are drawn: sets `document.title`,
+/// `data-iom-ready="1"` and `data-iom-method` (the method in use) on `<body>`.
+pub fn signal_ready(method: &str) {
+    if let Some(d) = document() {
+        d.set_title("iom-viz (ready)");
+        if let Some(b) = d.body() {
+            let _ = b.set_attribute("data-iom-method", method);
+            let _ = b.set_attribute("data-iom-ready", "1");
+        }
+    }
+}
+
+/// Tell tests what the network client sees: `data-iom-ws` (connection state),
+/// `data-iom-live` (master poses received) and `data-iom-rm` (R_m as w,x,y,z) on `<body>`.
+pub fn signal_live(state: &str, count: u64, r_m: [f64; 4]) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute("data-iom-ws", state);
+        let _ = b.set_attribute("data-iom-live", &count.to_string());
+        let rm = format!("{:.6},{:.6},{:.6},{:.6}", r_m[0], r_m[1], r_m[2], r_m[3]);
+        let _ = b.set_attribute("data-iom-rm", &rm);
+    }
+}
+
+/// Tell tests what robot mode is doing: `data-iom-sim` = "drive,t,duration,steps,lanes"
+/// (simulated time and steps of the session; duration 0 in manual mode) and
+/// `data-iom-frames` (frames drawn, for a frame-rate estimate) on `<body>`.
+pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, frames: u64) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute(
+            "data-iom-sim",
+            &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
+        );
+        let _ = b.set_attribute("data-iom-frames", &frames.to_string());
+    }
+}

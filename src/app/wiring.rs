@@ -1,0 +1,199 @@
+//! The only place where the parts of the app talk to each other:
+//!
+//! - a live master pose (network client or embedded server) drives the robot simulation's
+//!   master, or geometry mode's R_m, whose R_sd goes back to the network panel;
+//! - the robot simulation's selected lane drives geometry mode's inputs (the ball, frames
+//!   and readouts follow the robot);
+//! - the robot panel's method and side-by-side choice edit the tuning's lanes;
+//! - the applied tuning configures the simulation, the history's lanes and the margin
+//!   plot's threshold;
+//! - the URL query, split once ([`shell::query`]), reaches every part that takes a key.
+
+use super::geometry_mode::model::{self, Inputs, KappaSource};
+use super::net::MasterPose;
+use super::sim::Drive;
+use super::{IomApp, Mode, history, shell, tuning};
+use crate::geometry::Method;
+use crate::session::{self, KappaMode};
+
+impl IomApp {
+    /// Apply a URL query; errors are reported in the UI ([`super::shell::Shell::messages`]).
+    pub fn apply_query(&mut self, q: &str) {
+        let parts = shell::query::split(q);
+        if let Some(url) = parts.ws {
+            self.net.url = url;
+            self.net.open = true;
+            self.net.connect();
+        }
+        let side = self.robot.side_by_side;
+        let robot = self.robot.apply_params(&parts.robot);
+        if robot.enter {
+            self.mode = Mode::Robot;
+        }
+        if self.robot.side_by_side != side {
+            self.set_robot_lanes(self.robot.method, self.robot.side_by_side);
+        }
+        let messages = &mut self.shell.messages;
+        messages.extend(robot.errors.into_iter().map(|e| format!("URL: {e}")));
+        for (key, value) in parts.panels {
+            self.apply_panel_param(key, value);
+        }
+        let errs = model::apply_params(&mut self.geometry.inputs, &parts.geometry);
+        self.shell
+            .messages
+            .extend(errs.into_iter().map(|e| format!("URL: {e}")));
+        self.geometry.recompute();
+    }
+
+    /// `plots=1` (open the plots), `plots=demo` (open them with the demo run), `tuning=1`;
+    /// other values are reported.
+    fn apply_panel_param(&mut self, key: &str, value: &str) {
+        match (key, value) {
+            ("plots", "1") => self.plots.open = true,
+            ("plots", "demo") => {
+                self.plots.open = true;
+                self.demo_history_or_report();
+            }
+            ("plots", v) => self
+                .shell
+                .messages
+                .push(format!("URL: plots={v}: expected 1 or demo")),
+            ("tuning", "1") => self.tuning.open = true,
+            ("tuning", v) => self
+                .shell
+                .messages
+                .push(format!("URL: tuning={v}: expected 1")),
+            (other, _) => unreachable!("{other:?} is not a panel key (shell::query)"),
+        }
+    }
+
+    /// Follow the applied tuning: the simulation's configuration and lanes (one source of
+    /// truth; the robot panel's method and side-by-side controls edit them through
+    /// [`IomApp::set_robot_lanes`]), the history's lanes, the margin plot's threshold.
+    pub fn apply_tuning(&mut self) {
+        let t = self.tuning.applied.clone();
+        let methods = t.methods();
+        if let Some(&first) = methods.first() {
+            if !methods.contains(&self.robot.method) {
+                self.robot.method = first;
+            }
+            self.robot.side_by_side = methods.len() > 1;
+            if let Err(e) = self.robot.sim.set_config(t.session_config(), &methods) {
+                self.shell.messages.push(format!("Tuning: {e}"));
+            }
+            if let Some(i) = methods.iter().position(|m| *m == self.robot.method) {
+                self.robot.sim.select(i);
+            }
+        }
+        self.history.set_methods(self.robot.sim.methods());
+        self.plots.warn_below = t.fop.warn_below;
+    }
+
+    /// Robot mode's method picker: `method` alone, or with `side_by_side` IOM, DMM and
+    /// EPDM (plus `method` if it is none of them) — written into the tuning's lanes, which
+    /// configure the simulation.
+    pub fn set_robot_lanes(&mut self, method: Method, side_by_side: bool) {
+        let mut t = self.tuning.applied.clone();
+        let mut lanes = tuning::Lanes {
+            dmm: side_by_side,
+            epdm: side_by_side,
+            iom: side_by_side,
+            iom_paper: false,
+        };
+        match method {
+            Method::Dmm => lanes.dmm = true,
+            Method::Epdm(a) => {
+                lanes.epdm = true;
+                t.epdm_axis = a;
+            }
+            Method::Iom => lanes.iom = true,
+            Method::IomPaper => lanes.iom_paper = true,
+        }
+        t.lanes = lanes;
+        self.robot.method = method;
+        self.tuning.set_tuning(t);
+        self.follow_tuning_changes();
+    }
+
+    /// The tuning panel changed the applied tuning (edit, preset, import, restore):
+    /// reconfigure what follows it.
+    pub(super) fn follow_tuning_changes(&mut self) {
+        if self.tuning.take_changed() {
+            self.apply_tuning();
+        }
+    }
+
+    /// Fill the history from the free-motion script (Figs. 6/7) run with the applied
+    /// tuning: data for the plots until a live simulation feeds them.
+    pub fn demo_history(&mut self) -> Result<usize, session::SessionError> {
+        let t = &self.tuning.applied;
+        let script = session::script::free_motion();
+        let n = history::fill_from_script(
+            &mut self.history,
+            &script,
+            t.session_config(),
+            &t.methods(),
+            script.duration(),
+        )?;
+        self.plots.frozen = None;
+        Ok(n)
+    }
+
+    /// [`IomApp::demo_history`], its error reported in the UI.
+    pub(super) fn demo_history_or_report(&mut self) {
+        if let Err(e) = self.demo_history() {
+            self.shell.messages.push(format!("Demo run: {e}"));
+        }
+    }
+
+    /// A live master pose arrived. In robot mode it becomes the simulation's raw master
+    /// reading (eq 30 applies) while the master is manual; a playing script keeps its own.
+    /// In geometry mode it is R_m, and the R_sd mapped from it goes back out.
+    pub(super) fn take_live_master(&mut self, pose: MasterPose) {
+        match self.mode {
+            Mode::Robot => {
+                if self.robot.sim.drive() == Drive::Manual {
+                    self.robot.sim.set_master_raw(pose.p, pose.r);
+                }
+            }
+            Mode::Geometry => {
+                self.geometry.inputs.r_m = pose.r;
+                self.geometry.recompute();
+                let out = &self.geometry.derived.out;
+                let (r_sd, p_sd) = (out.r_sd, out.p_sd);
+                self.net.publish_sd(&r_sd, &p_sd);
+            }
+        }
+    }
+
+    /// Robot mode after a live master pose: send back the R_sd the simulation just
+    /// computed from it.
+    pub(super) fn publish_robot_sd(&mut self) {
+        if let Some(r) = self.robot.sim.last() {
+            let (r_sd, p_sd) = (r.r_sd, r.p_sd);
+            self.net.publish_sd(&r_sd, &p_sd);
+        }
+    }
+
+    /// Set geometry mode's inputs from the selected lane's last step: R_m and R_s, κ in the
+    /// wrist frame (from q5 when the session takes κ from the joints), the method.
+    pub fn sync_geometry_from_sim(&mut self) {
+        let sim = &self.robot.sim;
+        let Some(r) = sim.last() else {
+            return;
+        };
+        let kappa = match sim.session().config().kappa {
+            KappaMode::FromJoints => KappaSource::Q5(r.q[4]),
+            KappaMode::Fixed(k) => KappaSource::Free([k.x, k.y, k.z]),
+        };
+        let inputs = Inputs {
+            r_m: r.r_m,
+            r_s: r.r_s,
+            kappa,
+            method: sim.methods()[sim.selected()],
+        };
+        if inputs != self.geometry.inputs {
+            self.geometry.set_inputs(inputs);
+        }
+    }
+}
