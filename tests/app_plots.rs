@@ -123,8 +123,10 @@ fn pause_freezes_the_view_while_recording_goes_on() {
     let methods = [Method::Iom];
     let cfg = SessionConfig::default();
     let mut session = Session::new(cfg, &methods, s.q0).unwrap();
-    let mut app = IomApp::default();
-    app.history = History::new(&methods, 10_000);
+    let mut app = IomApp {
+        history: History::new(&methods, 10_000),
+        ..Default::default()
+    };
     let mut k = 0usize;
     let mut run = |app: &mut IomApp, steps: usize| {
         for _ in 0..steps {

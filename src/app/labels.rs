@@ -1,7 +1,29 @@
 //! What the app calls the mapping methods: a short label (tables, the robot panel's lanes)
-//! and a long one that says what each method does (the geometry mode's method picker).
+//! and a long one that says what each method does (the geometry mode's method picker),
+//! and the one method picker.
+
+use eframe::egui;
 
 use crate::geometry::{EpdmAxis, Method};
+
+/// A combo box labelled `label` that picks any method, each named by `name`; `true` when
+/// the user changed `method`.
+pub fn method_picker<T: Into<egui::WidgetText>>(
+    ui: &mut egui::Ui,
+    label: &str,
+    method: &mut Method,
+    name: impl Fn(Method) -> T,
+) -> bool {
+    let mut changed = false;
+    egui::ComboBox::from_label(label)
+        .selected_text(name(*method))
+        .show_ui(ui, |ui| {
+            for m in Method::ALL {
+                changed |= ui.selectable_value(method, m, name(m)).changed();
+            }
+        });
+    changed
+}
 
 /// The short label of a method: "IOM", "IOM-paper", "DMM", "EPDM-x", ...
 pub fn method_label(m: Method) -> &'static str {

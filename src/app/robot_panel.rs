@@ -5,7 +5,7 @@
 use eframe::egui;
 
 use crate::app::history::History;
-use crate::app::labels::method_label;
+use crate::app::labels::{method_label, method_picker};
 use crate::app::render::palette;
 use crate::app::robot_mode::RobotMode;
 use crate::app::robot_view;
@@ -135,16 +135,7 @@ impl RobotPanel<'_> {
 
 /// The method picker and the side-by-side toggle; the new choice if the user changed it.
 fn methods_ui(st: &mut RobotMode, ui: &mut egui::Ui) -> Option<(Method, bool)> {
-    let mut changed = false;
-    egui::ComboBox::from_label("Mapping")
-        .selected_text(method_label(st.method))
-        .show_ui(ui, |ui| {
-            for m in Method::ALL {
-                changed |= ui
-                    .selectable_value(&mut st.method, m, method_label(m))
-                    .changed();
-            }
-        });
+    let mut changed = method_picker(ui, "Mapping", &mut st.method, method_label);
     changed |= ui
         .checkbox(&mut st.side_by_side, "IOM, DMM, EPDM-x side by side")
         .on_hover_text(

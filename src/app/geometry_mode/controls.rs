@@ -7,10 +7,10 @@ use nalgebra::Vector3;
 
 use super::GizmoTarget;
 use super::model::{Inputs, KappaSource};
-use crate::app::labels::method_label_long;
+use crate::app::labels::{method_label_long, method_picker};
 use crate::app::render::palette::{self, Layer};
+use crate::geometry::Axis;
 use crate::geometry::so3::{self, Rot};
-use crate::geometry::{Axis, Method};
 
 fn rotvec_editor(ui: &mut egui::Ui, id: &str, r: &mut Rot) -> bool {
     let mut w = so3::log(r);
@@ -61,17 +61,8 @@ fn inputs_ui(
     gizmo_target: &mut GizmoTarget,
     ui: &mut egui::Ui,
 ) -> bool {
-    let mut changed = false;
     ui.heading("Inputs");
-    egui::ComboBox::from_label("Method")
-        .selected_text(method_label_long(inputs.method))
-        .show_ui(ui, |ui| {
-            for m in Method::ALL {
-                changed |= ui
-                    .selectable_value(&mut inputs.method, m, method_label_long(m))
-                    .changed();
-            }
-        });
+    let mut changed = method_picker(ui, "Method", &mut inputs.method, method_label_long);
     ui.add_space(6.0);
     ui.label("Missing DoF κ");
     let mut from_q5 = matches!(inputs.kappa, KappaSource::Q5(_));

@@ -265,28 +265,22 @@ impl GeometryMode {
     }
 
     fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
-        let aspect = view.width() / view.height().max(1.0);
-        self.gizmo.update_config(GizmoConfig {
-            view_matrix: gizmo::to_mint(cam.view_from_world()),
-            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
-            viewport: view,
-            modes: GizmoMode::all_rotate(),
-            orientation: GizmoOrientation::Global,
-            ..Default::default()
-        });
-        let r = match self.gizmo_target {
-            GizmoTarget::Master => self.inputs.r_m,
-            GizmoTarget::Slave => self.inputs.r_s,
+        let target = match self.gizmo_target {
+            GizmoTarget::Master => &mut self.inputs.r_m,
+            GizmoTarget::Slave => &mut self.inputs.r_s,
         };
-        let t = gizmo::transform(&nalgebra::Vector3::zeros(), &r);
-        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
-        if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
-            && let Some((_, nr)) = out.first().and_then(gizmo::pose)
-        {
-            match self.gizmo_target {
-                GizmoTarget::Master => self.inputs.r_m = nr,
-                GizmoTarget::Slave => self.inputs.r_s = nr,
-            }
+        let origin = nalgebra::Vector3::zeros();
+        let modes = GizmoMode::all_rotate();
+        if let Some((_, r)) = gizmo::drag(
+            &mut self.gizmo,
+            ui,
+            view,
+            cam,
+            modes,
+            GizmoVisuals::default(),
+            (&origin, target),
+        ) {
+            *target = r;
             self.recompute();
         }
     }

@@ -1,11 +1,41 @@
-//! The conversions between this app's types (nalgebra, the orbit camera) and
-//! transform-gizmo-egui's (mint), shared by the frames view's and the robot view's gizmos.
+//! The transform gizmo of the frames view and the robot view: one drag helper, and the
+//! conversions between this app's types (nalgebra, the orbit camera) and
+//! transform-gizmo-egui's (mint).
 
+use eframe::egui;
 use nalgebra::{Matrix4, Quaternion, Vector3};
 use transform_gizmo_egui::math::Transform;
 use transform_gizmo_egui::mint;
+use transform_gizmo_egui::prelude::*;
 
+use super::camera::OrbitCamera;
 use crate::geometry::Rot;
+
+/// Show `gizmo` at the pose (`p`, `r`) over `view` as `cam` sees it (global axes, the
+/// given handles and looks); the pose it was dragged to this frame, if any.
+pub fn drag(
+    gizmo: &mut Gizmo,
+    ui: &mut egui::Ui,
+    view: egui::Rect,
+    cam: &OrbitCamera,
+    modes: EnumSet<GizmoMode>,
+    visuals: GizmoVisuals,
+    (p, r): (&Vector3<f64>, &Rot),
+) -> Option<(Vector3<f64>, Rot)> {
+    let aspect = view.width() / view.height().max(1.0);
+    gizmo.update_config(GizmoConfig {
+        view_matrix: to_mint(cam.view_from_world()),
+        projection_matrix: to_mint(cam.clip_from_view(aspect)),
+        viewport: view,
+        modes,
+        orientation: GizmoOrientation::Global,
+        visuals,
+        ..Default::default()
+    });
+    let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+    let (_, out) = gizmo.interact(&sub, &[transform(p, r)])?;
+    out.first().and_then(pose)
+}
 
 /// A camera matrix in the gizmo's row-major f64 form.
 pub fn to_mint(m: Matrix4<f32>) -> mint::RowMatrix4<f64> {

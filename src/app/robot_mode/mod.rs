@@ -161,27 +161,16 @@ impl RobotMode {
     }
 
     fn gizmo_ui(&mut self, ui: &mut egui::Ui, view: egui::Rect, cam: &OrbitCamera) {
-        let aspect = view.width() / view.height().max(1.0);
-        self.gizmo.update_config(GizmoConfig {
-            view_matrix: gizmo::to_mint(cam.view_from_world()),
-            projection_matrix: gizmo::to_mint(cam.clip_from_view(aspect)),
-            viewport: view,
-            modes: GizmoMode::all_rotate() | GizmoMode::all_translate(),
-            orientation: GizmoOrientation::Global,
-            visuals: GizmoVisuals {
-                gizmo_size: GIZMO_SIZE,
-                inactive_alpha: 0.55,
-                ..Default::default()
-            },
+        let visuals = GizmoVisuals {
+            gizmo_size: GIZMO_SIZE,
+            inactive_alpha: 0.55,
             ..Default::default()
-        });
+        };
+        let modes = GizmoMode::all_rotate() | GizmoMode::all_translate();
         let (p, r) = self.sim.master_world();
-        let t = gizmo::transform(&p, &r);
-        let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
-        if let Some((_, out)) = self.gizmo.interact(&sub, &[t])
-            && let Some((np, nr)) = out.first().and_then(gizmo::pose)
+        if let Some((p, r)) = gizmo::drag(&mut self.gizmo, ui, view, cam, modes, visuals, (&p, &r))
         {
-            self.sim.set_master_world(np, nr);
+            self.sim.set_master_world(p, r);
             self.gizmo_moves += 1;
         }
     }
