@@ -8,7 +8,7 @@
 //!   `src/net/server.rs` inside the app; master poses it receives drive R_m too.
 //!
 //! The counting logic ([`live`]) is pure and unit-tested; the sockets only feed it. The
-//! panel's UI is in [`panel`], the embedded server in [`embedded`].
+//! panel's UI (`NetPanel::ui`) is in `panel.rs`, the embedded server in `embedded`.
 
 #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
 pub mod embedded;

@@ -1,6 +1,6 @@
 //! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link),
 //! the banner of problems, the URL query ([`query`]), what persists ([`storage`]), and on
-//! the web the entry point ([`web`]) and the page's test hooks ([`test_hooks`]).
+//! the web the entry point (`web`) and the page's test hooks (`test_hooks`).
 
 pub mod query;
 pub mod storage;
