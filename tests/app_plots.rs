@@ -123,8 +123,10 @@ fn pause_freezes_the_view_while_recording_goes_on() {
     let methods = [Method::Iom];
     let cfg = SessionConfig::default();
     let mut session = Session::new(cfg, &methods, s.q0).unwrap();
-    let mut app = IomApp::default();
-    app.history = History::new(&methods, 10_000);
+    let mut app = IomApp {
+        history: History::new(&methods, 10_000),
+        ..Default::default()
+    };
     let mut k = 0usize;
     let mut run = |app: &mut IomApp, steps: usize| {
         for _ in 0..steps {
@@ -261,7 +263,7 @@ fn plot_and_tuning_texts_have_glyphs() {
             .iter()
             .map(|s| s.to_string()),
     );
-    let missing = iom_viz::app::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 
@@ -308,12 +310,15 @@ fn url_parameters_open_the_panels() {
     app.apply_query("plots=demo&tuning=1&q5=0.3");
     assert!(app.plots.open && app.tuning.open);
     assert_eq!(app.history.len(0), script::free_motion().steps(1e-3));
-    assert!(app.messages.is_empty(), "{:?}", app.messages);
-    assert_eq!(app.inputs.kappa, iom_viz::app::model::KappaSource::Q5(0.3));
+    assert!(app.shell.messages.is_empty(), "{:?}", app.shell.messages);
+    assert_eq!(
+        app.geometry.inputs.kappa,
+        iom_viz::app::geometry_mode::model::KappaSource::Q5(0.3)
+    );
     let mut app = IomApp::default();
     app.apply_query("plots=yes&tuning=0");
     assert!(!app.plots.open && !app.tuning.open);
-    assert_eq!(app.messages.len(), 2, "{:?}", app.messages);
+    assert_eq!(app.shell.messages.len(), 2, "{:?}", app.shell.messages);
 }
 
 /// The plots panel keeps its height from frame to frame (a bottom panel takes the height
