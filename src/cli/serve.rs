@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use crate::geometry::Method;
 use crate::geometry::so3::axis_from;
-use crate::net::engine::{KappaSource, NodeEngine, SessionEngine, SimEngine, SimEngineConfig};
+use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::names::{DEFAULT_BIND, topics};
 use crate::net::node::{NodeConfig, Topics};
 use crate::net::protocol::Flavour;
@@ -140,8 +140,8 @@ impl ServeArgs {
             Box::new(SimEngine::new(SimEngineConfig {
                 method: self.method,
                 kappa: match fixed {
-                    Some(k) => KappaSource::Fixed(k),
-                    None => KappaSource::FromQ5 {
+                    Some(k) => SimKappaSource::Fixed(k),
+                    None => SimKappaSource::FromQ5 {
                         joint: self.q5_joint.clone(),
                         q5: 0.0,
                     },

@@ -36,7 +36,7 @@ pub const DECIMATE: usize = 10;
 
 /// One curve.
 #[derive(Debug, Clone)]
-pub struct Series {
+pub struct FigureSeries {
     /// Legend text.
     pub label: String,
     /// Colour.
@@ -53,7 +53,7 @@ pub struct Panel {
     /// Caption, e.g. "(a) DMM: log(R_mᵀR_s)".
     pub title: String,
     /// The curves.
-    pub series: Vec<Series>,
+    pub series: Vec<FigureSeries>,
     /// Vertical markers (t, text), e.g. configuration boundaries.
     pub markers: Vec<(f64, String)>,
 }
@@ -87,7 +87,7 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// The three components of a per-step vector, as series (time shifted by `t0`).
 fn vector_series(
-    out: &mut [Series; 3],
+    out: &mut [FigureSeries; 3],
     records: &[StepRecord],
     t0: f64,
     f: impl Fn(&StepRecord) -> RotVec,
@@ -100,8 +100,8 @@ fn vector_series(
     }
 }
 
-fn new_series(prefix: &str, colors: &[RGBColor; 3], dashed: bool) -> [Series; 3] {
-    std::array::from_fn(|i| Series {
+fn new_series(prefix: &str, colors: &[RGBColor; 3], dashed: bool) -> [FigureSeries; 3] {
+    std::array::from_fn(|i| FigureSeries {
         label: format!("{prefix}{}", AXES[i]),
         color: colors[i],
         dashed,
@@ -151,7 +151,7 @@ fn panel(title: String, runs: &[&Run], q: Quantity, with_kappa: bool) -> Panel {
         }
         t0 += run.records.last().map(|r| r.t).unwrap_or(0.0) + 0.5;
     }
-    let mut series: Vec<Series> = e.into_iter().collect();
+    let mut series: Vec<FigureSeries> = e.into_iter().collect();
     if with_kappa {
         series.extend(k);
     }

@@ -91,7 +91,7 @@ pub trait NodeEngine: Send {
 
 /// Where [`SimEngine`] takes κ from.
 #[derive(Debug, Clone, PartialEq)]
-pub enum KappaSource {
+pub enum SimKappaSource {
     /// A fixed κ (in the frame of R_m, as [`MapInput::kappa`]).
     Fixed(Axis),
     /// eq 27 from the slave's 5th joint: κ = [cos q5, 0, −sin q5]. `q5` is the simulated
@@ -110,7 +110,7 @@ pub struct SimEngineConfig {
     /// Mapping method.
     pub method: Method,
     /// Source of κ.
-    pub kappa: KappaSource,
+    pub kappa: SimKappaSource,
     /// Apply eq 30 (captured at the first sample and at each re-clutch).
     pub bias_compensation: bool,
     /// ᵒR_m of eq 30: the master base relative to the operator's base.
@@ -126,7 +126,7 @@ impl Default for SimEngineConfig {
         Self {
             method: Method::Iom,
             // The paper's Section VI-B setup: q5 held at 0, so κ = x.
-            kappa: KappaSource::FromQ5 {
+            kappa: SimKappaSource::FromQ5 {
                 joint: "q5".into(),
                 q5: 0.0,
             },
@@ -164,8 +164,8 @@ impl SimEngine {
     /// κ in use now.
     pub fn kappa(&self) -> Axis {
         match &self.cfg.kappa {
-            KappaSource::Fixed(k) => *k,
-            KappaSource::FromQ5 { q5, .. } => kappa_from_q5(*q5),
+            SimKappaSource::Fixed(k) => *k,
+            SimKappaSource::FromQ5 { q5, .. } => kappa_from_q5(*q5),
         }
     }
 }
@@ -204,7 +204,7 @@ impl NodeEngine for SimEngine {
 
     fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
         match &mut self.cfg.kappa {
-            KappaSource::FromQ5 { joint, q5 } => match js.position_of(joint) {
+            SimKappaSource::FromQ5 { joint, q5 } => match js.position_of(joint) {
                 Some(v) => {
                     *q5 = v;
                     Ok(format!("κ from {joint} = {v} (eq 27)"))
@@ -214,7 +214,7 @@ impl NodeEngine for SimEngine {
                     names: js.name.clone(),
                 }),
             },
-            KappaSource::Fixed(_) => Err(EngineError::KappaFixed),
+            SimKappaSource::Fixed(_) => Err(EngineError::KappaFixed),
         }
     }
 
@@ -225,8 +225,8 @@ impl NodeEngine for SimEngine {
 
     fn describe(&self) -> String {
         let k = match &self.cfg.kappa {
-            KappaSource::Fixed(k) => format!("fixed κ {:?}", k.into_inner().as_slice()),
-            KappaSource::FromQ5 { joint, q5 } => format!("κ from {joint} (eq 27), q5 = {q5}"),
+            SimKappaSource::Fixed(k) => format!("fixed κ {:?}", k.into_inner().as_slice()),
+            SimKappaSource::FromQ5 { joint, q5 } => format!("κ from {joint} (eq 27), q5 = {q5}"),
         };
         format!(
             "simulated ideal slave, method {}, {k}, bias compensation {}",
