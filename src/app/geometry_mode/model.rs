@@ -320,34 +320,6 @@ fn parse_floats<const N: usize>(key: &str, v: &str) -> Result<[f64; N], String> 
     Ok(out)
 }
 
-/// Decode `%XX` escapes and `+` (a space) of a URL query part; a malformed escape is kept
-/// as written.
-pub(crate) fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        match b[i] {
-            b'+' => out.push(b' '),
-            b'%' => {
-                let hex = s
-                    .get(i + 1..i + 3)
-                    .and_then(|h| u8::from_str_radix(h, 16).ok());
-                match hex {
-                    Some(h) => {
-                        out.push(h);
-                        i += 2;
-                    }
-                    None => out.push(b'%'),
-                }
-            }
-            c => out.push(c),
-        }
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
-}
-
 /// Apply the geometry's URL parameters (`rm=w,x,y,z&rs=w,x,y,z&q5=0.6` or
 /// `kappa=x,y,z`, `method=iom`; keys and values decoded, see [`crate::app::shell::query`])
 /// to `inp`. Every malformed or unknown parameter is skipped and reported; the valid ones

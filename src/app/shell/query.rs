@@ -10,7 +10,7 @@
 //! percent-decoded except those of `plots` and `tuning` (plain words); the geometry keys
 //! are decoded too.
 
-use crate::app::geometry_mode::model::percent_decode;
+use crate::url_query::{self, percent_decode};
 
 /// The keys of robot mode.
 const ROBOT_KEYS: [&str; 3] = ["robot", "side", "speed"];
@@ -34,11 +34,11 @@ pub struct QueryParts<'a> {
 /// Split `query` (a leading `?` is accepted; empty pairs are skipped; a pair without `=`
 /// has an empty value).
 pub fn split(query: &str) -> QueryParts<'_> {
-    let query = query.strip_prefix('?').unwrap_or(query);
     let mut parts = QueryParts::default();
-    for pair in query.split('&').filter(|p| !p.is_empty()) {
-        let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
-        let has_value = pair.contains('=');
+    for piece in url_query::pieces(query) {
+        let (key, value) = url_query::key_value(piece);
+        let has_value = value.is_some();
+        let value = value.unwrap_or("");
         if has_value && key == "ws" {
             let url = percent_decode(value);
             if !url.is_empty() {
