@@ -26,6 +26,10 @@ pub mod topics {
     pub const SLAVE_POSE: &str = "/iom/slave_pose";
     /// Out: the mapping report (`iom_viz/Mapping`).
     pub const MAPPING: &str = "/iom/mapping";
+    /// Out, from the app: the app's own R_sd and p_sd (`geometry_msgs/PoseStamped`),
+    /// which its network client publishes by default; a topic of its own, apart from the
+    /// node's [`SLAVE_POSE_DESIRED`].
+    pub const APP_SLAVE_POSE_DESIRED: &str = "/iom/app/slave_pose_desired";
 }
 
 #[cfg(test)]

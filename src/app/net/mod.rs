@@ -3,9 +3,10 @@
 //! - Client mode (native and web, feature `ws-client`, which `app` enables): connect to a
 //!   rosbridge URL (`iom-viz serve`, or a real `rosbridge_server`), take a PoseStamped topic
 //!   as the master (R_m follows it) and optionally publish the app's R_sd back. On the web
-//!   a `ws=ws://host:port` URL parameter connects at start ([`crate::app::shell::query`]) (a browser cannot host a server).
+//!   a `ws=ws://host:port` URL parameter connects at start ([`crate::app::shell::query`]);
+//!   a browser cannot host a server.
 //! - Embedded server (native only, feature `net`): start/stop the rosbridge server of
-//!   `src/net/server.rs` inside the app; master poses it receives drive R_m too.
+//!   `crate::net::server` inside the app; master poses it receives drive R_m too.
 //!
 //! The counting logic ([`live`]) is pure and unit-tested; the sockets only feed it. The
 //! panel's UI (`NetPanel::ui`) is in `panel.rs`, the embedded server in `embedded`.
@@ -19,10 +20,8 @@ pub use live::{ClientState, LiveStats, MasterPose};
 
 use crate::geometry::Rot;
 use crate::net::client::{ClientConfig, ClientEvent, RosbridgeClient};
+use crate::net::names;
 use crate::net::protocol::{Flavour, Header};
-
-/// Default topic the client publishes R_sd on.
-pub const DEFAULT_SD_TOPIC: &str = "/iom/app/slave_pose_desired";
 
 /// State of the network panel.
 pub struct NetPanel {
@@ -61,14 +60,14 @@ impl Default for NetPanel {
             url: d.url,
             topic: d.master_topic,
             publish_sd: false,
-            sd_topic: DEFAULT_SD_TOPIC.into(),
+            sd_topic: names::topics::APP_SLAVE_POSE_DESIRED.into(),
             state: ClientState::Off,
             live: LiveStats::default(),
             published: 0,
             client: None,
             #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
             server_opts: embedded::EmbeddedOptions {
-                bind: "127.0.0.1:9090".into(),
+                bind: names::DEFAULT_BIND.into(),
                 ..Default::default()
             },
             #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
