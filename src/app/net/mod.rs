@@ -11,7 +11,7 @@
 //! The counting logic ([`live`]) is pure and unit-tested; the sockets only feed it. The
 //! panel's UI (`NetPanel::ui`) is in `panel.rs`, the embedded server in `embedded`.
 
-#[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+#[cfg(native_net)]
 pub mod embedded;
 pub mod live;
 mod panel;
@@ -43,12 +43,12 @@ pub struct NetPanel {
     pub published: u64,
     client: Option<RosbridgeClient>,
     /// Settings of the embedded server.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub server_opts: embedded::EmbeddedOptions,
     /// Why the embedded server did not start.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub server_error: Option<String>,
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     server: Option<embedded::Embedded>,
 }
 
@@ -65,14 +65,14 @@ impl Default for NetPanel {
             live: LiveStats::default(),
             published: 0,
             client: None,
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server_opts: embedded::EmbeddedOptions {
                 bind: names::DEFAULT_BIND.into(),
                 ..Default::default()
             },
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server_error: None,
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server: None,
         }
     }
@@ -109,7 +109,7 @@ impl NetPanel {
 
     /// Whether anything here needs the UI to keep repainting.
     pub fn active(&self) -> bool {
-        #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+        #[cfg(native_net)]
         if self.server.is_some() {
             return true;
         }
@@ -156,7 +156,7 @@ impl NetPanel {
             }
         }
         self.live.tick(now);
-        #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+        #[cfg(native_net)]
         if let Some(s) = self.server.as_mut()
             && let Some(r) = s.poll(now)
         {
@@ -183,7 +183,7 @@ impl NetPanel {
     }
 
     /// Start the embedded server (native).
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn start_server(&mut self, method: crate::geometry::Method, now: f64) {
         self.stop_server();
         match embedded::Embedded::start(&self.server_opts, method, now) {
@@ -196,7 +196,7 @@ impl NetPanel {
     }
 
     /// Stop the embedded server (native).
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn stop_server(&mut self) {
         if let Some(s) = self.server.take() {
             s.stop();
@@ -204,13 +204,13 @@ impl NetPanel {
     }
 
     /// Whether the embedded server runs.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn server_running(&self) -> bool {
         self.server.is_some()
     }
 
     /// The embedded server's latest stats (refreshed every half second), if it runs.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn server_stats(&self) -> Option<&crate::net::stats::StatsSnapshot> {
         self.server.as_ref().map(|s| &s.stats)
     }

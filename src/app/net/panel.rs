@@ -3,7 +3,7 @@
 
 use eframe::egui;
 
-#[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+#[cfg(native_net)]
 use super::embedded;
 use super::{ClientState, NetPanel};
 use crate::app::render::palette;
@@ -50,12 +50,12 @@ impl NetPanel {
                 ui.colored_label(ui.visuals().warn_fg_color, e);
             }
         });
-        #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+        #[cfg(native_net)]
         self.server_ui(ui, method, now);
         let _ = now;
     }
 
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     fn server_ui(&mut self, ui: &mut egui::Ui, method: Method, now: f64) {
         ui.separator();
         ui.horizontal_wrapped(|ui| {
