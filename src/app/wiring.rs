@@ -11,6 +11,7 @@
 
 use super::geometry_mode::model::{self, Inputs, KappaSource};
 use super::net::MasterPose;
+use super::shell::query::PanelParam;
 use super::{IomApp, Mode, history, shell};
 use crate::geometry::Method;
 use crate::session::driver::Drive;
@@ -35,8 +36,8 @@ impl IomApp {
         }
         let messages = &mut self.shell.messages;
         messages.extend(robot.errors.into_iter().map(|e| format!("URL: {e}")));
-        for (key, value) in parts.panels {
-            self.apply_panel_param(key, value);
+        for panel in parts.panels {
+            self.apply_panel_param(panel);
         }
         let errs = model::apply_params(&mut self.geometry.inputs, &parts.geometry);
         self.shell
@@ -47,23 +48,22 @@ impl IomApp {
 
     /// `plots=1` (open the plots), `plots=demo` (open them with the demo run), `tuning=1`;
     /// other values are reported.
-    fn apply_panel_param(&mut self, key: &str, value: &str) {
-        match (key, value) {
-            ("plots", "1") => self.plots.open = true,
-            ("plots", "demo") => {
+    fn apply_panel_param(&mut self, panel: PanelParam<'_>) {
+        match panel {
+            PanelParam::Plots("1") => self.plots.open = true,
+            PanelParam::Plots("demo") => {
                 self.plots.open = true;
                 self.demo_history_or_report();
             }
-            ("plots", v) => self
+            PanelParam::Plots(value) => self
                 .shell
                 .messages
-                .push(format!("URL: plots={v}: expected 1 or demo")),
-            ("tuning", "1") => self.tuning.open = true,
-            ("tuning", v) => self
+                .push(format!("URL: plots={value}: expected 1 or demo")),
+            PanelParam::Tuning("1") => self.tuning.open = true,
+            PanelParam::Tuning(value) => self
                 .shell
                 .messages
-                .push(format!("URL: tuning={v}: expected 1")),
-            (other, _) => unreachable!("{other:?} is not a panel key (shell::query)"),
+                .push(format!("URL: tuning={value}: expected 1")),
         }
     }
 

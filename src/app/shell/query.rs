@@ -14,8 +14,49 @@ use crate::url_query::{self, percent_decode};
 
 /// The keys of robot mode.
 const ROBOT_KEYS: [&str; 3] = ["robot", "side", "speed"];
-/// The keys that open panels.
-const PANEL_KEYS: [&str; 2] = ["plots", "tuning"];
+
+/// A key that opens a panel, with its value as written (checked by the panel's wiring).
+/// Every panel key is a variant, so the wiring handles each one without a fallback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PanelParam<'a> {
+    /// `plots=VALUE`.
+    Plots(&'a str),
+    /// `tuning=VALUE`.
+    Tuning(&'a str),
+}
+
+impl<'a> PanelParam<'a> {
+    /// The panel parameter of `key=value`, if `key` is a panel key.
+    fn new(key: &str, value: &'a str) -> Option<Self> {
+        match key {
+            "plots" => Some(Self::Plots(value)),
+            "tuning" => Some(Self::Tuning(value)),
+            _ => None,
+        }
+    }
+
+    /// The key as written in the query.
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::Plots(_) => "plots",
+            Self::Tuning(_) => "tuning",
+        }
+    }
+
+    /// The value as written in the query.
+    pub fn value(self) -> &'a str {
+        match self {
+            Self::Plots(value) | Self::Tuning(value) => value,
+        }
+    }
+}
+
+/// Compares as the `(key, value)` pair written in the query.
+impl PartialEq<(&str, &str)> for PanelParam<'_> {
+    fn eq(&self, (key, value): &(&str, &str)) -> bool {
+        self.key() == *key && self.value() == *value
+    }
+}
 
 /// A URL query split by the part of the app that takes each key, each part in the
 /// query's order.
@@ -26,7 +67,7 @@ pub struct QueryParts<'a> {
     /// Robot-mode keys and their decoded values.
     pub robot: Vec<(&'a str, String)>,
     /// Panel keys and their values as written.
-    pub panels: Vec<(&'a str, &'a str)>,
+    pub panels: Vec<PanelParam<'a>>,
     /// Every other key and value, both decoded.
     pub geometry: Vec<(String, String)>,
 }
@@ -46,8 +87,8 @@ pub fn split(query: &str) -> QueryParts<'_> {
             }
         } else if ROBOT_KEYS.contains(&key) {
             parts.robot.push((key, percent_decode(value)));
-        } else if has_value && PANEL_KEYS.contains(&key) {
-            parts.panels.push((key, value));
+        } else if let Some(panel) = PanelParam::new(key, value).filter(|_| has_value) {
+            parts.panels.push(panel);
         } else {
             parts
                 .geometry
