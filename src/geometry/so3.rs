@@ -253,6 +253,21 @@ pub fn vec_from(what: &'static str, v: [f64; 3]) -> Result<Vector3<f64>, Geometr
     Ok(Vector3::from(v))
 }
 
+/// Two unit vectors `(e1, e2)` completing `axis` to a right-handed orthonormal basis:
+/// `e1 × e2 = axis`. `e1` is `axis × x̂` normalised, or `axis × ŷ` when `axis` is within
+/// about 25° of ±x̂ (|axis.x| ≥ 0.9), so the cross product never nears zero. A circle
+/// about `axis` is `cos t e1 + sin t e2`.
+pub fn perpendicular_basis(axis: &Axis) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = axis.cross(&helper).normalize();
+    let e2 = axis.cross(&e1);
+    (e1, e2)
+}
+
 /// Wrap an angle into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
@@ -298,6 +313,50 @@ mod tests {
         assert_eq!(log(&q), Vector3::new(0.0, 0.0, PI));
         assert!(on_excluded_half_sphere(&Vector3::new(-PI, 0.0, 0.0)));
         assert!(!on_excluded_half_sphere(&Vector3::new(0.0, 0.0, PI)));
+    }
+
+    #[test]
+    fn perpendicular_basis_is_orthonormal_and_right_handed() {
+        let mut axes = vec![
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::z(),
+            // Either side of the switch at |x| = 0.9, and near each unit axis.
+            Vector3::new(0.9, 0.3, 0.1),
+            Vector3::new(0.89, 0.4, 0.2),
+            Vector3::new(1.0, 1e-9, -1e-9),
+            Vector3::new(1e-9, 1.0, 1e-9),
+            Vector3::new(-1e-9, 1e-9, -1.0),
+        ];
+        // Pseudo-random directions (a fixed linear congruential sequence).
+        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200 {
+            axes.push(Vector3::new(next(), next(), next()));
+        }
+        for v in axes {
+            let axis = Axis::new_normalize(v);
+            let (e1, e2) = perpendicular_basis(&axis);
+            let residuals = [
+                ("|e1| − 1", e1.norm() - 1.0),
+                ("|e2| − 1", e2.norm() - 1.0),
+                ("e1·axis", e1.dot(&axis)),
+                ("e2·axis", e2.dot(&axis)),
+                ("e1·e2", e1.dot(&e2)),
+                ("|e1 × e2 − axis|", (e1.cross(&e2) - axis.into_inner()).norm()),
+            ];
+            for (name, residual) in residuals {
+                assert!(residual.abs() < 1e-15, "{name} = {residual} for {axis:?}");
+            }
+        }
     }
 
     #[test]

@@ -194,7 +194,7 @@ fn build_lemma(s: &mut Scene3d, d: &Derived, e: &Emphasis) {
         "θκ (γ in this ball)",
         e.color(Layer::Curve),
     );
-    let (e1, e2) = super::model::perpendicular_basis(&d.kappa);
+    let (e1, e2) = crate::geometry::so3::perpendicular_basis(&d.kappa);
     s.circle(
         &Vector3::zeros(),
         &e1,

@@ -145,18 +145,6 @@ pub struct Derived {
 pub const CURVE_SAMPLES: usize = 241;
 const SHORT_SAMPLES: usize = 61;
 
-/// Two unit vectors completing κ to an orthonormal basis.
-pub fn perpendicular_basis(k: &Axis) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if k.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = k.cross(&helper).normalize();
-    let e2 = k.cross(&e1);
-    (e1, e2)
-}
-
 impl Derived {
     /// Compute everything from the inputs.
     pub fn compute(inp: &Inputs, opts: &FopOptions, previous_theta: Option<f64>) -> Self {
@@ -192,7 +180,7 @@ impl Derived {
             0.0,
             1.0,
         );
-        let (e1, e2) = perpendicular_basis(&kappa);
+        let (e1, e2) = so3::perpendicular_basis(&kappa);
         let degenerate = BallCurve::sample(
             CURVE_SAMPLES,
             |phi| {

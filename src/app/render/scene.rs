@@ -5,6 +5,8 @@ use bytemuck::{Pod, Zeroable};
 use eframe::egui::Color32;
 use nalgebra::Vector3;
 
+use crate::geometry::so3::{self, Axis};
+
 /// Vertex of a line quad (6 per segment).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -174,14 +176,8 @@ impl Scene3d {
 
     /// A solid cone from the disc at `base` (radius `r`) to `tip`.
     pub fn cone(&mut self, base: &Vector3<f64>, tip: &Vector3<f64>, r: f64, color: Color32) {
-        let axis = (tip - base).normalize();
-        let helper = if axis.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = axis.cross(&helper).normalize();
-        let e2 = axis.cross(&e1);
+        let axis = Axis::new_normalize(tip - base);
+        let (e1, e2) = so3::perpendicular_basis(&axis);
         let n = 16;
         let c = rgba(color);
         for i in 0..n {
