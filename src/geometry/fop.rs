@@ -165,19 +165,7 @@ pub fn fop_twist(
     let margin = PI - distance;
     let status = opts.classify(margin);
     if status == Degeneracy::Degenerate || s == 0.0 {
-        let theta = match previous_theta {
-            Some(t) if t.is_finite() => so3::wrap_angle(t),
-            _ => 0.0,
-        };
-        let r_perp = on_curve(r_m, kappa, theta);
-        let distance = so3::distance(r_s, &r_perp);
-        return Fop {
-            theta_min: theta,
-            r_perp,
-            distance,
-            degenerate_margin: margin,
-            status: Degeneracy::Degenerate,
-        };
+        return degenerate_fop(r_m, r_s, kappa, margin, previous_theta);
     }
     // 2·atan(b/w) ∈ [−π, π] (w = 0 gives ±∞ and ±π); only −π needs mapping into (−π, π].
     let theta = 2.0 * (b / w).atan();
@@ -256,19 +244,14 @@ pub fn fop_paper(
     let l = lemma_one(r_m, r_s, kappa);
     let k: &Vector3<f64> = kappa;
     // Both branches put R̄⊥ on exp(θκ); its log is θκ up to rounding.
-    let mut theta = so3::wrap_angle(so3::log(&l.r_perp_bar).dot(k));
+    let theta = so3::wrap_angle(so3::log(&l.r_perp_bar).dot(k));
     let degenerate_case = !l.first_branch && l.omega_bar.norm() == 0.0;
-    let mut r_perp = r_m * l.r_perp_bar;
-    let mut distance = so3::distance(r_s, &r_perp);
+    let r_perp = r_m * l.r_perp_bar;
+    let distance = so3::distance(r_s, &r_perp);
     let margin = if degenerate_case { 0.0 } else { PI - distance };
     let status = opts.classify(margin);
     if status == Degeneracy::Degenerate {
-        theta = match previous_theta {
-            Some(t) if t.is_finite() => so3::wrap_angle(t),
-            _ => 0.0,
-        };
-        r_perp = on_curve(r_m, kappa, theta);
-        distance = so3::distance(r_s, &r_perp);
+        return degenerate_fop(r_m, r_s, kappa, margin, previous_theta);
     }
     Fop {
         theta_min: theta,
@@ -276,6 +259,31 @@ pub fn fop_paper(
         distance,
         degenerate_margin: margin,
         status,
+    }
+}
+
+/// The answer of both closed forms where R⊥ is not unique (see the module docs): θ from
+/// `previous_theta` (wrapped) when it is finite, else 0, and the distance to that point
+/// of the curve.
+fn degenerate_fop(
+    r_m: &Rot,
+    r_s: &Rot,
+    kappa: &Axis,
+    margin: f64,
+    previous_theta: Option<f64>,
+) -> Fop {
+    let theta = match previous_theta {
+        Some(t) if t.is_finite() => so3::wrap_angle(t),
+        _ => 0.0,
+    };
+    let r_perp = on_curve(r_m, kappa, theta);
+    let distance = so3::distance(r_s, &r_perp);
+    Fop {
+        theta_min: theta,
+        r_perp,
+        distance,
+        degenerate_margin: margin,
+        status: Degeneracy::Degenerate,
     }
 }
 
