@@ -351,7 +351,10 @@ mod tests {
                 ("e1·axis", e1.dot(&axis)),
                 ("e2·axis", e2.dot(&axis)),
                 ("e1·e2", e1.dot(&e2)),
-                ("|e1 × e2 − axis|", (e1.cross(&e2) - axis.into_inner()).norm()),
+                (
+                    "|e1 × e2 − axis|",
+                    (e1.cross(&e2) - axis.into_inner()).norm(),
+                ),
             ];
             for (name, residual) in residuals {
                 assert!(residual.abs() < 1e-15, "{name} = {residual} for {axis:?}");
