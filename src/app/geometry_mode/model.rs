@@ -145,18 +145,6 @@ pub struct Derived {
 pub const CURVE_SAMPLES: usize = 241;
 const SHORT_SAMPLES: usize = 61;
 
-/// Two unit vectors completing κ to an orthonormal basis.
-pub fn perpendicular_basis(k: &Axis) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if k.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = k.cross(&helper).normalize();
-    let e2 = k.cross(&e1);
-    (e1, e2)
-}
-
 impl Derived {
     /// Compute everything from the inputs.
     pub fn compute(inp: &Inputs, opts: &FopOptions, previous_theta: Option<f64>) -> Self {
@@ -192,7 +180,7 @@ impl Derived {
             0.0,
             1.0,
         );
-        let (e1, e2) = perpendicular_basis(&kappa);
+        let (e1, e2) = so3::perpendicular_basis(&kappa);
         let degenerate = BallCurve::sample(
             CURVE_SAMPLES,
             |phi| {
@@ -318,34 +306,6 @@ fn parse_floats<const N: usize>(key: &str, v: &str) -> Result<[f64; N], String> 
         }
     }
     Ok(out)
-}
-
-/// Decode `%XX` escapes and `+` (a space) of a URL query part; a malformed escape is kept
-/// as written.
-pub(crate) fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        match b[i] {
-            b'+' => out.push(b' '),
-            b'%' => {
-                let hex = s
-                    .get(i + 1..i + 3)
-                    .and_then(|h| u8::from_str_radix(h, 16).ok());
-                match hex {
-                    Some(h) => {
-                        out.push(h);
-                        i += 2;
-                    }
-                    None => out.push(b'%'),
-                }
-            }
-            c => out.push(c),
-        }
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// Apply the geometry's URL parameters (`rm=w,x,y,z&rs=w,x,y,z&q5=0.6` or

@@ -3,14 +3,15 @@
 //! - Client mode (native and web, feature `ws-client`, which `app` enables): connect to a
 //!   rosbridge URL (`iom-viz serve`, or a real `rosbridge_server`), take a PoseStamped topic
 //!   as the master (R_m follows it) and optionally publish the app's R_sd back. On the web
-//!   a `ws=ws://host:port` URL parameter connects at start ([`crate::app::shell::query`]) (a browser cannot host a server).
+//!   a `ws=ws://host:port` URL parameter connects at start ([`crate::app::shell::query`]);
+//!   a browser cannot host a server.
 //! - Embedded server (native only, feature `net`): start/stop the rosbridge server of
-//!   `src/net/server.rs` inside the app; master poses it receives drive R_m too.
+//!   `crate::net::server` inside the app; master poses it receives drive R_m too.
 //!
 //! The counting logic ([`live`]) is pure and unit-tested; the sockets only feed it. The
 //! panel's UI (`NetPanel::ui`) is in `panel.rs`, the embedded server in `embedded`.
 
-#[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+#[cfg(native_net)]
 pub mod embedded;
 pub mod live;
 mod panel;
@@ -19,10 +20,8 @@ pub use live::{ClientState, LiveStats, MasterPose};
 
 use crate::geometry::Rot;
 use crate::net::client::{ClientConfig, ClientEvent, RosbridgeClient};
+use crate::net::names;
 use crate::net::protocol::{Flavour, Header};
-
-/// Default topic the client publishes R_sd on.
-pub const DEFAULT_SD_TOPIC: &str = "/iom/app/slave_pose_desired";
 
 /// State of the network panel.
 pub struct NetPanel {
@@ -44,12 +43,12 @@ pub struct NetPanel {
     pub published: u64,
     client: Option<RosbridgeClient>,
     /// Settings of the embedded server.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub server_opts: embedded::EmbeddedOptions,
     /// Why the embedded server did not start.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub server_error: Option<String>,
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     server: Option<embedded::Embedded>,
 }
 
@@ -61,19 +60,19 @@ impl Default for NetPanel {
             url: d.url,
             topic: d.master_topic,
             publish_sd: false,
-            sd_topic: DEFAULT_SD_TOPIC.into(),
+            sd_topic: names::topics::APP_SLAVE_POSE_DESIRED.into(),
             state: ClientState::Off,
             live: LiveStats::default(),
             published: 0,
             client: None,
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server_opts: embedded::EmbeddedOptions {
-                bind: "127.0.0.1:9090".into(),
+                bind: names::DEFAULT_BIND.into(),
                 ..Default::default()
             },
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server_error: None,
-            #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+            #[cfg(native_net)]
             server: None,
         }
     }
@@ -110,7 +109,7 @@ impl NetPanel {
 
     /// Whether anything here needs the UI to keep repainting.
     pub fn active(&self) -> bool {
-        #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+        #[cfg(native_net)]
         if self.server.is_some() {
             return true;
         }
@@ -157,7 +156,7 @@ impl NetPanel {
             }
         }
         self.live.tick(now);
-        #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+        #[cfg(native_net)]
         if let Some(s) = self.server.as_mut()
             && let Some(r) = s.poll(now)
         {
@@ -184,7 +183,7 @@ impl NetPanel {
     }
 
     /// Start the embedded server (native).
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn start_server(&mut self, method: crate::geometry::Method, now: f64) {
         self.stop_server();
         match embedded::Embedded::start(&self.server_opts, method, now) {
@@ -197,7 +196,7 @@ impl NetPanel {
     }
 
     /// Stop the embedded server (native).
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn stop_server(&mut self) {
         if let Some(s) = self.server.take() {
             s.stop();
@@ -205,13 +204,13 @@ impl NetPanel {
     }
 
     /// Whether the embedded server runs.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn server_running(&self) -> bool {
         self.server.is_some()
     }
 
     /// The embedded server's latest stats (refreshed every half second), if it runs.
-    #[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+    #[cfg(native_net)]
     pub fn server_stats(&self) -> Option<&crate::net::stats::StatsSnapshot> {
         self.server.as_ref().map(|s| &s.stats)
     }
