@@ -83,7 +83,7 @@ fn benches(c: &mut Criterion) {
             frame(&ctx, |ui| app.ui(ui));
         }
         g.bench_function("scene/robot_side_by_side", |b| {
-            b.iter(|| iom_viz::app::robot_view::build(black_box(&app.robot.sim), &e))
+            b.iter(|| iom_viz::app::robot_mode::view::build(black_box(&app.robot.sim), &e))
         });
         g.bench_function("frame/robot_side_by_side", |b| {
             b.iter(|| {

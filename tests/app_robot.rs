@@ -73,7 +73,7 @@ fn snapshot_robot_view_side_by_side() {
     }
     let margins = app.robot.sim.limit_margins(0).unwrap();
     assert!(
-        margins.min() < iom_viz::app::robot_view::LIMIT_WARN,
+        margins.min() < iom_viz::app::robot_mode::view::LIMIT_WARN,
         "margins {margins:?}"
     );
     app.robot.sim.paused = true;

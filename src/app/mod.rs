@@ -7,8 +7,8 @@
 //!   point and test hooks;
 //! - [`geometry_mode`]: R_m, R_s and κ by hand; controls, readouts, lesson, the ball and
 //!   frames views, and the UI-free [`geometry_mode::model`];
-//! - [`robot_mode`], [`robot_panel`], [`robot_view`], [`sim`]: the simulated Teleop-Man,
-//!   its side panel, its 3D scene and the simulated-time driver;
+//! - [`robot_mode`]: the simulated Teleop-Man (over the session's driver), its side panel
+//!   and its 3D scene;
 //! - [`plots`] over [`history`], and [`tuning`]: the live plots and the session's tuning;
 //! - [`net`]: the network panel (rosbridge client, embedded server natively);
 //! - [`render`]: the 3D renderer, camera, gizmo conversions and the palette of every
@@ -22,8 +22,6 @@ pub mod net;
 pub mod plots;
 pub mod render;
 pub mod robot_mode;
-pub mod robot_panel;
-pub mod robot_view;
 pub mod shell;
 
 pub mod tuning;
@@ -41,11 +39,9 @@ use geometry_mode::readouts::Readouts;
 use net::NetPanel;
 use plots::PlotsPanel;
 use robot_mode::RobotMode;
-use robot_panel::RobotPanel;
+use robot_mode::panel::RobotPanel;
 use shell::{Shell, TopBar};
 use tuning::TuningPanel;
-// `robot_view` imports these by the paths they had before the render folder.
-use render::{palette, scene as render3d};
 
 /// Which mode the app is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,8 +1,11 @@
 //! Every colour of the app: the layers of the geometry drawings (shared by every view and
 //! the legend, so that a curve or point has the same colour wherever it appears), the
-//! triad and plot axes, the status and warning colours of the panels, and the backgrounds.
+//! triad and plot axes, the robot's joints and arms, the status and warning colours of the
+//! panels, and the backgrounds.
 
 use eframe::egui::{self, Color32};
+
+use crate::geometry::Method;
 
 /// A drawable layer. Lesson mode highlights some layers and dims the rest; the legend
 /// lists them with their colours.
@@ -126,6 +129,23 @@ pub const PLOT_THRESHOLD: Color32 = Color32::GRAY;
 
 /// Text that warns: a near-degenerate case, a joint near its limit.
 pub const WARN: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
+
+/// The robot view's joints (axle and disc) and the base's pedestal ring.
+pub const JOINT: Color32 = Color32::from_rgb(0xcf, 0xd8, 0xdc);
+
+/// A joint at its limit (within the robot view's `LIMIT_HIT`); one near it is drawn in
+/// [`WARN`].
+pub const JOINT_LIMIT_HIT: Color32 = Color32::from_rgb(0xff, 0x17, 0x44);
+
+/// The colour of a method's arm in the robot view and its row in the robot panel (IOM in
+/// the slave colour).
+pub fn method_color(method: Method) -> Color32 {
+    match method {
+        Method::Iom | Method::IomPaper => Layer::Slave.color(),
+        Method::Dmm => Color32::from_rgb(0xf4, 0x8f, 0xb1),
+        Method::Epdm(_) => Color32::from_rgb(0xff, 0xf1, 0x76),
+    }
+}
 
 /// A connection or server that runs.
 pub const STATUS_ON: Color32 = Color32::from_rgb(0x81, 0xc7, 0x84);

@@ -5,7 +5,10 @@
 //! geometry mode's inputs, so that the ball, frames and readouts show the live R_m, R_s,
 //! R_sd and κ. The robot view's gizmo moves the master (translation and rotation of the
 //! eq 30 image drawn next to the slave); C or the panel's button re-clutches (eq 30). The
-//! side panel is [`crate::app::robot_panel`].
+//! side panel is [`panel`], the 3D scene [`view`].
+
+pub mod panel;
+pub mod view;
 
 use eframe::egui;
 use transform_gizmo_egui::prelude::*;
@@ -13,7 +16,6 @@ use transform_gizmo_egui::prelude::*;
 use crate::app::render::camera::OrbitCamera;
 use crate::app::render::palette::Emphasis;
 use crate::app::render::{self, gizmo};
-use crate::app::robot_view;
 use crate::geometry::Method;
 use crate::session::SessionConfig;
 use crate::session::driver::{Drive, ScriptChoice, Sim};
@@ -28,8 +30,8 @@ const HEADER_H: f32 = 24.0;
 
 /// The robot camera at its default place.
 pub fn default_camera() -> OrbitCamera {
-    let mut c = OrbitCamera::new(robot_view::CAM_DISTANCE);
-    c.target = robot_view::CAM_TARGET;
+    let mut c = OrbitCamera::new(view::CAM_DISTANCE);
+    c.target = view::CAM_TARGET;
     c.yaw = -0.75;
     c.pitch = 0.42;
     c
@@ -145,7 +147,7 @@ impl RobotMode {
             render::no_renderer_notice(ui, view);
             return;
         }
-        let scene = robot_view::build(&self.sim, e);
+        let scene = view::build(&self.sim, e);
         let cam = self.cam;
         render::show(
             ui,

@@ -12,9 +12,11 @@
 use eframe::egui::Color32;
 use nalgebra::Vector3;
 
-use super::palette::{AXIS_COLORS, Emphasis, Layer, mix};
-use super::render3d::{MarkerStyle, Scene3d};
-use crate::geometry::{Method, Rot};
+use crate::app::render::palette::{
+    AXIS_COLORS, Emphasis, JOINT, JOINT_LIMIT_HIT, Layer, WARN, method_color, mix,
+};
+use crate::app::render::scene::{MarkerStyle, Scene3d};
+use crate::geometry::Rot;
 use crate::robot::{Joints, N_JOINTS, TeleopMan};
 use crate::session::driver::Sim;
 
@@ -33,19 +35,6 @@ pub const CAM_DISTANCE: f32 = 1.35;
 pub const CAM_TARGET: [f32; 3] = [0.32, 0.0, 0.3];
 /// Length of the drawn tool (along the wrist x axis), m.
 const TOOL_LEN: f64 = 0.11;
-
-const JOINT_COLOR: Color32 = Color32::from_rgb(0xcf, 0xd8, 0xdc);
-const WARN_COLOR: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
-const HIT_COLOR: Color32 = Color32::from_rgb(0xff, 0x17, 0x44);
-
-/// The colour of a method's arm (IOM in the slave colour).
-pub fn method_color(m: Method) -> Color32 {
-    match m {
-        Method::Iom | Method::IomPaper => Layer::Slave.color(),
-        Method::Dmm => Color32::from_rgb(0xf4, 0x8f, 0xb1),
-        Method::Epdm(_) => Color32::from_rgb(0xff, 0xf1, 0x76),
-    }
-}
 
 /// Where the arm is drawn, from the chain's joint frames ([`TeleopMan::joint_frames`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -183,11 +172,11 @@ fn arm(
     for j in 0..N_JOINTS {
         let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
         let jc = if margin <= LIMIT_HIT {
-            HIT_COLOR
+            JOINT_LIMIT_HIT
         } else if margin <= LIMIT_WARN {
-            WARN_COLOR
+            WARN
         } else {
-            JOINT_COLOR
+            JOINT
         };
         let p = g.joint_pos[j];
         let a = g.joint_axis[j];
@@ -232,7 +221,7 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
         &Vector3::x(),
         &Vector3::y(),
         0.07,
-        JOINT_COLOR,
+        JOINT,
         2.0,
     );
     let lanes = sim.session().lanes();

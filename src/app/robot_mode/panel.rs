@@ -6,8 +6,7 @@ use eframe::egui;
 
 use crate::app::labels::{method_label, method_picker};
 use crate::app::render::palette;
-use crate::app::robot_mode::RobotMode;
-use crate::app::robot_view;
+use crate::app::robot_mode::{RobotMode, view};
 use crate::geometry::Method;
 use crate::robot::Joints;
 use crate::session::driver::{Drive, SPEED_RANGE, ScriptChoice};
@@ -169,7 +168,7 @@ fn summary_table(st: &mut RobotMode, ui: &mut egui::Ui) {
                 ui.radio_value(
                     &mut sel,
                     i,
-                    egui::RichText::new(method_label(*m)).color(robot_view::method_color(*m)),
+                    egui::RichText::new(method_label(*m)).color(palette::method_color(*m)),
                 )
                 .on_hover_text("show this lane in the geometry views and move its master");
                 ui.monospace(format!("{:.2}", s.tracking_now.to_degrees()));
@@ -200,7 +199,7 @@ fn joints_ui(st: &mut RobotMode, ui: &mut egui::Ui) {
         let margins = st.sim.limit_margins(sel).unwrap_or(Joints::repeat(1.0));
         let mut moved = false;
         for j in 0..5 {
-            let near = margins[j] <= robot_view::LIMIT_WARN;
+            let near = margins[j] <= view::LIMIT_WARN;
             let text = format!("q{}", j + 1);
             let resp = ui.add(
                 egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {
