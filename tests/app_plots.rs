@@ -25,7 +25,7 @@ fn fig6_app(seconds: f64) -> IomApp {
         .find(|(n, _)| n.starts_with("fig6"))
         .expect("fig6 preset");
     assert!(matches!(t.kappa, KappaChoice::Fixed { .. }));
-    app.tuning.set_tuning(t.clone());
+    app.tuning.editor.set_tuning(t.clone());
     app.apply_tuning();
     history::fill_from_script(
         &mut app.history,
@@ -179,7 +179,7 @@ fn tuning_panel_gain_slider_changes_the_tuning() {
     h.run_steps(2);
     h.get_by_label("Tuning").click();
     h.run_steps(3);
-    let before = h.state().tuning.applied.controller.k_position;
+    let before = h.state().tuning.editor.applied.controller.k_position;
     h.get_all_by_label("K_p [1/s]")
         .next()
         .expect("the K_p slider is shown")
@@ -190,16 +190,21 @@ fn tuning_panel_gain_slider_changes_the_tuning() {
         h.run_steps(1);
     }
     let st = h.state();
-    let after = st.tuning.applied.controller.k_position;
+    let after = st.tuning.editor.applied.controller.k_position;
     assert!(after > before, "K_p {before} -> {after}");
-    assert_eq!(st.tuning.tuning, st.tuning.applied);
+    assert_eq!(st.tuning.editor.tuning, st.tuning.editor.applied);
     assert_eq!(
-        st.tuning.applied.session_config().controller.k_position,
+        st.tuning
+            .editor
+            .applied
+            .session_config()
+            .controller
+            .k_position,
         after
     );
     // The other fields are untouched.
     assert_eq!(
-        st.tuning.applied.controller.k_orientation,
+        st.tuning.editor.applied.controller.k_orientation,
         iom_viz::robot::ControllerConfig::default().k_orientation
     );
     h.snapshot("app_tuning");
@@ -215,7 +220,7 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
     h.get_by_label("DMM").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().tuning.applied.methods(),
+        h.state().tuning.editor.applied.methods(),
         vec![Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom]
     );
     // The history follows the lanes.
@@ -230,17 +235,18 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
     assert!(
         h.state()
             .tuning
+            .editor
             .error
             .as_deref()
             .unwrap()
             .contains("methods")
     );
-    assert_eq!(h.state().tuning.applied.methods(), vec![Method::Iom]);
+    assert_eq!(h.state().tuning.editor.applied.methods(), vec![Method::Iom]);
     // A built-in preset loads through its button.
     h.get_by_label("fig9: DMM, EPDM-x, IOM").click();
     h.run_steps(2);
-    assert_eq!(h.state().tuning.applied.methods().len(), 3);
-    assert!(h.state().tuning.error.is_none());
+    assert_eq!(h.state().tuning.editor.applied.methods().len(), 3);
+    assert!(h.state().tuning.editor.error.is_none());
 }
 
 /// Every character the plots and tuning panels write exists in egui's default fonts.

@@ -300,14 +300,14 @@ fn plots_follow_the_simulation() {
         "reset empties the plots"
     );
     // The tuning's lanes are the simulation's: DMM alone.
-    let mut t = h.state().tuning.applied.clone();
+    let mut t = h.state().tuning.editor.applied.clone();
     t.lanes = iom_viz::session::tuning::Lanes {
         dmm: true,
         epdm: false,
         iom: false,
         iom_paper: false,
     };
-    h.state_mut().tuning.set_tuning(t);
+    h.state_mut().tuning.editor.set_tuning(t);
     h.run_steps(2);
     let st = h.state();
     assert_eq!(st.robot.sim.methods(), &[iom_viz::geometry::Method::Dmm]);

@@ -71,7 +71,7 @@ impl IomApp {
     /// truth; the robot panel's method and side-by-side controls edit them through
     /// [`IomApp::set_robot_lanes`]), the history's lanes, the margin plot's threshold.
     pub fn apply_tuning(&mut self) {
-        let t = self.tuning.applied.clone();
+        let t = self.tuning.editor.applied.clone();
         let methods = t.methods();
         if let Some(&first) = methods.first() {
             if !methods.contains(&self.robot.method) {
@@ -93,7 +93,7 @@ impl IomApp {
     /// EPDM (plus `method` if it is none of them) — written into the tuning's lanes, which
     /// configure the simulation.
     pub fn set_robot_lanes(&mut self, method: Method, side_by_side: bool) {
-        let mut t = self.tuning.applied.clone();
+        let mut t = self.tuning.editor.applied.clone();
         let mut lanes = crate::session::tuning::Lanes {
             dmm: side_by_side,
             epdm: side_by_side,
@@ -111,14 +111,14 @@ impl IomApp {
         }
         t.lanes = lanes;
         self.robot.method = method;
-        self.tuning.set_tuning(t);
+        self.tuning.editor.set_tuning(t);
         self.follow_tuning_changes();
     }
 
     /// The tuning panel changed the applied tuning (edit, preset, import, restore):
     /// reconfigure what follows it.
     pub(super) fn follow_tuning_changes(&mut self) {
-        if self.tuning.take_changed() {
+        if self.tuning.editor.take_changed() {
             self.apply_tuning();
         }
     }
@@ -126,7 +126,7 @@ impl IomApp {
     /// Fill the history from the free-motion script (Figs. 6/7) run with the applied
     /// tuning: data for the plots until a live simulation feeds them.
     pub fn demo_history(&mut self) -> Result<usize, session::SessionError> {
-        let t = &self.tuning.applied;
+        let t = &self.tuning.editor.applied;
         let script = session::script::free_motion();
         let n = history::fill_from_script(
             &mut self.history,

@@ -29,13 +29,19 @@ pub fn restore(
         }
     }
     if let Some(json) = storage.get_string(tuning::STORAGE_KEY) {
-        tuning.restore(&json);
-        messages.extend(tuning.messages.iter().map(|m| format!("Tuning: {m}")));
+        tuning.editor.restore(&json);
+        messages.extend(
+            tuning
+                .editor
+                .messages
+                .iter()
+                .map(|m| format!("Tuning: {m}")),
+        );
     }
 }
 
 /// Store the geometry settings and the tuning.
 pub fn save(storage: &mut dyn eframe::Storage, geometry: &GeometryMode, tuning: &TuningPanel) {
     storage.set_string(STORAGE_KEY, geometry.settings().to_json());
-    storage.set_string(tuning::STORAGE_KEY, tuning.to_storage_json());
+    storage.set_string(tuning::STORAGE_KEY, tuning.editor.to_storage_json());
 }

@@ -11,16 +11,21 @@
 //!
 //! A sliding window follows the newest sample; pause freezes the view (the simulation and
 //! the recording go on) and frees zoom and pan; every plot shares the time axis. The CSV
-//! export writes exactly the visible time range of the shown lanes, at full resolution.
+//! export writes exactly the visible time range of the shown lanes, at full resolution
+//! (`csv_export`); `lines` turns the decimated series into plot items.
+
+mod csv_export;
+mod lines;
 
 use eframe::egui;
-use egui_plot::{Corner, HLine, Legend, Line, LineStyle, Plot, PlotPoints};
+use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
 
-use super::render::palette::{
+use crate::app::render::palette::{
     PLOT_AXIS_COLORS, PLOT_KAPPA_COLORS, PLOT_MARGIN, PLOT_THETA, PLOT_THRESHOLD,
 };
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
 use crate::session::history::{DEFAULT_MAX_POINTS, History, Series};
+use lines::{Item, lines, series_of, y_range};
 
 /// Which quantity a plot column shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -90,8 +95,6 @@ fn colour_key(ui: &mut egui::Ui) {
         ui.colored_label(PLOT_THRESHOLD, egui::RichText::new("warn below").small());
     });
 }
-
-const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// What the app should do after the panel was drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -258,13 +261,7 @@ impl PlotsPanel {
                 .on_hover_text("download the visible window (also copied)")
                 .clicked()
             {
-                let csv = self.visible_csv(history);
-                let rows = csv.lines().count().saturating_sub(1);
-                ui.ctx().copy_text(csv.clone());
-                self.message = Some(match download_csv("iom-plots.csv", &csv) {
-                    Ok(()) => format!("downloaded {rows} rows"),
-                    Err(e) => format!("download failed: {e}"),
-                });
+                self.export_download(ui.ctx(), history);
             }
             if ui
                 .button("Demo run")
@@ -275,18 +272,6 @@ impl PlotsPanel {
             }
         });
         action
-    }
-
-    /// Write the visible window to [`PlotsPanel::csv_path`] and copy it to the clipboard.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn export_native(&mut self, ctx: &egui::Context, history: &History) {
-        let csv = self.visible_csv(history);
-        let rows = csv.lines().count().saturating_sub(1);
-        ctx.copy_text(csv.clone());
-        self.message = Some(match std::fs::write(&self.csv_path, &csv) {
-            Ok(()) => format!("wrote {rows} rows to {} (also copied)", self.csv_path),
-            Err(e) => format!("could not write {}: {e} (copied instead)", self.csv_path),
-        });
     }
 
     fn plots_ui(&mut self, ui: &mut egui::Ui, history: &History) {
@@ -412,129 +397,4 @@ impl PlotsPanel {
         };
         self.reset_view = false;
     }
-}
-
-enum Item {
-    Line {
-        name: String,
-        pts: Vec<[f64; 2]>,
-        color: egui::Color32,
-        width: f32,
-    },
-    HLine(HLine),
-}
-
-fn line(name: String, pts: Vec<[f64; 2]>, color: egui::Color32, width: f32) -> Item {
-    Item::Line {
-        name,
-        pts,
-        color,
-        width,
-    }
-}
-
-/// The y range of the lines, with a floor on the span so that an identically-zero
-/// quantity (DMM's log(R_m^T R_sd), rounding noise of 1e-16) is drawn flat instead of
-/// blown up, while IOM's ~1e-3 rad tracking error keeps its shape (as the headless
-/// figures do).
-fn y_range(items: &[Item]) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for it in items {
-        if let Item::Line { pts, .. } = it {
-            for p in pts {
-                lo = lo.min(p[1]);
-                hi = hi.max(p[1]);
-            }
-        }
-    }
-    if !(lo.is_finite() && hi.is_finite()) {
-        return (-0.01, 0.01);
-    }
-    let span = (hi - lo).max(2e-3);
-    let mid = 0.5 * (hi + lo);
-    (mid - 0.55 * span, mid + 0.55 * span)
-}
-
-/// The series a column draws, in drawing order (κ̄ under the errors it overlaps).
-fn series_of(q: Quantity) -> Vec<Series> {
-    let v = |f: fn(usize) -> Series| (0..3).map(f).collect::<Vec<_>>();
-    match q {
-        Quantity::Tracking => v(Series::Track),
-        Quantity::MasterSlave => v(Series::MasterSlave),
-        Quantity::Bias => [v(Series::KappaBar), v(Series::Bias)].concat(),
-        Quantity::Theta => vec![Series::ThetaMin, Series::Margin],
-    }
-}
-
-/// The lines of one column from its decimated series (as [`series_of`] lists them).
-fn lines(q: Quantity, mut data: Vec<Vec<[f64; 2]>>, warn_below: f64) -> Vec<Item> {
-    let mut out = Vec::new();
-    let mut take = |i: usize| std::mem::take(&mut data[i]);
-    let vector = |out: &mut Vec<Item>, take: &mut dyn FnMut(usize) -> Vec<[f64; 2]>, at: usize| {
-        for (i, axis) in AXES.iter().enumerate() {
-            out.push(line(
-                format!("e_{axis}"),
-                take(at + i),
-                PLOT_AXIS_COLORS[i],
-                1.5,
-            ));
-        }
-    };
-    match q {
-        Quantity::Tracking | Quantity::MasterSlave => vector(&mut out, &mut take, 0),
-        Quantity::Bias => {
-            // κ̄ wide and translucent underneath: where the discarded part lies along κ
-            // (IOM) the error line runs inside it. (A dashed line would cost a shape per
-            // dash, thousands per frame.)
-            for (i, axis) in AXES.iter().enumerate() {
-                out.push(line(
-                    format!("κ_{axis}"),
-                    take(i),
-                    PLOT_KAPPA_COLORS[i],
-                    5.0,
-                ));
-            }
-            vector(&mut out, &mut take, 3);
-        }
-        Quantity::Theta => {
-            out.push(line("θ_min".into(), take(0), PLOT_THETA, 1.5));
-            let margin = take(1);
-            if !margin.is_empty() {
-                out.push(line("margin".into(), margin, PLOT_MARGIN, 1.5));
-                out.push(Item::HLine(
-                    HLine::new("warn below", warn_below)
-                        .color(PLOT_THRESHOLD)
-                        .style(LineStyle::Dashed { length: 4.0 }),
-                ));
-            }
-        }
-    }
-    out
-}
-
-/// Offer `text` as a file download (Blob + a temporary `<a download>`).
-#[cfg(target_arch = "wasm32")]
-pub fn download_csv(file_name: &str, text: &str) -> Result<(), String> {
-    use eframe::wasm_bindgen::{JsCast, JsValue};
-    use web_sys::js_sys;
-    let err = |e: JsValue| format!("{e:?}");
-    let parts = js_sys::Array::new();
-    parts.push(&JsValue::from_str(text));
-    let opts = web_sys::BlobPropertyBag::new();
-    opts.set_type("text/csv;charset=utf-8");
-    let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts).map_err(err)?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
-    let document = web_sys::window()
-        .and_then(|w| w.document())
-        .ok_or("no document")?;
-    let a: web_sys::HtmlAnchorElement = document
-        .create_element("a")
-        .map_err(err)?
-        .dyn_into()
-        .map_err(|_| "not an anchor".to_string())?;
-    a.set_href(&url);
-    a.set_download(file_name);
-    a.click();
-    web_sys::Url::revoke_object_url(&url).map_err(err)?;
-    Ok(())
 }
