@@ -9,10 +9,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use eframe::egui;
-use iom_viz::app::geometry_mode::model::{Derived, Inputs};
-use iom_viz::app::geometry_mode::{ball_view, frames_view};
-use iom_viz::app::render::palette::Emphasis;
-use iom_viz::app::{IomApp, Mode};
+use iom_viz::app::testing::{Derived, Emphasis, Inputs, IomApp, Mode, ball_view, frames_view};
 use iom_viz::geometry::FopOptions;
 use iom_viz::session::driver::{Drive, ScriptChoice};
 
@@ -83,7 +80,7 @@ fn benches(c: &mut Criterion) {
             frame(&ctx, |ui| app.ui(ui));
         }
         g.bench_function("scene/robot_side_by_side", |b| {
-            b.iter(|| iom_viz::app::robot_mode::view::build(black_box(&app.robot.sim), &e))
+            b.iter(|| iom_viz::app::testing::robot_view::build(black_box(&app.robot.sim), &e))
         });
         g.bench_function("frame/robot_side_by_side", |b| {
             b.iter(|| {

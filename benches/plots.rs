@@ -1,4 +1,4 @@
-//! CPU cost of the live plots (issue 5): recording into the [`History`], min/max
+//! CPU cost of the live plots: recording into the [`History`], min/max
 //! decimation of one line, and a whole headless frame of the plots panel with three lanes
 //! (DMM, EPDM-x, IOM: 3 × 3 plots, 3 × 11 lines) for a 10 s and a 60 s window, laid out
 //! and tessellated by egui. Read every number against `baseline/empty_frame` measured in
@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use eframe::egui;
-use iom_viz::app::plots::PlotsPanel;
+use iom_viz::app::testing::PlotsPanel;
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::history::{self, History, Series};
 use iom_viz::session::script;

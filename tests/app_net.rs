@@ -10,8 +10,7 @@ mod support;
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
-use iom_viz::app::IomApp;
-use iom_viz::app::net::ClientState;
+use iom_viz::app::testing::{ClientState, IomApp};
 use iom_viz::geometry::mapping::map;
 use iom_viz::geometry::so3::{self, rot_from_wxyz};
 use iom_viz::geometry::{FopOptions, MapInput};
@@ -121,7 +120,7 @@ fn robot_mode_takes_live_poses_as_the_master() {
     let rt = runtime();
     let srv = rt.block_on(start(loopback_config(), default_engine()));
     let mut app = IomApp::default();
-    app.mode = iom_viz::app::Mode::Robot;
+    app.mode = iom_viz::app::testing::Mode::Robot;
     assert_eq!(app.robot.sim.drive(), Drive::Manual);
     let (mut h, mut probe, sd_topic) = connected_app(&rt, &srv, app);
     // Clutch on a first pose, then move the master by 0.4 rad about y and 5 cm in x.

@@ -10,7 +10,7 @@ mod app_support;
 use app_support::app_harness;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use iom_viz::app::IomApp;
+use iom_viz::app::testing::IomApp;
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::history::{self, CSV_HEADER, History};
 use iom_viz::session::script;
@@ -252,7 +252,7 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
 /// Every character the plots and tuning panels write exists in egui's default fonts.
 #[test]
 fn plot_and_tuning_texts_have_glyphs() {
-    use iom_viz::app::plots::Quantity;
+    use iom_viz::app::testing::Quantity;
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
@@ -269,7 +269,7 @@ fn plot_and_tuning_texts_have_glyphs() {
             .iter()
             .map(|s| s.to_string()),
     );
-    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::testing::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 
@@ -319,7 +319,7 @@ fn url_parameters_open_the_panels() {
     assert!(app.shell.messages.is_empty(), "{:?}", app.shell.messages);
     assert_eq!(
         app.geometry.inputs.kappa,
-        iom_viz::app::geometry_mode::model::KappaSource::Q5(0.3)
+        iom_viz::app::testing::KappaSource::Q5(0.3)
     );
     let mut app = IomApp::default();
     app.apply_query("plots=yes&tuning=0");

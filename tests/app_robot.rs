@@ -11,8 +11,7 @@ use app_support::{app_harness, view_harness};
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use iom_viz::app::render::camera;
-use iom_viz::app::{IomApp, Mode};
+use iom_viz::app::testing::{IomApp, Mode, camera};
 use iom_viz::geometry::so3;
 use iom_viz::session::driver::{Drive, ScriptChoice};
 use nalgebra::Vector3;
@@ -73,7 +72,7 @@ fn snapshot_robot_view_side_by_side() {
     }
     let margins = app.robot.sim.limit_margins(0).unwrap();
     assert!(
-        margins.min() < iom_viz::app::robot_mode::view::LIMIT_WARN,
+        margins.min() < iom_viz::app::testing::robot_view::LIMIT_WARN,
         "margins {margins:?}"
     );
     app.robot.sim.paused = true;
@@ -157,7 +156,7 @@ fn gizmo_moves_the_master_and_the_slave_follows() {
 
     // Rotate: the view ring, swept through 1 rad around the centre.
     let c = master_on_screen(h.state());
-    let rad = iom_viz::app::robot_mode::GIZMO_SIZE + 12.0;
+    let rad = iom_viz::app::testing::GIZMO_SIZE + 12.0;
     let a0 = 0.8f32;
     h.hover_at(c + rad * egui::vec2(a0.cos(), a0.sin()));
     h.run_steps(2);
@@ -225,7 +224,7 @@ fn robot_texts_have_glyphs() {
         ]
         .map(String::from),
     );
-    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::testing::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 

@@ -9,8 +9,7 @@ mod app_support;
 use app_support::{app_harness, view_harness};
 use egui_kittest::SnapshotResults;
 use egui_kittest::kittest::Queryable;
-use iom_viz::app::IomApp;
-use iom_viz::app::geometry_mode::model::KappaSource;
+use iom_viz::app::testing::{IomApp, KappaSource};
 use iom_viz::geometry::{EpdmAxis, Method};
 
 #[test]
@@ -151,7 +150,7 @@ fn malformed_url_is_reported_not_fatal() {
 /// as a box, which is how "∠", "⊥" and "ᵀ" first appeared).
 #[test]
 fn ui_texts_have_glyphs() {
-    use iom_viz::app::{geometry_mode::lesson, render::palette::Layer};
+    use iom_viz::app::testing::{Layer, lesson};
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
@@ -163,11 +162,11 @@ fn ui_texts_have_glyphs() {
         texts.push(l.description().into());
     }
     let app = IomApp::default();
-    texts.push(iom_viz::app::geometry_mode::readouts::rotation_text(
+    texts.push(iom_viz::app::testing::rotation_text(
         "R_sd",
         &app.geometry.derived.out.r_sd,
     ));
-    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::testing::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 
@@ -203,11 +202,8 @@ fn gizmo_drag_rotates_master() {
     let moved = iom_viz::geometry::so3::distance(&st.geometry.inputs.r_m, &r_m0);
     assert!(moved > 0.2, "R_m moved by {moved} rad");
     assert_eq!(st.geometry.inputs.r_s, r_s0, "the gizmo edits R_m only");
-    let fresh = iom_viz::app::geometry_mode::model::Derived::compute(
-        &st.geometry.inputs,
-        &st.geometry.opts,
-        None,
-    );
+    let fresh =
+        iom_viz::app::testing::Derived::compute(&st.geometry.inputs, &st.geometry.opts, None);
     assert!(
         iom_viz::geometry::so3::distance(&fresh.out.r_sd, &st.geometry.derived.out.r_sd) < 1e-9
     );
@@ -246,7 +242,7 @@ fn network_panel_starts_and_stops_the_embedded_server() {
         let o = &mut h.state_mut().net.server_opts;
         o.bind = "127.0.0.1:0".into();
         o.token = "s3cret".into();
-        o.engine = iom_viz::app::net::embedded::EngineKind::TeleopMan;
+        o.engine = iom_viz::app::testing::EngineKind::TeleopMan;
     }
     // A few frames between the clicks: a third quick click at the same spot was not
     // registered as a click (likely egui's multi-click handling).

@@ -3,28 +3,31 @@
 //!
 //! [`IomApp`] is a thin shell around the two modes and the panels they share:
 //!
-//! - [`shell`]: the top bar, the banner of problems, the URL query, storage, the web entry
+//! - `shell`: the top bar, the banner of problems, the URL query, storage, the web entry
 //!   point and test hooks;
-//! - [`geometry_mode`]: R_m, R_s and κ by hand; controls, readouts, lesson, the ball and
-//!   frames views, and the UI-free [`geometry_mode::model`];
-//! - [`robot_mode`]: the simulated Teleop-Man (over the session's driver), its side panel
+//! - `geometry_mode`: R_m, R_s and κ by hand; controls, readouts, lesson, the ball and
+//!   frames views, and the UI-free `geometry_mode::model`;
+//! - `robot_mode`: the simulated Teleop-Man (over the session's driver), its side panel
 //!   and its 3D scene;
-//! - [`plots`] over [`history`], and [`tuning`]: the live plots and the session's tuning;
-//! - [`net`]: the network panel (rosbridge client, embedded server natively);
-//! - [`render`]: the 3D renderer, camera, gizmo conversions and the palette of every
-//!   colour; [`labels`]: what the UI calls the methods;
+//! - `plots` over the session's history, and `tuning`: the live plots and the session's
+//!   tuning;
+//! - `net`: the network panel (rosbridge client, embedded server natively);
+//! - `render`: the 3D renderer, camera, gizmo conversions and the palette of every
+//!   colour; `labels`: what the UI calls the methods;
 //! - `wiring`: the only place where these parts talk to each other.
+//!
+//! These modules are private: the binary needs [`IomApp`], [`run_native`] and (wasm32)
+//! `start_web`; the integration tests and benchmarks go through [`testing`].
 
-pub mod geometry_mode;
-
-pub mod labels;
-pub mod net;
-pub mod plots;
-pub mod render;
-pub mod robot_mode;
-pub mod shell;
-
-pub mod tuning;
+mod geometry_mode;
+mod labels;
+mod net;
+mod plots;
+mod render;
+mod robot_mode;
+mod shell;
+pub mod testing;
+mod tuning;
 mod wiring;
 
 use eframe::egui;
@@ -95,7 +98,7 @@ impl IomApp {
     }
 
     /// Create from eframe: install the 3D renderer, restore stored settings, then apply
-    /// URL parameters (web). Problems are kept in [`Shell::messages`].
+    /// URL parameters (web). Problems are kept in the shell's messages.
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
         let mut app = Self::default();
         // The palette is chosen for a dark background (white Lemma 1 / boundary markers):

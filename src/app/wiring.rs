@@ -17,7 +17,7 @@ use crate::session::driver::Drive;
 use crate::session::{self, KappaMode};
 
 impl IomApp {
-    /// Apply a URL query; errors are reported in the UI ([`super::shell::Shell::messages`]).
+    /// Apply a URL query; errors are reported in the UI (the shell's banner of messages).
     pub fn apply_query(&mut self, q: &str) {
         let parts = shell::query::split(q);
         if let Some(url) = parts.ws {

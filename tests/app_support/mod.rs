@@ -4,7 +4,7 @@
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
-use iom_viz::app::IomApp;
+use iom_viz::app::testing::IomApp;
 
 /// The whole app as eframe creates it (stored settings, renderer installed).
 pub fn app_harness(size: [f32; 2]) -> Harness<'static, IomApp> {
@@ -21,7 +21,7 @@ pub fn view_harness(
     view: fn(&mut IomApp, &mut egui::Ui),
 ) -> Harness<'static, IomApp> {
     let rs = create_render_state(default_wgpu_setup());
-    iom_viz::app::render::install(&rs);
+    iom_viz::app::testing::install(&rs);
     let mut app = app;
     app.shell.has_renderer = true;
     Harness::builder()

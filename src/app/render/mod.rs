@@ -11,7 +11,7 @@ pub mod scene;
 use eframe::egui;
 
 pub use gpu::{install, show};
-pub use scene::{Label3d, MarkerStyle, Scene3d};
+pub use scene::{MarkerStyle, Scene3d};
 
 /// What a 3D view shows instead of its scene when no wgpu render state exists.
 pub fn no_renderer_notice(ui: &egui::Ui, view: egui::Rect) {

@@ -1,0 +1,20 @@
+//! The test and benchmark façade: what `tests/app_*.rs`, `tests/app_support` and the
+//! `frame` and `plots` benchmarks reach inside the app, in one place.
+//!
+//! This is **not** a stable API. The app's modules are private; this module re-exports
+//! just enough of them for the integration tests to drive the app (eframe's [`IomApp`]
+//! through `egui_kittest`, with the renderer [`install`]ed) and to check what it shows, and
+//! for the benchmarks to build its scenes. It changes whenever the app does.
+
+pub use super::geometry_mode::model::{Derived, Inputs, KappaSource};
+pub use super::geometry_mode::readouts::rotation_text;
+pub use super::geometry_mode::{ball_view, frames_view, lesson};
+pub use super::net::ClientState;
+#[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+pub use super::net::embedded::EngineKind;
+pub use super::plots::{PlotsPanel, Quantity};
+pub use super::render::palette::{Emphasis, Layer, missing_glyphs};
+pub use super::render::{camera, install};
+pub use super::robot_mode::GIZMO_SIZE;
+pub use super::robot_mode::view as robot_view;
+pub use super::{IomApp, Mode};
