@@ -10,7 +10,7 @@ mod app_support;
 use app_support::app_harness;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use iom_viz::app::IomApp;
+use iom_viz::app::testing::IomApp;
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::session::history::{self, CSV_HEADER, History};
 use iom_viz::session::script;
@@ -25,7 +25,7 @@ fn fig6_app(seconds: f64) -> IomApp {
         .find(|(n, _)| n.starts_with("fig6"))
         .expect("fig6 preset");
     assert!(matches!(t.kappa, KappaChoice::Fixed { .. }));
-    app.tuning.set_tuning(t.clone());
+    app.tuning.editor.set_tuning(t.clone());
     app.apply_tuning();
     history::fill_from_script(
         &mut app.history,
@@ -179,7 +179,7 @@ fn tuning_panel_gain_slider_changes_the_tuning() {
     h.run_steps(2);
     h.get_by_label("Tuning").click();
     h.run_steps(3);
-    let before = h.state().tuning.applied.controller.k_position;
+    let before = h.state().tuning.editor.applied.controller.k_position;
     h.get_all_by_label("K_p [1/s]")
         .next()
         .expect("the K_p slider is shown")
@@ -190,16 +190,21 @@ fn tuning_panel_gain_slider_changes_the_tuning() {
         h.run_steps(1);
     }
     let st = h.state();
-    let after = st.tuning.applied.controller.k_position;
+    let after = st.tuning.editor.applied.controller.k_position;
     assert!(after > before, "K_p {before} -> {after}");
-    assert_eq!(st.tuning.tuning, st.tuning.applied);
+    assert_eq!(st.tuning.editor.tuning, st.tuning.editor.applied);
     assert_eq!(
-        st.tuning.applied.session_config().controller.k_position,
+        st.tuning
+            .editor
+            .applied
+            .session_config()
+            .controller
+            .k_position,
         after
     );
     // The other fields are untouched.
     assert_eq!(
-        st.tuning.applied.controller.k_orientation,
+        st.tuning.editor.applied.controller.k_orientation,
         iom_viz::robot::ControllerConfig::default().k_orientation
     );
     h.snapshot("app_tuning");
@@ -215,7 +220,7 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
     h.get_by_label("DMM").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().tuning.applied.methods(),
+        h.state().tuning.editor.applied.methods(),
         vec![Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom]
     );
     // The history follows the lanes.
@@ -230,23 +235,24 @@ fn tuning_panel_lanes_and_presets_through_the_ui() {
     assert!(
         h.state()
             .tuning
+            .editor
             .error
             .as_deref()
             .unwrap()
             .contains("methods")
     );
-    assert_eq!(h.state().tuning.applied.methods(), vec![Method::Iom]);
+    assert_eq!(h.state().tuning.editor.applied.methods(), vec![Method::Iom]);
     // A built-in preset loads through its button.
     h.get_by_label("fig9: DMM, EPDM-x, IOM").click();
     h.run_steps(2);
-    assert_eq!(h.state().tuning.applied.methods().len(), 3);
-    assert!(h.state().tuning.error.is_none());
+    assert_eq!(h.state().tuning.editor.applied.methods().len(), 3);
+    assert!(h.state().tuning.editor.error.is_none());
 }
 
 /// Every character the plots and tuning panels write exists in egui's default fonts.
 #[test]
 fn plot_and_tuning_texts_have_glyphs() {
-    use iom_viz::app::plots::Quantity;
+    use iom_viz::app::testing::Quantity;
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
@@ -263,7 +269,7 @@ fn plot_and_tuning_texts_have_glyphs() {
             .iter()
             .map(|s| s.to_string()),
     );
-    let missing = iom_viz::app::render::palette::missing_glyphs(&ctx, &texts);
+    let missing = iom_viz::app::testing::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
 }
 
@@ -313,7 +319,7 @@ fn url_parameters_open_the_panels() {
     assert!(app.shell.messages.is_empty(), "{:?}", app.shell.messages);
     assert_eq!(
         app.geometry.inputs.kappa,
-        iom_viz::app::geometry_mode::model::KappaSource::Q5(0.3)
+        iom_viz::app::testing::KappaSource::Q5(0.3)
     );
     let mut app = IomApp::default();
     app.apply_query("plots=yes&tuning=0");
