@@ -10,7 +10,7 @@ pub use super::geometry_mode::model::{Derived, Inputs, KappaSource};
 pub use super::geometry_mode::readouts::rotation_text;
 pub use super::geometry_mode::{ball_view, frames_view, lesson};
 pub use super::net::ClientState;
-#[cfg(all(feature = "net", not(target_arch = "wasm32")))]
+#[cfg(native_net)]
 pub use super::net::embedded::EngineKind;
 pub use super::plots::{PlotsPanel, Quantity};
 pub use super::render::palette::{Emphasis, Layer, missing_glyphs};

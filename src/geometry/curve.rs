@@ -2,6 +2,8 @@
 //! (eq 8) and the perpendicular curve (eq 12 / 26), plus their images in the angle-axis
 //! ball for drawing.
 
+use std::f64::consts::PI;
+
 use super::so3::{self, Axis, Rot, RotVec};
 
 /// The geodesic from R1 to R2 (Proposition 3, eq 7): γ(ζ) = R1 exp(ζ log(R1ᵀR2)), ζ ∈ [0, 1].
@@ -40,7 +42,7 @@ pub fn ball_polylines(
     for i in 0..n {
         let t = t0 + (t1 - t0) * i as f64 / (n - 1) as f64;
         let w = so3::log(&f(t));
-        if prev.is_some_and(|p| (w - p).norm() > std::f64::consts::PI) {
+        if prev.is_some_and(|p| (w - p).norm() > PI) {
             pieces.push(Vec::with_capacity(n - i));
         }
         if let Some(last) = pieces.last_mut() {
@@ -52,11 +54,55 @@ pub fn ball_polylines(
     pieces
 }
 
+/// A point where a sampled curve leaves the ball and the antipode where it comes back
+/// (one and the same rotation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
+    /// Exit point, ‖ω‖ = π.
+    pub exit: RotVec,
+    /// Entry point, the antipode −exit.
+    pub entry: RotVec,
+}
+
+/// A curve in the angle-axis ball, in pieces split at the boundary, ready to draw: every
+/// piece but the last ends on the boundary sphere and the next starts at its antipode, so
+/// the wrap-around shows as two points on the sphere instead of a gap.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BallCurve {
+    /// Polylines; consecutive pieces are joined through a [`Crossing`].
+    pub pieces: Vec<Vec<RotVec>>,
+    /// One crossing between each pair of consecutive pieces.
+    pub crossings: Vec<Crossing>,
+}
+
+impl BallCurve {
+    /// Sample `f` on [t0, t1] with [`ball_polylines`] and close the gaps at the
+    /// boundary: each piece is extended to the sphere and the next starts at the antipode.
+    pub fn sample(n: usize, f: impl FnMut(f64) -> Rot, t0: f64, t1: f64) -> Self {
+        let mut pieces = ball_polylines(n, f, t0, t1);
+        let mut crossings = Vec::new();
+        for i in 1..pieces.len() {
+            let (Some(&end), Some(&start)) = (pieces[i - 1].last(), pieces[i].first()) else {
+                continue;
+            };
+            // The jump joins two near-antipodal samples; the crossing lies between them.
+            let dir = end - start;
+            if dir.norm() == 0.0 {
+                continue;
+            }
+            let exit = dir.normalize() * PI;
+            crossings.push(Crossing { exit, entry: -exit });
+            pieces[i - 1].push(exit);
+            pieces[i].insert(0, -exit);
+        }
+        Self { pieces, crossings }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use nalgebra::Vector3;
-    use std::f64::consts::PI;
 
     #[test]
     fn geodesic_ends() {
@@ -85,5 +131,28 @@ mod tests {
         let start = pieces[1][0];
         assert!((end.norm() - PI).abs() < 0.05 && (start.norm() - PI).abs() < 0.05);
         assert!((end + start).norm() < 0.1, "the jump joins antipodes");
+    }
+
+    #[test]
+    fn ball_curve_closes_the_wrap_at_antipodes() {
+        let k = so3::axis_from("k", [1.0, 0.0, 0.0]).unwrap();
+        let r_m = so3::exp(&Vector3::new(1.2, 1.6, 0.0));
+        let f = |t| missing_dof_curve(&r_m, &k, t);
+        let c = BallCurve::sample(400, f, -PI, PI);
+        assert_eq!(c.pieces.len(), 2);
+        assert_eq!(c.crossings.len(), 1);
+        let x = c.crossings[0];
+        assert!((x.exit.norm() - PI).abs() < 1e-12);
+        assert_eq!(x.entry, -x.exit);
+        assert_eq!(*c.pieces[0].last().unwrap(), x.exit);
+        assert_eq!(c.pieces[1][0], x.entry);
+        // The points added at the boundary lie between the samples either side of the
+        // jump: within one sampling step (2π/399 rad of θ, here < 0.05) of each.
+        let raw = ball_polylines(400, f, -PI, PI);
+        assert!((raw[0].last().unwrap() - x.exit).norm() < 0.05);
+        assert!((raw[1][0] - x.entry).norm() < 0.05);
+        // A curve that stays inside is one piece with no crossing.
+        let inside = BallCurve::sample(50, |t| so3::exp(&(t * Vector3::z())), 0.0, 1.0);
+        assert_eq!((inside.pieces.len(), inside.crossings.len()), (1, 0));
     }
 }

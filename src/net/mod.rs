@@ -5,6 +5,8 @@
 //! - [`engine`]: the seam between the node and what maps a master sample.
 //! - [`node`]: topics, output sets and the stale-input rule (pure).
 //! - [`stats`]: counter snapshots for the stats API.
+//! - [`live`]: what a client sees of a stream of master poses: count, rate, connection
+//!   state (pure; the app's network panel shows it).
 //! - `auth` (feature `net`, native only): token and rosauth-MAC checks of the `auth` op.
 //! - `server` (feature `net`, native only): the tokio + tokio-tungstenite server.
 //! - `client` (feature `ws-client`): a poll-based rosbridge client (ewebsock), native and web.
@@ -19,6 +21,7 @@ pub mod auth;
 #[cfg(feature = "ws-client")]
 pub mod client;
 pub mod engine;
+pub mod live;
 pub mod names;
 pub mod node;
 #[cfg(native_net)]

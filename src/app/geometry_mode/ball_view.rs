@@ -7,9 +7,10 @@ use std::f64::consts::PI;
 
 use nalgebra::Vector3;
 
-use super::model::{BallCurve, Derived};
+use super::model::Derived;
 use crate::app::render::palette::{AXIS_COLORS, Emphasis, Layer};
 use crate::app::render::{MarkerStyle, Scene3d};
+use crate::geometry::curve::BallCurve;
 use crate::geometry::so3;
 
 fn curve(s: &mut Scene3d, c: &BallCurve, e: &Emphasis, l: Layer, w: f32, dashed: bool) {

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::curve;
+use crate::geometry::curve::{self, BallCurve};
 use crate::geometry::fop::{self, Fop, LemmaOne};
 use crate::geometry::mapping::{self, MapInput, MapOutput, Method};
 use crate::geometry::so3::{self, Axis, Rot, RotVec};
@@ -61,49 +61,6 @@ impl Default for Inputs {
             kappa: KappaSource::Q5(0.6),
             method: Method::Iom,
         }
-    }
-}
-
-/// A point where a sampled curve leaves the ball and the antipode where it comes back
-/// (one and the same rotation).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Crossing {
-    /// Exit point, ‖ω‖ = π.
-    pub exit: RotVec,
-    /// Entry point, the antipode −exit.
-    pub entry: RotVec,
-}
-
-/// A curve in the angle-axis ball, in pieces split at the boundary.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct BallCurve {
-    /// Polylines; consecutive pieces are joined through a [`Crossing`].
-    pub pieces: Vec<Vec<RotVec>>,
-    /// One crossing between each pair of consecutive pieces.
-    pub crossings: Vec<Crossing>,
-}
-
-impl BallCurve {
-    /// Sample `f` on [t0, t1] with [`curve::ball_polylines`] and close the gaps at the
-    /// boundary: each piece is extended to the sphere and the next starts at the antipode.
-    pub fn sample(n: usize, f: impl FnMut(f64) -> Rot, t0: f64, t1: f64) -> Self {
-        let mut pieces = curve::ball_polylines(n, f, t0, t1);
-        let mut crossings = Vec::new();
-        for i in 1..pieces.len() {
-            let (Some(&end), Some(&start)) = (pieces[i - 1].last(), pieces[i].first()) else {
-                continue;
-            };
-            // The jump joins two near-antipodal samples; the crossing lies between them.
-            let dir = end - start;
-            if dir.norm() == 0.0 {
-                continue;
-            }
-            let exit = dir.normalize() * PI;
-            crossings.push(Crossing { exit, entry: -exit });
-            pieces[i - 1].push(exit);
-            pieces[i].insert(0, -exit);
-        }
-        Self { pieces, crossings }
     }
 }
 

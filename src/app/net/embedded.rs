@@ -2,12 +2,12 @@
 //! the app each master pose it receives.
 use std::sync::{Arc, Mutex};
 
-use super::live::{LiveStats, MasterPose};
 use crate::geometry::Method;
 use crate::net::engine::{
     EngineError, EngineOutput, NodeEngine, SessionEngine, SimEngine, SimEngineConfig,
     StampedMasterSample,
 };
+use crate::net::live::{LiveStats, MasterPose};
 use crate::net::protocol::JointState;
 use crate::net::server::{RunningServer, ServerConfig};
 use crate::net::stats::{Rates, StatsSnapshot};

@@ -8,15 +8,14 @@
 //! - Embedded server (native only, feature `net`): start/stop the rosbridge server of
 //!   `crate::net::server` inside the app; master poses it receives drive R_m too.
 //!
-//! The counting logic ([`live`]) is pure and unit-tested; the sockets only feed it. The
+//! The counting logic ([`crate::net::live`]) is pure and unit-tested; the sockets only feed it. The
 //! panel's UI (`NetPanel::ui`) is in `panel.rs`, the embedded server in `embedded`.
 
 #[cfg(native_net)]
 pub mod embedded;
-pub mod live;
 mod panel;
 
-pub use live::{ClientState, LiveStats, MasterPose};
+pub use crate::net::live::{ClientState, LiveStats, MasterPose};
 
 use crate::geometry::Rot;
 use crate::net::client::{ClientConfig, ClientEvent, RosbridgeClient};

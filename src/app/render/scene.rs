@@ -72,11 +72,6 @@ impl Scene3d {
         Self::default()
     }
 
-    /// Number of line-quad vertices and triangle vertices (for tests and the benchmark).
-    pub fn vertex_counts(&self) -> (usize, usize) {
-        (self.lines.len(), self.tris.len())
-    }
-
     /// Draw the following lines as an overlay: pulled slightly toward the camera so they
     /// win the depth test against lines at the same place (a part of a curve drawn over
     /// the whole curve).
