@@ -59,6 +59,18 @@ fn expected() -> Vec<(Vector3<f64>, Rot, Option<f64>)> {
         .collect()
 }
 
+/// The angle of R1ᵀR2 from its matrix: atan2(‖vee(R − Rᵀ)‖ / 2, (tr R − 1) / 2), well
+/// conditioned at 0 and π alike; independent of `so3::distance`'s quaternion route.
+fn angle_between_matrices(r1: &Rot, r2: &Rot) -> f64 {
+    let m = r1.to_rotation_matrix().matrix().transpose() * r2.to_rotation_matrix().matrix();
+    let s = Vector3::new(
+        m[(2, 1)] - m[(1, 2)],
+        m[(0, 2)] - m[(2, 0)],
+        m[(1, 0)] - m[(0, 1)],
+    );
+    (s.norm() / 2.0).atan2((m.trace() - 1.0) / 2.0)
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn published_poses_map_like_the_core() {
     // A burst of N samples as fast as the test can send: the queue holds all outputs, so
@@ -132,7 +144,16 @@ async fn published_poses_map_like_the_core() {
             let t = msg["theta_min"].as_f64().unwrap();
             assert!((t - theta.unwrap()).abs() < 1e-12);
             assert_eq!(msg["kappa"], json!({"x":1.0,"y":0.0,"z":-0.0}));
-            assert!(msg["distance"].as_f64().unwrap() >= 0.0);
+            // d∠(R_s, R_sd): the ideal slave sits at the previous R_sd (identity before
+            // the first), recomputed here from rotation matrices, not quaternions.
+            let r_s = if k == 0 {
+                Rot::identity()
+            } else {
+                exp[k as usize - 1].1
+            };
+            let d = msg["distance"].as_f64().unwrap();
+            let d_exp = angle_between_matrices(&r_s, &r);
+            assert!((d - d_exp).abs() < 1e-12, "sample {k}: {d} vs {d_exp}");
             assert!(msg["status"].is_string());
         }
     }

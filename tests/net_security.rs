@@ -30,11 +30,51 @@ fn with_token() -> ServerConfig {
     }
 }
 
+/// An address of TEST-NET-1 (RFC 5737, documentation only): not loopback, and no host
+/// has it, so binding it fails (EADDRNOTAVAIL). Tests that must see a non-loopback bind
+/// refused use it instead of 0.0.0.0: if the refusal broke, the bind would fail with
+/// another error rather than open a listener on every interface.
+const UNASSIGNABLE: &str = "192.0.2.1:0";
+
+#[test]
+fn non_loopback_is_refused_by_validation() {
+    // The rule itself, on the addresses that matter (no socket is involved).
+    for bind in ["0.0.0.0:0", "[::]:0", "192.168.1.10:9090", UNASSIGNABLE] {
+        let cfg = ServerConfig {
+            bind: bind.parse().unwrap(),
+            ..Default::default()
+        };
+        let err = cfg.validate().expect_err(bind);
+        assert!(matches!(err, ServerError::Insecure(_)), "{bind}: {err}");
+        assert!(err.to_string().contains("--token"), "{bind}: {err}");
+        let with_token = ServerConfig {
+            token: Some("t".into()),
+            ..cfg.clone()
+        };
+        assert!(with_token.validate().is_ok(), "{bind} with a token");
+        let insecure = ServerConfig {
+            insecure: true,
+            ..cfg
+        };
+        assert!(insecure.validate().is_ok(), "{bind} with insecure");
+    }
+    for bind in ["127.0.0.1:0", "127.0.0.2:0", "[::1]:0"] {
+        let cfg = ServerConfig {
+            bind: bind.parse().unwrap(),
+            ..Default::default()
+        };
+        assert!(cfg.validate().is_ok(), "{bind} is loopback");
+    }
+    assert!(ServerConfig::default().bind.ip().is_loopback());
+    assert_eq!(ServerConfig::default().bind.port(), 9090);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn non_loopback_needs_a_token_or_insecure() {
-    // Refused before anything is bound.
+async fn server_bind_refuses_before_binding() {
+    // Server::bind applies the rule before it touches a socket: the error is the
+    // refusal, not the bind error an unassignable address would give.
     let cfg = ServerConfig {
-        bind: "0.0.0.0:0".parse().unwrap(),
+        bind: UNASSIGNABLE.parse().unwrap(),
         ..Default::default()
     };
     let err = Server::bind(cfg, default_engine())
@@ -42,21 +82,6 @@ async fn non_loopback_needs_a_token_or_insecure() {
         .err()
         .expect("refused");
     assert!(matches!(err, ServerError::Insecure(_)), "{err}");
-    assert!(err.to_string().contains("--token"));
-    let cfg = ServerConfig {
-        bind: "0.0.0.0:0".parse().unwrap(),
-        token: Some("t".into()),
-        ..Default::default()
-    };
-    assert!(cfg.validate().is_ok());
-    let cfg = ServerConfig {
-        bind: "[::]:0".parse().unwrap(),
-        insecure: true,
-        ..Default::default()
-    };
-    assert!(cfg.validate().is_ok());
-    assert!(ServerConfig::default().bind.ip().is_loopback());
-    assert_eq!(ServerConfig::default().bind.port(), 9090);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -160,33 +185,41 @@ async fn token_by_rosauth_mac() {
     srv.stop().await;
 }
 
-/// A client that never authenticates is told why and closed (1008) after the auth
-/// timeout; an authenticated one on the same server is not affected.
+/// A client that never authenticates is told why and closed (1008) once the auth timeout
+/// has run, never before; an authenticated client on the same server is not affected.
+///
+/// No upper bound on the time is asserted (a loaded machine only makes it later): the
+/// status and the close are awaited with the helpers' bounded waits. The lower bound is
+/// causal: `t0` is read before the idle connection exists, so the server's deadline for it
+/// starts after `t0`, and tokio's timers never fire before their deadline; only a server
+/// that closes early can make it fail.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unauthenticated_clients_time_out() {
+    const AUTH_TIMEOUT: Duration = Duration::from_millis(300);
     let cfg = ServerConfig {
-        auth_timeout: Duration::from_millis(300),
+        auth_timeout: AUTH_TIMEOUT,
         ..with_token()
     };
     let srv = start(cfg, default_engine()).await;
-    let mut good = TestClient::connect(&srv.url()).await;
-    good.send_json(json!({"op":"auth","token":"s3cret token"}))
-        .await;
+    // Authenticated in the handshake (query token), so no deadline is ever armed for it,
+    // however slowly this test runs.
+    let mut good = TestClient::connect(&format!("{}/?token=s3cret%20token", srv.url())).await;
     good.subscribe("/iom/slave_pose_desired", None).await;
-    let mut idle = TestClient::connect(&srv.url()).await;
+    good.sync().await;
     let t0 = Instant::now();
+    let mut idle = TestClient::connect(&srv.url()).await;
     let st = idle.next_status().await;
+    let waited = t0.elapsed();
     assert!(
         st["msg"]
             .as_str()
             .unwrap()
-            .contains("not authenticated within"),
+            .contains("not authenticated within 0.3 s"),
         "{st}"
     );
-    assert!(t0.elapsed() >= Duration::from_millis(250));
+    assert!(waited >= AUTH_TIMEOUT, "closed early, after {waited:?}");
     assert_eq!(close_code(&mut idle).await, Some(CloseCode::Policy));
-    // Past the deadline, the authenticated client still works.
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    // The authenticated client still works.
     good.send_json(good_pose(7)).await;
     assert_eq!(
         good.next_on("/iom/slave_pose_desired").await["header"]["seq"],
@@ -304,10 +337,14 @@ async fn stale_input_holds_the_last_r_sd() {
     assert_eq!(srv.handle.stats().input, "waiting");
     let mut master = TestClient::connect(&srv.url()).await;
     let q = [0.0, 0.3f64.sin(), 0.0, 0.3f64.cos()];
+    // Read before the send: the server stamps the sample's arrival after this, so the
+    // held output (sent once `stale_timeout_ns` has passed since the arrival) comes at
+    // least 300 ms after `t_sent` however loaded the machine is. The exact boundary is
+    // unit-tested in net::node with injected time.
+    let t_sent = Instant::now();
     master
         .send_json(publish("/iom/master_pose", pose_msg(1, [0.0; 3], q)))
         .await;
-    let t_sent = Instant::now();
     let live = sub.next_on("/iom/slave_pose_desired").await;
     let m = sub.next_on("/iom/mapping").await;
     assert_eq!(m["stale"], false);

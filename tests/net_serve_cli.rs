@@ -1,56 +1,124 @@
 //! `iom-viz serve` fed by `iom-viz master-sim`, as processes; Ctrl-C (SIGINT) stops the
 //! node cleanly.
+//!
+//! The tests of this file run one at a time ([`one_at_a_time`]): one of them serves from a
+//! thread that never sleeps, pinned to CPU 0, and on a two-core machine the others would
+//! run on that core beside it. Their assertions are on behaviour only (what arrives, in
+//! which order, the exit status and the messages); every wait is bounded.
 #![cfg(all(native_net, feature = "cli"))]
 
 #[path = "net_support/mod.rs"]
 mod support;
 
 use std::io::{BufRead, BufReader, Read};
-use std::process::{Command, Stdio};
+use std::process::{Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use futures_util::StreamExt;
 use support::*;
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::tungstenite::protocol::frame::coding::CloseCode;
 
 const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn serve_master_sim_and_ctrl_c() {
-    serve_and_feed(&[]).await;
+/// Held by every test of this file for its whole run (see the module docs).
+fn one_at_a_time() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    // A failed test poisons the lock; the next one may still run.
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The runtime of the async tests, built inside the test so that [`one_at_a_time`] is held
+/// around it without holding a lock across an await.
+fn block_on<F: std::future::Future>(f: F) -> F::Output {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("test runtime")
+        .block_on(f)
+}
+
+/// Run `cmd` to its end, killing it if it is still running after [`WAIT`] (a command that
+/// should refuse to start must not hang the suite if it starts after all).
+fn output_within(cmd: &mut Command) -> Output {
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let deadline = Instant::now() + WAIT;
+    while child.try_wait().expect("wait").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!(
+                "still running after {WAIT:?}; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+#[test]
+fn serve_master_sim_and_ctrl_c() {
+    let _alone = one_at_a_time();
+    block_on(serve_and_feed(&[]));
 }
 
 /// The single busy-polling thread (pinned to CPU 0) serves the same stream, in order, and
 /// stops on Ctrl-C like the sleeping runtime.
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn serve_busy_poll_master_sim_and_ctrl_c() {
-    serve_and_feed(&["--busy-poll", "--pin-cpu", "0"]).await;
+#[test]
+fn serve_busy_poll_master_sim_and_ctrl_c() {
+    let _alone = one_at_a_time();
+    block_on(serve_and_feed(&["--busy-poll", "--pin-cpu", "0"]));
 }
 
 #[test]
 fn pin_cpu_needs_busy_poll() {
-    let out = Command::new(BIN)
-        .args(["serve", "--bind", "127.0.0.1:0", "--pin-cpu", "0"])
-        .output()
-        .unwrap();
+    let _alone = one_at_a_time();
+    let out =
+        output_within(Command::new(BIN).args(["serve", "--bind", "127.0.0.1:0", "--pin-cpu", "0"]));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--busy-poll"));
 }
 
+/// A child process killed when dropped, so that a failing test leaves no server behind
+/// (least of all one spinning on CPU 0).
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 async fn serve_and_feed(extra: &[&str]) {
-    let mut serve = Command::new(BIN)
-        .args([
-            "serve",
-            "--bind",
-            "127.0.0.1:0",
-            "--stats-every",
-            "0",
-            "--engine",
-            "session",
-        ])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("serve starts");
+    let mut serve = KillOnDrop(
+        Command::new(BIN)
+            .args([
+                "serve",
+                "--bind",
+                "127.0.0.1:0",
+                "--stats-every",
+                "0",
+                "--engine",
+                "session",
+            ])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("serve starts"),
+    );
+    let serve = &mut serve.0;
     let mut line = String::new();
     BufReader::new(serve.stdout.take().unwrap())
         .read_line(&mut line)
@@ -63,20 +131,17 @@ async fn serve_and_feed(extra: &[&str]) {
     let mut sub = TestClient::connect(&url).await;
     sub.subscribe("/iom/mapping", None).await;
     sub.sync().await;
-    let sim = Command::new(BIN)
-        .args([
-            "master-sim",
-            "--url",
-            &url,
-            "--rate",
-            "500",
-            "--count",
-            "200",
-            "--script",
-            "fig9-3",
-        ])
-        .output()
-        .expect("master-sim runs");
+    let sim = output_within(Command::new(BIN).args([
+        "master-sim",
+        "--url",
+        &url,
+        "--rate",
+        "500",
+        "--count",
+        "200",
+        "--script",
+        "fig9-3",
+    ]));
     assert!(
         sim.status.success(),
         "{}",
@@ -115,27 +180,48 @@ async fn serve_and_feed(extra: &[&str]) {
         .unwrap();
     assert!(err.contains("stopped;"), "{err}");
     assert!(err.contains("200 master samples"), "{err}");
-    // The subscriber saw the close.
-    assert!(sub.recv_within(Duration::from_secs(5)).await.is_none());
+    // The subscriber got the node's close frame, "going away" (other frames skipped: the
+    // stale rule may have re-sent the held output).
+    let mut code = None;
+    for _ in 0..1000 {
+        match tokio::time::timeout(WAIT, sub.ws.next()).await {
+            Ok(Some(Ok(Message::Close(f)))) => {
+                code = f.map(|f| f.code);
+                break;
+            }
+            Ok(Some(Ok(_))) => {}
+            other => panic!("no close frame: {other:?}"),
+        }
+    }
+    assert_eq!(code, Some(CloseCode::Away));
 }
 
+/// A non-loopback bind without a token is refused before any socket is opened. The address
+/// is TEST-NET-1 (RFC 5737), which no host has: were the refusal broken, binding it would
+/// fail with "cannot listen" (or, with `ip_nonlocal_bind`, listen where no traffic comes)
+/// instead of opening a listener on every interface as 0.0.0.0 would. That 0.0.0.0 and
+/// `[::]` are refused is net_security's validation test.
 #[test]
 fn serve_refuses_a_public_bind_without_a_token() {
-    let out = Command::new(BIN)
-        .args(["serve", "--bind", "0.0.0.0:0"])
-        .env_remove("IOM_VIZ_TOKEN")
-        .output()
-        .unwrap();
+    let _alone = one_at_a_time();
+    let out = output_within(
+        Command::new(BIN)
+            .args(["serve", "--bind", "192.0.2.1:0"])
+            .env_remove("IOM_VIZ_TOKEN"),
+    );
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--token"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("refusing to listen on 192.0.2.1:0") && err.contains("--token"),
+        "{err}"
+    );
+    assert!(!err.contains("cannot listen"), "{err}");
 }
 
 #[test]
 fn master_sim_lists_the_scripts() {
-    let out = Command::new(BIN)
-        .args(["master-sim", "--script", "nope"])
-        .output()
-        .unwrap();
+    let _alone = one_at_a_time();
+    let out = output_within(Command::new(BIN).args(["master-sim", "--script", "nope"]));
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
