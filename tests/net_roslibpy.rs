@@ -7,10 +7,12 @@
 #[path = "net_support/mod.rs"]
 mod support;
 
-use std::process::{Command, Stdio};
+use std::io::Write;
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use iom_viz::geometry::so3::{self, rot_from_wxyz};
+use iom_viz::net::stats::StatsSnapshot;
 use support::*;
 
 fn python() -> Option<String> {
@@ -28,6 +30,44 @@ fn python() -> Option<String> {
         eprintln!("SKIPPED: {py} has no roslibpy (pip install roslibpy; see .ci/test.sh)");
         None
     }
+}
+
+/// Poll the server's stats (bounded by [`WAIT`]) until `cond` gives a value; fail with the
+/// script's stderr if it ends first.
+async fn wait_for<T>(
+    srv: &Running,
+    child: &mut Option<Child>,
+    what: &str,
+    mut cond: impl FnMut(&StatsSnapshot) -> Option<T>,
+) -> T {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(v) = cond(&srv.handle.stats()) {
+            return v;
+        }
+        let running = child.as_mut().unwrap().try_wait().expect("wait").is_none();
+        if !running || Instant::now() > deadline {
+            let mut c = child.take().unwrap();
+            let _ = c.kill();
+            let out = finish(c);
+            panic!(
+                "no {what} within {WAIT:?} (script {}); stderr:\n{}",
+                if running { "still running" } else { "ended" },
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+}
+
+/// The script's output once it ends, killing it if it runs past 60 s.
+fn finish(mut child: Child) -> Output {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().expect("wait").is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    child.wait_with_output().expect("output")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -58,30 +98,50 @@ async fn roslibpy_round_trip(secret: Option<&'static str>) {
     mine.subscribe("/iom/slave_pose_desired", None).await;
     mine.sync().await;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/roslibpy_check.py");
-    let port = srv.addr.port().to_string();
-    let child = tokio::task::spawn_blocking(move || {
-        let mut child = Command::new(py)
-            .args([script, &port, &N.to_string()])
-            .args(secret)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("python starts");
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            if child.try_wait().expect("wait").is_some() || Instant::now() > deadline {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(50));
+    let before: Vec<u64> = srv.handle.stats().per_client.iter().map(|c| c.id).collect();
+    let mut child = Command::new(py)
+        .args([script, &srv.addr.port().to_string(), &N.to_string()])
+        .args(secret)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python starts");
+    let mut go = child.stdin.take().unwrap();
+    let mut child = Some(child);
+    // Our subscriber reads as the frames come, as a real one does.
+    let mine_task = tokio::spawn(async move {
+        let mut got = Vec::new();
+        while got.len() < N {
+            got.push(mine.next_on("/iom/slave_pose_desired").await);
         }
-        let _ = child.kill();
-        child.wait_with_output().expect("output")
+        got
     });
-    let mut mine_got = Vec::new();
-    while mine_got.len() < N {
-        mine_got.push(mine.next_on("/iom/slave_pose_desired").await);
-    }
-    let out = child.await.unwrap();
+    // roslibpy's client: the one that was not there before. The script waits for a `go`
+    // once the node holds both its subscriptions, and again once it holds none.
+    let both = ["/iom/mapping", "/iom/slave_pose_desired"];
+    let py_id = wait_for(&srv, &mut child, "roslibpy's two subscriptions", |s| {
+        s.per_client
+            .iter()
+            .find(|c| {
+                !before.contains(&c.id)
+                    && both.iter().all(|t| c.subscriptions.iter().any(|x| x == t))
+            })
+            .map(|c| c.id)
+    })
+    .await;
+    writeln!(go, "go").expect("to python");
+    wait_for(&srv, &mut child, "roslibpy's unsubscriptions", |s| {
+        let c = s.per_client.iter().find(|c| c.id == py_id);
+        assert!(c.is_some(), "roslibpy's client left without unsubscribing");
+        c.filter(|c| c.subscriptions.is_empty()).map(|_| ())
+    })
+    .await;
+    writeln!(go, "go").expect("to python");
+    let out = tokio::task::spawn_blocking(move || finish(child.take().unwrap()))
+        .await
+        .unwrap();
+    let mine_got = mine_task.await.unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout.lines().last().unwrap_or_else(|| {
         panic!(

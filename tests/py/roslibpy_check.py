@@ -5,12 +5,36 @@ usage: python roslibpy_check.py PORT N [SECRET]
 
 With SECRET the client first authenticates with rosauth's MAC scheme through roslibpy's
 own `Ros.authenticate` (the MAC computed here with hashlib, as a trusted source would).
+
+roslibpy does not report when the node has taken a subscription (rosbridge sends no
+acknowledgement, and roslibpy ignores `status` frames), so the test driver watches the
+node's per-client stats and writes a line on stdin when they have landed: `go` after
+both subscriptions, `go` again after both unsubscriptions. Each wait here is bounded and
+fails with a message on stderr.
 """
 import hashlib
 import json
+import math
+import os
+import select
 import sys
 import threading
 import time
+
+WAIT_S = 20.0
+
+
+def fail(why):
+    print("roslibpy_check: " + why, file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(1)  # roslibpy's reactor thread would keep a plain exit waiting
+
+
+def wait_for_driver(what):
+    """Block until the driver writes a line on stdin (at most WAIT_S)."""
+    ready, _, _ = select.select([sys.stdin], [], [], WAIT_S)
+    if not ready or sys.stdin.readline().strip() != "go":
+        fail("no go from the driver within %.0f s (%s)" % (WAIT_S, what))
 
 import roslibpy
 
@@ -28,28 +52,36 @@ if len(sys.argv) > 3:
 ros.run(timeout=10)
 
 desired, mapping = [], []
-done = threading.Event()
+arrived = threading.Condition()
 
 
 def on_desired(msg):
-    desired.append(msg)
-    if len(desired) >= n and len(mapping) >= n:
-        done.set()
+    with arrived:
+        desired.append(msg)
+        arrived.notify_all()
 
 
 def on_mapping(msg):
-    mapping.append(msg)
-    if len(desired) >= n and len(mapping) >= n:
-        done.set()
+    with arrived:
+        mapping.append(msg)
+        arrived.notify_all()
+
+
+def outputs_for(count):
+    """Wait (at most WAIT_S) until the outputs of `count` samples have arrived."""
+    with arrived:
+        return arrived.wait_for(
+            lambda: len(desired) >= count and len(mapping) >= count, WAIT_S)
 
 
 sub = roslibpy.Topic(ros, "/iom/slave_pose_desired", "geometry_msgs/PoseStamped")
 sub.subscribe(on_desired)
 sub_map = roslibpy.Topic(ros, "/iom/mapping", "iom_viz/Mapping")
 sub_map.subscribe(on_mapping)
-time.sleep(0.5)  # let the subscriptions land before the first sample
+wait_for_driver("subscriptions")
 
 pub = roslibpy.Topic(ros, "/iom/master_pose", "geometry_msgs/PoseStamped")
+ok = True
 for k in range(n):
     a = 0.01 * k
     pub.publish(roslibpy.Message({
@@ -57,17 +89,21 @@ for k in range(n):
         "pose": {
             "position": {"x": a, "y": 0.0, "z": 0.0},
             # a rotation of 2a about y (x, y, z, w)
-            "orientation": {"x": 0.0, "y": __import__("math").sin(a), "z": 0.0,
-                            "w": __import__("math").cos(a)},
+            "orientation": {"x": 0.0, "y": math.sin(a), "z": 0.0, "w": math.cos(a)},
         },
     }))
-    time.sleep(0.005)
+    # One sample in flight at a time: the next is sent once this one's outputs are in, so
+    # no queue anywhere can overflow, however slowly the machine runs.
+    if not outputs_for(k + 1):
+        print("roslibpy_check: no outputs for sample %d within %.0f s" % (k, WAIT_S),
+              file=sys.stderr)
+        ok = False
+        break
 
-ok = done.wait(20)
 pub.unadvertise()
 sub.unsubscribe()
 sub_map.unsubscribe()
-time.sleep(0.2)
+wait_for_driver("unsubscriptions")
 print(json.dumps({
     "ok": ok,
     "desired": desired,
