@@ -68,7 +68,18 @@ function distinctColours(img, x0, y0, x1, y1) {
 const failures = [];
 const check = (ok, msg) => { if (!ok) failures.push(msg); console.log((ok ? "ok   " : "FAIL ") + msg); };
 
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+// Wait until `fn` (run in the page) is truthy, at most `ms`; false (and a FAIL line naming
+// `what`) if it never is. Used instead of fixed sleeps: on a loaded machine a fixed sleep
+// is either too short or wasted.
+async function waitInPage(page, what, fn, arg, ms) {
+  try {
+    await page.waitForFunction(fn, arg, { timeout: ms });
+    return true;
+  } catch (e) {
+    check(false, `${what} within ${ms} ms`);
+    return false;
+  }
+}
 const bin = process.env.IOM_VIZ_BIN || join(root, "target", "debug", "iom-viz");
 
 function waitForPort(port, ms) {
@@ -113,7 +124,9 @@ async function liveScenario(browser) {
     check(state === "connected", `web client connected to iom-viz serve (state ${state})`);
     check(live > 50, `live master poses received (${live})`);
     const rm1 = await page.getAttribute("body", "data-iom-rm");
-    await page.waitForTimeout(700);
+    await waitInPage(page, "more poses and a new R_m", ([n, rm]) =>
+      Number(document.body.getAttribute("data-iom-live") || 0) > n &&
+      document.body.getAttribute("data-iom-rm") !== rm, [live, rm1], 30000);
     const rm2 = await page.getAttribute("body", "data-iom-rm");
     const live2 = Number(await page.getAttribute("body", "data-iom-live") || 0);
     check(live2 > live, `poses keep arriving (${live} -> ${live2})`);
@@ -151,12 +164,15 @@ async function scriptScenario(browser) {
   const frames = async () => Number(await page.getAttribute("body", "data-iom-frames") || 0);
   const nextUpdate = async () => {
     const f = await frames();
-    const until = Date.now() + 10000;
-    while ((await frames()) === f && Date.now() < until) await sleep(10);
+    await waitInPage(page, `a hook update after frame ${f}`, ([f]) =>
+      Number(document.body.getAttribute("data-iom-frames") || 0) !== f, [f], 10000);
     return { wall: Date.now(), frames: await frames(), sim: await sim() };
   };
   const u0 = await nextUpdate();
-  await page.waitForTimeout(3000);
+  // A window of at least 100 frames (not a fixed time: the frame rate of SwiftShader
+  // depends on the machine's load), then the update that ends it.
+  await waitInPage(page, `100 frames after frame ${u0.frames}`, ([f]) =>
+    Number(document.body.getAttribute("data-iom-frames") || 0) >= f + 100, [u0.frames], 60000);
   const u1 = await nextUpdate();
   const a = u0.sim, b = u1.sim;
   const wallS = (u1.wall - u0.wall) / 1000;
@@ -192,9 +208,8 @@ try {
   page.on("console", (m) => { log.push(`[${m.type()}] ${m.text()}`); if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
   const url = `http://127.0.0.1:${port}/?method=epdm-x&q5=0.3`;
-  for (let i = 0; ; i++) { // the server may need a moment to bind
-    try { await page.goto(url, { timeout: 10000 }); break; } catch (e) { if (i > 20) throw e; await new Promise((r) => setTimeout(r, 250)); }
-  }
+  await waitForPort(port, 15000); // the server may need a moment to bind
+  await page.goto(url, { timeout: 10000 });
   const t0 = Date.now();
   try {
     await page.waitForSelector("body[data-iom-ready='1']", { state: "attached", timeout: 90000 });
@@ -204,14 +219,20 @@ try {
     throw e;
   }
   console.log(`ready after ${Date.now() - t0} ms`);
-  await page.waitForTimeout(1500);
+  // The loading text goes once the app runs (it may be a frame after the ready hook).
+  await waitInPage(page, "loading text removed", () => document.getElementById("loading_text") === null, null, 30000);
   check((await page.title()) === "iom-viz (ready)", "document.title says ready");
   check((await page.getAttribute("body", "data-iom-method")) === "epdm-x", "URL parameter method=epdm-x applied");
   check((await page.$("#loading_text")) === null, "loading text removed");
-  const png = await page.screenshot({ path: join(outDir, "browser.png") });
-  const img = decodePng(png);
-  const whole = distinctColours(img, 0, 0, img.w, img.h);
-  const centre = distinctColours(img, Math.floor(img.w * 0.3), Math.floor(img.h * 0.3), Math.floor(img.w * 0.7), Math.floor(img.h * 0.7));
+  // The views fill in over the first frames: take screenshots until they are drawn (at
+  // most 30 s), then check the last one.
+  let whole = 0, centre = 0;
+  for (const until = Date.now() + 30000; ;) {
+    const img = decodePng(await page.screenshot({ path: join(outDir, "browser.png") }));
+    whole = distinctColours(img, 0, 0, img.w, img.h);
+    centre = distinctColours(img, Math.floor(img.w * 0.3), Math.floor(img.h * 0.3), Math.floor(img.w * 0.7), Math.floor(img.h * 0.7));
+    if ((whole > 200 && centre > 40) || Date.now() > until) break;
+  }
   check(whole > 200, `canvas not blank (${whole} distinct colours)`);
   check(centre > 40, `3D views drawn in the centre (${centre} distinct colours)`);
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
