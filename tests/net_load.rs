@@ -242,6 +242,9 @@ async fn throttle_rate_and_queue_length() {
     // 100 ms after the stream stops the stale rule re-sends the held R_sd (same seq).
     got.dedup();
     // At most one per 40 ms (+1 for the start, +1 for the queued one), at least two.
+    // `t0` is read before the first sample is sent, so a loaded machine only makes
+    // `elapsed_ms` longer and the bound looser: it fails only if the throttle lets more
+    // through.
     assert!(got.len() >= 2, "{got:?}");
     assert!(
         got.len() as u32 <= elapsed_ms / 40 + 2,
