@@ -12,13 +12,20 @@
 //! R⊥ is not unique. The distance of R_mᵀR_s from that set (a circle in SO(3)) is exactly
 //! π − d_min = 2·atan2(s, c), which we report as [`Fop::degenerate_margin`]. Near the set
 //! θ_min moves by about 2/margin rad per rad of input, so below a documented threshold
-//! ([`FopOptions::degenerate_below`]) the answer is reported [`Degeneracy::Degenerate`]
-//! and θ is taken from the caller's previous result when there is one, which keeps the
-//! mapping continuous in a stream; without one θ = 0 (R⊥ = R_m, nothing discarded), not
-//! the closed form's answer, which there is decided by rounding noise and would jump
-//! under perturbations of 1e-16. Every θ is then within the threshold of optimal
-//! (d(θ) ∈ [π − threshold, π]), so either choice costs at most the threshold in distance,
-//! and the result is always deterministic and finite.
+//! ([`FopOptions::degenerate_below`]) the answer is reported [`Degeneracy::Degenerate`].
+//! Every θ is then within the margin of optimal (d(θ) ∈ [π − margin, π]), and θ is:
+//! - the caller's previous θ when there is one (a [`crate::geometry::Mapper`] with
+//!   history, i.e. a stream or session), which keeps the mapping continuous where the
+//!   closed form's θ would follow rounding noise; the cost is at most the margin in
+//!   distance;
+//! - without one, the closed form's own θ_min: optimal to rounding in distance (a fixed
+//!   θ such as 0 would lose up to the margin), and determined to a few 1e-16/margin rad
+//!   (~1e-9 at 1e-6, ~1e-3 at 1e-12);
+//! - 0 (R⊥ = R_m, nothing discarded) without one where the reported margin is exactly 0
+//!   (for the swing–twist form s = 0 or within rounding of it): every θ is at distance π
+//!   there, and the closed form's θ is 0/0 or pure rounding noise.
+//!
+//! The result is always deterministic and finite.
 
 use std::f64::consts::PI;
 
@@ -31,7 +38,8 @@ use super::so3::{self, Axis, Rot};
 ///
 /// At a margin m, a rounding error of ~1e-16 in q moves θ_min by ~4e-16/m: at m = 1e-6
 /// that is ~4e-10 rad, just inside the project's 1e-9 rad tolerance. Below it θ_min is
-/// decided by rounding noise rather than by the input, so it is called degenerate.
+/// flagged degenerate: less well determined than that, and moved by input noise more
+/// than a stream should follow (see the module docs for what θ is then).
 pub const DEFAULT_DEGENERATE_BELOW: f64 = 1e-6;
 
 /// Default for [`FopOptions::warn_below`], in radians: at 0.05 rad the FOP swings ~40 rad
@@ -57,7 +65,9 @@ pub enum Degeneracy {
     Regular,
     /// Unique, but θ_min is sensitive (margin below [`FopOptions::warn_below`]).
     NearDegenerate,
-    /// Margin below [`FopOptions::degenerate_below`]: θ_min is not determined by the input.
+    /// Margin below [`FopOptions::degenerate_below`]: θ_min is determined to no better
+    /// than ~4e-16/margin rad (not at all at margin 0); θ is the previous one where the
+    /// caller has one (see the module docs).
     Degenerate,
 }
 
@@ -131,7 +141,9 @@ pub fn on_curve(r_m: &Rot, kappa: &Axis, theta: f64) -> Rot {
 /// for (cos θ/2, sin θ/2) ∝ (w, b), i.e. θ_min = 2·atan2(b, w) — the twist of q about
 /// κ (Reynolds 2022). R⊥ = R_m·(w, bκ)/s needs no trigonometry at all.
 ///
-/// `previous_theta` is used only in the degenerate case (see the module docs).
+/// `previous_theta` is used only in the degenerate case: `Some` finite θ is held (wrapped
+/// into (−π, π]); `None` gives this θ_min, or 0 where the margin is exactly 0 (see the
+/// module docs).
 #[inline]
 pub fn fop_twist(
     r_m: &Rot,
@@ -164,8 +176,12 @@ pub fn fop_twist(
     // the second atan2 (margin = 2·atan2(s, c)).
     let margin = PI - distance;
     let status = opts.classify(margin);
-    if status == Degeneracy::Degenerate || s == 0.0 {
-        return degenerate_fop(r_m, r_s, kappa, margin, previous_theta);
+    // margin = 0 covers s = 0 (then d = π exactly), also when the options put the
+    // threshold at 0, and keeps 0/0 out of b/w below.
+    if (status == Degeneracy::Degenerate || margin <= 0.0)
+        && let Some(theta) = degenerate_theta(margin, previous_theta)
+    {
+        return degenerate_fop(r_m, r_s, kappa, margin, theta);
     }
     // 2·atan(b/w) ∈ [−π, π] (w = 0 gives ±∞ and ±π); only −π needs mapping into (−π, π].
     let theta = 2.0 * (b / w).atan();
@@ -201,7 +217,8 @@ pub struct LemmaOne {
 ///
 /// In the degenerate case ω̄ = 0 and R_c is off the curve, so the second branch of eq 24
 /// would divide by zero; then `r_perp_bar` is exp(ω1) itself (not on the curve), and
-/// [`fop_paper`] replaces it according to the degenerate rule.
+/// [`fop_paper`] replaces it according to the degenerate rule. Near that case ω̄ is short
+/// and `r_perp_bar` is on the curve only to ~ε/margin.
 pub fn lemma_one(r_m: &Rot, r_s: &Rot, kappa: &Axis) -> LemmaOne {
     let k: &Vector3<f64> = kappa;
     let r1 = r_m.inverse() * r_s;
@@ -233,7 +250,9 @@ pub fn lemma_one(r_m: &Rot, r_s: &Rot, kappa: &Axis) -> LemmaOne {
 /// Foot of perpendicular by Lemma 1 of the paper (eq 13), as written.
 ///
 /// θ_min is read back as κ·log(R̄⊥) (R̄⊥ lies on exp(θκ)). The distance is d∠(R_s, R⊥),
-/// and the margin π − distance. Degenerate cases follow the same rule as [`fop_twist`].
+/// and the margin π − distance (0 where ω̄ = 0 off the curve). Degenerate cases follow the
+/// same rule as [`fop_twist`], on this margin: the previous θ when given, else this θ_min
+/// (with R⊥ rebuilt on the curve from it), else 0 where the margin is exactly 0.
 pub fn fop_paper(
     r_m: &Rot,
     r_s: &Rot,
@@ -250,8 +269,12 @@ pub fn fop_paper(
     let distance = so3::distance(r_s, &r_perp);
     let margin = if degenerate_case { 0.0 } else { PI - distance };
     let status = opts.classify(margin);
-    if status == Degeneracy::Degenerate {
-        return degenerate_fop(r_m, r_s, kappa, margin, previous_theta);
+    if status == Degeneracy::Degenerate || margin <= 0.0 {
+        // Held, zero, or (no history, margin > 0) the Lemma's own θ; R⊥ is then rebuilt
+        // on the curve from θ, because eq 24's second branch puts R̄⊥ on the curve only to
+        // ~ε/margin here (it steers by the direction of the short ω̄).
+        let theta = degenerate_theta(margin, previous_theta).unwrap_or(theta);
+        return degenerate_fop(r_m, r_s, kappa, margin, theta);
     }
     Fop {
         theta_min: theta,
@@ -262,20 +285,21 @@ pub fn fop_paper(
     }
 }
 
-/// The answer of both closed forms where R⊥ is not unique (see the module docs): θ from
-/// `previous_theta` (wrapped) when it is finite, else 0, and the distance to that point
-/// of the curve.
-fn degenerate_fop(
-    r_m: &Rot,
-    r_s: &Rot,
-    kappa: &Axis,
-    margin: f64,
-    previous_theta: Option<f64>,
-) -> Fop {
-    let theta = match previous_theta {
-        Some(t) if t.is_finite() => so3::wrap_angle(t),
-        _ => 0.0,
-    };
+/// θ of a [`Degeneracy::Degenerate`] case, where it is not the closed form's own (see the
+/// module docs): `previous_theta` (wrapped) when it is finite; else 0 when the margin is
+/// 0 (every θ is at distance π); else `None`, meaning the closed form's θ_min.
+fn degenerate_theta(margin: f64, previous_theta: Option<f64>) -> Option<f64> {
+    match previous_theta {
+        Some(t) if t.is_finite() => Some(so3::wrap_angle(t)),
+        _ if margin <= 0.0 => Some(0.0),
+        _ => None,
+    }
+}
+
+/// A [`Degeneracy::Degenerate`] answer at a given θ: R⊥ = R_m exp(θκ) and the distance
+/// from R_s to it.
+#[cold]
+fn degenerate_fop(r_m: &Rot, r_s: &Rot, kappa: &Axis, margin: f64, theta: f64) -> Fop {
     let r_perp = on_curve(r_m, kappa, theta);
     let distance = so3::distance(r_s, &r_perp);
     Fop {

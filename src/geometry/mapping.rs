@@ -144,7 +144,9 @@ impl MapOutput {
 }
 
 /// Map one case with a method. `previous_theta` keeps IOM continuous across the
-/// degenerate set (see [`crate::geometry::fop`]).
+/// degenerate set: within [`FopOptions::degenerate_below`] of it IOM holds that θ; with
+/// `None` it takes the closed form's θ_min there (0 only at a margin of exactly 0), still
+/// flagged degenerate (see [`crate::geometry::fop`]).
 pub fn map(
     method: Method,
     input: &MapInput,
@@ -210,7 +212,8 @@ pub fn epdm(r_m: &Rot, r_s: &Rot, axis: EpdmAxis) -> Rot {
 }
 
 /// A stateful mapper for a stream: remembers the last θ_min so that IOM stays continuous
-/// through the degenerate set.
+/// through the degenerate set. Until its first IOM result (and after [`Mapper::reset`]) it
+/// has no history and maps like [`map`] with `previous_theta = None`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mapper {
     /// The method.
