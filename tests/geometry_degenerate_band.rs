@@ -1,6 +1,6 @@
 //! The foot of perpendicular within 1e-6 rad of the degenerate set (the `Degenerate`
 //! band, `FopOptions::degenerate_below`): a caller without a previous θ gets the closed
-//! form's own θ_min, a caller with one keeps it, and only a margin of exactly 0 gives θ = 0.
+//! form's own θ_min, a caller with one keeps it, and only a margin of 0 (to its resolution, one ulp of π) gives θ = 0.
 //!
 //! # The construction
 //! R_s = R_m exp(θ0 κ) exp((π − m) u) with u ⊥ κ, θ0 ∈ (−π, π] and m ∈ [0, π). With
@@ -37,6 +37,9 @@ use proptest::prelude::*;
 const ROUND: f64 = 1e-14;
 /// θ is determined to `THETA_NUM / margin` (rad) in the band; see the module docs.
 const THETA_NUM: f64 = 1e-14;
+/// One ulp of π: the resolution of a computed margin π − d, at or below which the
+/// mapping treats the margin as 0.
+const ULP_PI: f64 = 2.0 * f64::EPSILON;
 /// Samples of the brute force: d(θ) is unimodal up to its evenness about θ_min, so a
 /// coarse grid brackets the minimum as well as a fine one.
 const BRUTE_SAMPLES: usize = 180;
@@ -232,7 +235,7 @@ fn exactly_degenerate_gives_zero_without_history() {
 
 /// On the degenerate set up to rounding (generic R_m, m = 0 in the construction) the
 /// margin comes out as 0 or a few ulp of π: the answer is finite and reported, θ = 0
-/// wherever the reported margin is 0, and the distance is π to rounding whichever θ.
+/// wherever the reported margin is 0 to one ulp of π, and the distance is π to rounding whichever θ.
 fn check_at_zero_margin(r_m: &Rot, k: &Axis, theta0: f64, u: &Vector3<f64>) {
     let r_s = construct(r_m, k, theta0, u, 0.0);
     let o = FopOptions::default();
@@ -249,7 +252,7 @@ fn check_at_zero_margin(r_m: &Rot, k: &Axis, theta0: f64, u: &Vector3<f64>) {
             "{fm:?}: {f:?}"
         );
         assert!((f.distance - PI).abs() <= ROUND, "{fm:?}: {f:?}");
-        if f.degenerate_margin == 0.0 {
+        if f.degenerate_margin <= ULP_PI {
             assert_eq!(f.theta_min, 0.0, "{fm:?}: {f:?}");
         }
     }
@@ -380,7 +383,7 @@ proptest! {
             prop_assert!((f.degenerate_margin - m).abs() <= ROUND, "{:?}", f);
             prop_assert!((f.distance - brute.distance).abs() <= ROUND, "{:?} {:?}", f, brute);
             prop_assert!((f.distance - (PI - m)).abs() <= ROUND, "{:?}", f);
-            if f.degenerate_margin == 0.0 {
+            if f.degenerate_margin <= ULP_PI {
                 prop_assert_eq!(f.theta_min, 0.0);
             }
             if THETA_NUM / m < 1.0 {

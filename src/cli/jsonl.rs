@@ -97,7 +97,7 @@ pub fn map_line(method: Method, opts: &FopOptions, line: &str) -> Result<ResultJ
         serde_json::from_str(line).map_err(|e| format!("invalid JSON case: {e}"))?;
     let input = case.to_input().map_err(|e| e.to_string())?;
     // Each line is an independent case, so no previous θ carries over: in the degenerate
-    // band a line gets the closed form's θ_min (flagged "degenerate"), 0 only at margin 0.
+    // band a line gets the closed form's θ_min (flagged "degenerate"), 0 only at margin 0 (to one ulp of π).
     Ok(ResultJson::from(&map(method, &input, opts, None)))
 }
 

@@ -21,8 +21,8 @@
 //! - without one, the closed form's own θ_min: optimal to rounding in distance (a fixed
 //!   θ such as 0 would lose up to the margin), and determined to a few 1e-16/margin rad
 //!   (~1e-9 at 1e-6, ~1e-3 at 1e-12);
-//! - 0 (R⊥ = R_m, nothing discarded) without one where the reported margin is exactly 0
-//!   (for the swing–twist form s = 0 or within rounding of it): every θ is at distance π
+//! - 0 (R⊥ = R_m, nothing discarded) without one where the reported margin is 0 to its
+//!   resolution, one ulp of π (for the swing–twist form s = 0 or within rounding of it): every θ is at distance π
 //!   there, and the closed form's θ is 0/0 or pure rounding noise.
 //!
 //! The result is always deterministic and finite.
@@ -142,7 +142,7 @@ pub fn on_curve(r_m: &Rot, kappa: &Axis, theta: f64) -> Rot {
 /// κ (Reynolds 2022). R⊥ = R_m·(w, bκ)/s needs no trigonometry at all.
 ///
 /// `previous_theta` is used only in the degenerate case: `Some` finite θ is held (wrapped
-/// into (−π, π]); `None` gives this θ_min, or 0 where the margin is exactly 0 (see the
+/// into (−π, π]); `None` gives this θ_min, or 0 where the margin is 0 to its resolution (see the
 /// module docs).
 #[inline]
 pub fn fop_twist(
@@ -252,7 +252,7 @@ pub fn lemma_one(r_m: &Rot, r_s: &Rot, kappa: &Axis) -> LemmaOne {
 /// θ_min is read back as κ·log(R̄⊥) (R̄⊥ lies on exp(θκ)). The distance is d∠(R_s, R⊥),
 /// and the margin π − distance (0 where ω̄ = 0 off the curve). Degenerate cases follow the
 /// same rule as [`fop_twist`], on this margin: the previous θ when given, else this θ_min
-/// (with R⊥ rebuilt on the curve from it), else 0 where the margin is exactly 0.
+/// (with R⊥ rebuilt on the curve from it), else 0 where the margin is 0 to its resolution (one ulp of π).
 pub fn fop_paper(
     r_m: &Rot,
     r_s: &Rot,
@@ -285,13 +285,19 @@ pub fn fop_paper(
     }
 }
 
+/// The resolution of a computed margin: π − d carries the rounding of d, one ulp of π
+/// (2⁻⁵¹ ≈ 4.4e-16). A margin at or below it is 0 as far as the arithmetic can tell: the
+/// input is on the degenerate set and its θ_min is noise.
+const MARGIN_RESOLUTION: f64 = 2.0 * f64::EPSILON;
+
 /// θ of a [`Degeneracy::Degenerate`] case, where it is not the closed form's own (see the
 /// module docs): `previous_theta` (wrapped) when it is finite; else 0 when the margin is
-/// 0 (every θ is at distance π); else `None`, meaning the closed form's θ_min.
+/// 0 to its resolution ([`MARGIN_RESOLUTION`]: every θ is at distance π); else `None`,
+/// meaning the closed form's θ_min.
 fn degenerate_theta(margin: f64, previous_theta: Option<f64>) -> Option<f64> {
     match previous_theta {
         Some(t) if t.is_finite() => Some(so3::wrap_angle(t)),
-        _ if margin <= 0.0 => Some(0.0),
+        _ if margin <= MARGIN_RESOLUTION => Some(0.0),
         _ => None,
     }
 }

@@ -145,7 +145,7 @@ impl MapOutput {
 
 /// Map one case with a method. `previous_theta` keeps IOM continuous across the
 /// degenerate set: within [`FopOptions::degenerate_below`] of it IOM holds that θ; with
-/// `None` it takes the closed form's θ_min there (0 only at a margin of exactly 0), still
+/// `None` it takes the closed form's θ_min there (0 only at a margin of 0, to one ulp of π), still
 /// flagged degenerate (see [`crate::geometry::fop`]).
 pub fn map(
     method: Method,
