@@ -92,7 +92,7 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         Degeneracy::Degenerate => {
             ui.colored_label(
                 Layer::Degenerate.color(),
-                "⚠ DEGENERATE: every θ is equally far; θ_min kept from before",
+                "⚠ DEGENERATE: every θ is within the margin of optimal; θ_min held from the last input, if any",
             );
         }
     }
