@@ -230,8 +230,10 @@ fn network_panel_starts_and_stops_the_embedded_server() {
     h.get_by_label("Stop").click();
     h.run_steps(2);
     assert!(!h.state().net.server_running());
-    // Not loopback and no token: refused with the reason, nothing bound.
-    h.state_mut().net.server_opts.bind = "0.0.0.0:0".into();
+    // Not loopback and no token: refused with the reason, nothing bound. 192.0.2.1 is a
+    // documentation address (RFC 5737) that no interface has, so a broken refusal fails to
+    // bind instead of listening on every interface.
+    h.state_mut().net.server_opts.bind = "192.0.2.1:0".into();
     h.get_by_label("Start").click();
     h.run_steps(2);
     assert!(!h.state().net.server_running());
