@@ -30,6 +30,26 @@ fn perp(k: &Axis) -> Vector3<f64> {
     k.cross(&a).normalize()
 }
 
+/// R_s = R_m exp(θ0 κ) exp(φ u) with u ⊥ κ (unit) and |φ| < π: θ_min = θ0 (wrapped into
+/// (−π, π]) and d_min = |φ|, so the margin from the degenerate set is π − |φ|.
+///
+/// With c0, s0 = cos, sin θ0/2 and cφ, sφ = cos, sin φ/2, q = quat(R_mᵀR_s) is
+/// (c0, s0κ)(cφ, sφu) = (c0cφ, c0sφ u + s0cφ κ + s0sφ κ×u) since κ·u = 0. So
+/// w = c0cφ, b = v·κ = s0cφ and v × κ = sφ(c0 u×κ + s0 u) (using (κ×u)×κ = u), whose norm
+/// is |sφ| (u×κ and u are orthonormal). cφ > 0, so (w, b) ∝ ±(c0, s0): the best point of
+/// the curve, ∝ (w, bκ), is exp(θ0κ), at distance 2·atan2(|sφ|, cφ) = |φ|. These are the
+/// expected values; the code under test never sees θ0 or φ.
+fn construct(r_m: &Rot, k: &Axis, theta0: f64, phi: f64) -> Rot {
+    r_m * so3::exp(&(theta0 * k.into_inner())) * so3::exp(&(phi * perp(k)))
+}
+
+/// Tolerance of the brute force's θ and distance (absolute). It pins θ by the sign change
+/// of a trace difference whose rounding is ~1e-16 (see `geometry::brute`), so its error is
+/// absolute, not relative to θ: measured ≤ 9e-16 on every case here. 4e-15 is under 1% of
+/// the smallest non-zero θ and distance checked (6e-13 and 8e-13 in `tiny_angles`), so a
+/// brute force that flushed them to 0, or got them wrong by 1%, fails.
+const BRUTE_TOL: f64 = 4e-15;
+
 /// Check both closed forms (and the brute force where it is well-conditioned) against
 /// an expected θ and distance.
 fn check(r_m: &Rot, r_s: &Rot, k: &Axis, theta: f64, dist: f64, tol: f64) {
@@ -58,8 +78,12 @@ fn check(r_m: &Rot, r_s: &Rot, k: &Axis, theta: f64, dist: f64, tol: f64) {
     if PI - dist > 0.05 {
         let b = fop_brute(r_m, r_s, k, 720);
         assert!(
-            wrap_angle(b.theta_min - theta).abs() <= tol.max(1e-9),
-            "brute {b:?}"
+            wrap_angle(b.theta_min - theta).abs() <= BRUTE_TOL.max(tol),
+            "brute {b:?}, expected θ {theta}"
+        );
+        assert!(
+            (b.distance - dist).abs() <= BRUTE_TOL.max(tol),
+            "brute {b:?}, expected d {dist}"
         );
     }
 }
@@ -74,19 +98,15 @@ fn identity() {
 #[test]
 fn tiny_angles() {
     let k = ax(0.0, 0.6, 0.8);
-    let u = Vector3::new(1.0, 2.0, -2.0).normalize();
+    // R_m = I: a general R_m would add ~1e-16 of absolute rounding to R_mᵀR_s, which is
+    // all of a 1e-12 rad rotation's precision.
     for a in [1e-12f64, 1e-6] {
-        let r_s = so3::exp(&(a * u));
-        // q = (cos a/2, sin a/2 u): θ = 2 atan2(sin(a/2) u·κ, cos(a/2)), d = 2 atan2(sin(a/2)|u×κ|, s)
-        let (s, c) = (0.5 * a).sin_cos();
-        let b = s * u.dot(&k);
-        let theta = 2.0 * b.atan2(c);
-        let dist = 2.0 * (s * u.cross(&k).norm()).atan2(c.hypot(b));
-        check(&Rot::identity(), &r_s, &k, theta, dist, 1e-15 * a.max(1e-3));
-        assert!(
-            theta.abs() > 0.0 && dist > 0.0,
-            "tiny angles must not be flushed to zero"
-        );
+        // A rotation of ~a split into a twist −0.6a about κ and a swing 0.8a ⊥ κ.
+        let (theta0, phi) = (-0.6 * a, 0.8 * a);
+        let r_s = construct(&Rot::identity(), &k, theta0, phi);
+        // With R_m = I every rounding is relative to a, so the answers are exact to a few
+        // ulps of θ0 and φ (measured: 1 ulp); 4e-16·a is ~4 ulps.
+        check(&Rot::identity(), &r_s, &k, theta0, phi, 4e-16 * a);
     }
 }
 
@@ -105,11 +125,6 @@ fn along_and_across_kappa() {
         let r_s = r_m * so3::exp(&(a * u));
         check(&r_m, &r_s, &k, 0.0, a, 1e-14);
     }
-}
-
-/// R_mᵀR_s = exp(θ0 κ)·exp(d u), u ⊥ κ, has θ_min = θ0 and d_min = d exactly.
-fn construct(r_m: &Rot, k: &Axis, theta0: f64, d: f64) -> Rot {
-    r_m * so3::exp(&(theta0 * k.into_inner())) * so3::exp(&(d * perp(k)))
 }
 
 #[test]
@@ -137,20 +152,17 @@ fn lemma_one_switches_branch_at_half_pi() {
 
 #[test]
 fn near_pi() {
+    let r_m = so3::exp(&Vector3::new(0.3, -0.2, 0.5));
     let k = ax(0.0, 0.0, 1.0);
-    // A rotation by π − 1e-9 about an axis between κ and its perpendicular.
-    let u = Vector3::new(1.0, 0.0, 1.0).normalize();
-    let r_s = so3::exp(&((PI - 1e-9) * u));
-    let (s, c) = (0.5 * (PI - 1e-9)).sin_cos();
-    let b = s * u.dot(&k);
-    check(
-        &Rot::identity(),
-        &r_s,
-        &k,
-        2.0 * b.atan2(c),
-        2.0 * (s * u.cross(&k).norm()).atan2(c.hypot(b)),
-        1e-14,
-    );
+    // A twist of ±(π − 2e-9) and a swing of π/2: R_mᵀR_s is a rotation by π − ~1.4e-9
+    // (w = cos(θ0/2)·cos(π/4) ≈ 7e-10), next to the cut ‖ω‖ = π, and far from the
+    // degenerate set (margin π/2).
+    for theta0 in [PI - 2e-9, -(PI - 2e-9), PI] {
+        let r_s = construct(&r_m, &k, theta0, FRAC_PI_2);
+        let angle = so3::angle(&so3::between(&r_m, &r_s));
+        assert!(angle > PI - 2e-9, "not near π: {angle}");
+        check(&r_m, &r_s, &k, theta0, FRAC_PI_2, 1e-14);
+    }
 }
 
 #[test]
@@ -213,21 +225,27 @@ fn sophus_hard_quaternions() {
         let w = so3::log(&r_s);
         assert!(w.norm() <= PI);
         assert!(so3::distance(&so3::exp(&w), &r_s) < 1e-15);
-        let qq = r_s.quaternion();
-        let (w0, v) = if qq.w < 0.0 {
-            (-qq.w, -qq.imag())
-        } else {
-            (qq.w, qq.imag())
-        };
-        let b = v.dot(&k);
-        check(
-            &Rot::identity(),
-            &r_s,
-            &k,
-            2.0 * b.atan2(w0),
-            2.0 * v.cross(&k).norm().atan2(w0.hypot(b)),
-            1e-14,
-        );
+    }
+    // Expected answers by hand, κ = (x + y)/√2:
+    // - (ε, 0, 1, 0), ε = 1e-12: v = y, so v·κ = ‖v × κ‖ = 1/√2 (up to O(ε²)). θ_min =
+    //   2·atan2(1/√2, ε) = π − 2√2·ε + O(ε³), d = 2·atan2(1/√2, √(ε² + 1/2)) = π/2 − O(ε²).
+    // - (−1, δ, 0, 0), δ = 1e-5: the rotation by α = 2·atan(δ) = 2δ − O(δ³) about −x, whose
+    //   twist about κ and swing are ∓α/√2 to first order: θ_min = −√2·δ, d = √2·δ, both
+    //   with corrections O(δ³) ≈ 6e-16, under the tolerance 1e-14.
+    let cases = [
+        (
+            q(1e-12, 0.0, 1.0, 0.0),
+            PI - 2.0 * 2f64.sqrt() * 1e-12,
+            FRAC_PI_2,
+        ),
+        (
+            q(-1.0, 1e-5, 0.0, 0.0),
+            -(2f64.sqrt()) * 1e-5,
+            2f64.sqrt() * 1e-5,
+        ),
+    ];
+    for (r_s, theta, dist) in cases {
+        check(&Rot::identity(), &r_s, &k, theta, dist, 1e-14);
     }
     // exp at and near 0, and exp(π, 0, 0).
     assert_eq!(so3::exp(&Vector3::zeros()), Rot::identity());
@@ -269,33 +287,86 @@ fn near_degenerate_and_degenerate() {
         assert_eq!(g.theta_min, -1.0);
         assert!(g.distance >= PI - 2e-7);
     }
-    // Exactly degenerate: π about u ⊥ κ.
+    // Exactly degenerate: π about u ⊥ κ. Which θ a caller without a previous θ gets is
+    // the degenerate rule's choice (see geometry::fop); with one, it is kept.
     let u = perp(&k);
     let r_s = r_m * q(0.0, u.x, u.y, u.z);
     for m in [FopMethod::Twist, FopMethod::Paper] {
-        let f = fop(m, &r_m, &r_s, &k, &o, None);
+        let f = fop(m, &r_m, &r_s, &k, &o, Some(2.5));
         assert_eq!(f.status, Degeneracy::Degenerate);
-        assert_eq!(f.theta_min, 0.0);
+        assert_eq!(f.theta_min, 2.5);
         assert!(f.degenerate_margin < 1e-15);
         assert!((f.distance - PI).abs() < 1e-15);
     }
-    // Continuity through the set with a stateful mapper: θ never jumps.
-    let mut mapper = iom_viz::geometry::Mapper::new(Method::Iom);
-    let mut last: Option<f64> = None;
-    for i in -50..=50 {
-        let e = i as f64 * 1e-9;
-        let r_s = construct(&r_m, &k, 0.4, PI - 1e-8 + e);
-        let out = mapper.map(&MapInput {
-            r_m,
-            r_s,
-            kappa: k,
-            p_m: Vector3::zeros(),
-        });
-        let t = out.theta_min.unwrap();
-        if let Some(l) = last {
-            assert!(wrap_angle(t - l).abs() < 1e-12, "jump at {i}");
+}
+
+/// A stream through the degenerate set: R_s = R_m exp(θ0κ) exp((π − m)u), u ⊥ κ, has
+/// θ_min = θ0 at every margin m > 0 (see [`construct`]), and the margin m is swept from
+/// 1e-3 down through the 1e-6 threshold to 0 and back up. A `Mapper` carries the previous
+/// θ along, so θ must stay at θ0 throughout: computed above the threshold, held below it.
+///
+/// Tolerance: θ_min's sensitivity to rounding in q is ~2/m (geometry::fop), so a computed
+/// θ is off by ~ε/m, and a held one by what it was when last computed, at m ≥ 1e-6. Hence
+/// |θ − θ0| ≤ C·ε/max(m, 1e-6), C measured below: at most 3.6e-9 rad at and below the
+/// threshold, where a θ that fell back to 0 would be off by 1.1 rad and one computed from
+/// rounding noise by up to ~ε/m (0.2 rad at m = 1e-15). At m = 0 R⊥ is not unique; θ0 is
+/// what a stream keeps.
+#[test]
+fn theta_is_continuous_through_the_degenerate_set() {
+    let r_m = so3::exp(&Vector3::new(0.5, 0.5, -0.2));
+    let k = ax(0.7, -0.1, 0.7);
+    let theta0 = 1.1;
+    let threshold = FopOptions::default().degenerate_below;
+    // 1e-3 down to 1e-16 in 1/8-decade steps, then 0, then back up.
+    let down: Vec<f64> = (0..=104)
+        .map(|i| 1e-3 * 10f64.powf(-f64::from(i) / 8.0))
+        .chain([0.0])
+        .collect();
+    let sweep: Vec<f64> = down
+        .iter()
+        .chain(down.iter().rev().skip(1))
+        .copied()
+        .collect();
+    // Measured worst C: 2.6 (twist), 4.1 (paper); 16 leaves a margin of 4.
+    for method in [Method::Iom, Method::IomPaper] {
+        let mut mapper = iom_viz::geometry::Mapper::new(method);
+        let (mut held, mut computed) = (0, 0);
+        for &margin in &sweep {
+            let r_s = construct(&r_m, &k, theta0, PI - margin);
+            let out = mapper.map(&MapInput {
+                r_m,
+                r_s,
+                kappa: k,
+                p_m: Vector3::zeros(),
+            });
+            let t = out.theta_min.unwrap();
+            let err = wrap_angle(t - theta0).abs();
+            let tol = 16.0 * f64::EPSILON / margin.max(threshold);
+            assert!(
+                err <= tol,
+                "{method}: θ {t} at margin {margin:e} (reported {:?}), off θ0 by {err:e} > {tol:e}",
+                out.degenerate_margin
+            );
+            let reported = out.degenerate_margin.unwrap();
+            // The reported margin is the constructed one, to the rounding of π − m and of
+            // the distance (measured ≤ 6.7e-16 twist, 1.6e-15 paper, whose R⊥ is a few ulps
+            // off the curve).
+            assert!(
+                (reported - margin).abs() <= 4e-15,
+                "{method}: margin {reported:e}, constructed {margin:e}"
+            );
+            if out.degenerate() {
+                held += 1;
+            } else {
+                computed += 1;
+            }
         }
-        last = Some(t);
+        // Both regimes were crossed, both ways: 3 decades above 1e-6 at 8 steps per decade,
+        // 10 below it and 0.
+        assert!(
+            held >= 2 * 80 && computed >= 2 * 24,
+            "{method}: {held} held, {computed} computed"
+        );
     }
 }
 
