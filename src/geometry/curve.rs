@@ -118,10 +118,29 @@ mod tests {
     #[test]
     fn curve_through_boundary_splits() {
         let k = so3::axis_from("k", [1.0, 0.0, 0.0]).unwrap();
-        let pieces = ball_polylines(101, |t| missing_dof_curve(&Rot::identity(), &k, t), -PI, PI);
-        // θκ from −π to π passes straight through the centre: one piece, except that the
-        // endpoint −π maps to +πx by the half-sphere rule.
-        assert!(pieces.len() <= 2);
+        let curve = |t| missing_dof_curve(&Rot::identity(), &k, t);
+        let pieces = ball_polylines(101, curve, -PI, PI);
+        // θκ from −π to π passes straight through the centre: one piece from −πx to +πx.
+        // The half-sphere rule does not apply at θ = −π: cos(−π/2) rounds to 6e-17, not 0,
+        // so log keeps −x·2·atan2(1, 6e-17) = −πx (to ulp) and no step exceeds π.
+        assert_eq!(pieces.len(), 1);
+        assert_eq!(pieces[0].len(), 101);
+        let (first, last) = (pieces[0][0], *pieces[0].last().unwrap());
+        assert!((first + PI * Vector3::x()).norm() < 1e-15, "{first:?}");
+        assert!((last - PI * Vector3::x()).norm() < 1e-15, "{last:?}");
+        // An exact π rotation (w = 0) at the start is put on +πx by the half-sphere rule
+        // (eq 2–3), so the next sample near −πx is a jump across the ball: a piece of its own.
+        let exact_start = |t: f64| {
+            if t == -PI {
+                Rot::new_unchecked(nalgebra::Quaternion::new(0.0, -1.0, 0.0, 0.0))
+            } else {
+                curve(t)
+            }
+        };
+        let pieces = ball_polylines(101, exact_start, -PI, PI);
+        assert_eq!(pieces.len(), 2);
+        assert_eq!(pieces[0], vec![PI * Vector3::x()]);
+        assert_eq!(pieces[1].len(), 100);
         // w(θ) = cos 1 cos(θ/2) − 0.6 sin 1 sin(θ/2) vanishes once inside (−π, π), so the
         // curve leaves the ball there and comes back in at the antipode.
         let r_m = so3::exp(&Vector3::new(1.2, 1.6, 0.0));
