@@ -270,10 +270,39 @@ mod tests {
         assert!((s.p - home.p).norm() < 1e-9);
         let err = so3::distance(&s.r, &r_sd);
         assert!((err - 0.6).abs() < 1e-6, "{err}");
-        // Rotation by π about κ: the log flips sign at the cut; still finite and bounded.
+        // Rotation by π about κ: the log of the error flips sign at the cut, so the
+        // commanded ω can reverse from one step to the next. The limits still bound every
+        // step: each joint moves at most qd_max·dt per period (uniform speed scaling) and
+        // stays inside [q_min, q_max], and the position task (primary) is not disturbed.
         let r_sd = home.r * so3::exp(&Vector3::new(std::f64::consts::PI, 0.0, 0.0));
-        let q = run(Configuration::Three.joints(), home.p, r_sd, 500);
-        assert!(q.iter().all(|x| x.is_finite()));
+        let c = Controller::default();
+        let q0 = Configuration::Three.joints();
+        // Configuration 3 only turns q4 and q5, so its wrist position is home's.
+        let p0 = home.p;
+        let mut q = q0;
+        let mut worst_speed: f64 = 0.0;
+        let mut worst_p: f64 = 0.0;
+        for _ in 0..500 {
+            let before = q;
+            c.step(&m, &mut q, &p0, &r_sd);
+            assert!(q.iter().all(|x| x.is_finite()));
+            for i in 0..N_JOINTS {
+                // Relative slack 1e-12 for the rounding of q + qd·dt.
+                assert!((q[i] - before[i]).abs() <= m.qd_max[i] * c.config.dt * (1.0 + 1e-12));
+                assert!(q[i] >= m.q_min[i] && q[i] <= m.q_max[i]);
+                worst_speed =
+                    worst_speed.max((q[i] - before[i]).abs() / (m.qd_max[i] * c.config.dt));
+            }
+            worst_p = worst_p.max((m.fk(&q).p - p0).norm());
+        }
+        // The flip drives the wrist joints at their speed limit (measured: 1 − 4e-14 of
+        // it), so the bound above is what holds them; the wrist position stays put to
+        // rounding (measured 3.5e-17 m).
+        assert!(
+            worst_speed > 0.999,
+            "speed limit not reached: {worst_speed}"
+        );
+        assert!(worst_p < 1e-12, "position moved by {worst_p} m");
     }
 
     #[test]
