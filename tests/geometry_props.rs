@@ -54,7 +54,18 @@ proptest! {
         prop_assert!(so3::distance(&t.r_perp, &p.r_perp) < TOL);
         prop_assert!((t.distance - b.distance).abs() < TOL);
         prop_assert!((t.distance - p.distance).abs() < TOL);
-        prop_assert!((t.distance + t.degenerate_margin - PI).abs() < 1e-12);
+        // The margin against two expressions that do not go through π − d: π minus the
+        // brute force's matrix distance, and the closed form 2·atan2(s, c) of the degenerate
+        // set's distance (see geometry::fop), from q = quat(R_mᵀR_s) here.
+        // Measured over 2000 cases: ≤ 8.9e-16 and ≤ 4.4e-16 (1 ulp of π).
+        let from_brute = PI - b.distance;
+        prop_assert!((t.degenerate_margin - from_brute).abs() < 4e-15, "margin {} vs π − brute {from_brute}", t.degenerate_margin);
+        let q = (r_m.inverse() * r_s).into_inner();
+        let kv = k.into_inner();
+        // s = √(w² + b²) and c = ‖v × κ‖ are unchanged by q → −q, so no sign choice.
+        let (s, c) = (q.w.hypot(q.imag().dot(&kv)), q.imag().cross(&kv).norm());
+        let closed = 2.0 * s.atan2(c);
+        prop_assert!((t.degenerate_margin - closed).abs() < 2e-15, "margin {} vs 2·atan2(s, c) {closed}", t.degenerate_margin);
         prop_assert!(t.theta_min > -PI && t.theta_min <= PI);
         prop_assert!(p.theta_min > -PI && p.theta_min <= PI);
     }
@@ -71,7 +82,8 @@ proptest! {
         let o = FopOptions::default();
         let t = fop_twist(&r_m, &r_s, &k, &o, None);
         let p = fop_paper(&r_m, &r_s, &k, &o, None);
-        prop_assert!((t.degenerate_margin - e).abs() < 1e-9);
+        // Rounding of the construction and of π − d only: measured ≤ 1.6e-15.
+        prop_assert!((t.degenerate_margin - e).abs() < 8e-15, "margin {} vs {e}", t.degenerate_margin);
         prop_assert!(angle_diff(t.theta_min, p.theta_min) < 1e-12 / e);
         prop_assert!(angle_diff(t.theta_min, th) < 1e-12 / e);
     }
@@ -84,12 +96,16 @@ proptest! {
             let out = map(m, &MapInput { r_m, r_s, kappa: k, p_m: Vector3::zeros() }, &FopOptions::default(), None);
             let e = so3::log(&so3::between(&r_m, &out.r_sd));
             prop_assert!(e.cross(&k).norm() < TOL, "{m}: {e:?} not along {k:?}");
+            // The distance of the R_sd returned, not the distance reported with it.
+            let d = so3::distance(&r_s, &out.r_sd);
             let other = so3::distance(&r_s, &missing_dof_curve(&r_m, &k, th));
-            prop_assert!(out.distance <= other + 1e-12, "{m}: {} > {other} at θ={th}", out.distance);
+            prop_assert!(d <= other + 1e-12, "{m}: {d} > {other} at θ={th}");
             for i in 0..64 {
                 let t = -PI + (i as f64 + 0.5) * PI / 32.0;
-                prop_assert!(out.distance <= so3::distance(&r_s, &missing_dof_curve(&r_m, &k, t)) + 1e-12);
+                prop_assert!(d <= so3::distance(&r_s, &missing_dof_curve(&r_m, &k, t)) + 1e-12);
             }
+            // And the reported distance is that one (measured ≤ 6.7e-16).
+            prop_assert!((out.distance - d).abs() < 4e-15, "{m}: reported {} vs {d}", out.distance);
         }
     }
 
@@ -136,8 +152,10 @@ proptest! {
             let b = fop(fm, &r_m, &r_s, &k, &o, None);
             prop_assert_eq!(a, b);
             prop_assert_eq!(a.status, Degeneracy::Degenerate);
-            prop_assert!(a.degenerate_margin < 1e-6);
-            prop_assert!((a.distance - PI).abs() < 1e-6);
+            // Exactly degenerate up to the rounding of R_m·q and R_mᵀR_s: margin measured
+            // ≤ 1.8e-15 and |d − π| ≤ 4.4e-16 (any θ is then within the margin of π).
+            prop_assert!(a.degenerate_margin < 1e-14, "margin {}", a.degenerate_margin);
+            prop_assert!((a.distance - PI).abs() < 1e-14, "distance {}", a.distance);
             let c = fop(fm, &r_m, &r_s, &k, &o, Some(prev));
             prop_assert!(angle_diff(c.theta_min, prev) < 1e-15);
             prop_assert!(so3::distance(&c.r_perp, &missing_dof_curve(&r_m, &k, prev)) < 1e-12);
