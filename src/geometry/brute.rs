@@ -1,7 +1,9 @@
 //! An independent brute-force foot of perpendicular, for tests and benchmarks.
 //!
-//! It shares nothing with the closed forms but the problem statement (eq 11): rotations
-//! are 3×3 matrices built with Rodrigues' formula, the objective is the trace
+//! It shares with the closed forms only the problem statement (eq 11) and three small
+//! helpers of `so3`: `hat` (the skew matrix of κ), `to_matrix` (quaternion to matrix) and
+//! `wrap_angle` (θ into (−π, π]); it never calls exp, log, distance or either closed
+//! form. Rotations along the curve are 3×3 matrices built with Rodrigues' formula, the objective is the trace
 //! tr(R_sᵀR_m exp(θκ)) = 1 + 2 cos d∠ (eq 6), maximised by dense sampling and then refined
 //! by bisection on the sign of a central difference f(θ+h) − f(θ−h). Minimising the
 //! distance itself would only pin θ to ~√ε ≈ 1e-8 because the minimum is flat; the sign
