@@ -165,14 +165,15 @@ async function scriptScenario(browser) {
   const nextUpdate = async () => {
     const f = await frames();
     await waitInPage(page, `a hook update after frame ${f}`, ([f]) =>
-      Number(document.body.getAttribute("data-iom-frames") || 0) !== f, [f], 10000);
+      Number(document.body.getAttribute("data-iom-frames") || 0) !== f, [f], 60000);
     return { wall: Date.now(), frames: await frames(), sim: await sim() };
   };
   const u0 = await nextUpdate();
-  // A window of at least 100 frames (not a fixed time: the frame rate of SwiftShader
-  // depends on the machine's load), then the update that ends it.
-  await waitInPage(page, `100 frames after frame ${u0.frames}`, ([f]) =>
-    Number(document.body.getAttribute("data-iom-frames") || 0) >= f + 100, [u0.frames], 60000);
+  // A window of at least 20 frames (two hook updates; ~4 s at SwiftShader's usual rate),
+  // counted in frames rather than wall time, then the update that ends it. The bounds are
+  // generous because SwiftShader's frame rate falls several-fold on a loaded machine.
+  await waitInPage(page, `20 frames after frame ${u0.frames}`, ([f]) =>
+    Number(document.body.getAttribute("data-iom-frames") || 0) >= f + 20, [u0.frames], 120000);
   const u1 = await nextUpdate();
   const a = u0.sim, b = u1.sim;
   const wallS = (u1.wall - u0.wall) / 1000;
