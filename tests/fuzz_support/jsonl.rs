@@ -66,7 +66,19 @@ pub fn check_line(method: Method, text: &str) -> Outcome {
             // The output line itself serialises without nulls in number fields.
             let out = serde_json::to_string(&r).expect("serialise");
             let back: ResultJson = serde_json::from_str(&out).expect("output parses back");
-            assert_eq!(back, r);
+            // Within 4 ulp: serde_json's default float parser (without `float_roundtrip`)
+            // may read ryu's shortest output back one ulp off.
+            let close = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * b.abs();
+            assert!(
+                (0..4).all(|i| close(back.r_sd[i], r.r_sd[i])),
+                "{back:?} {r:?}"
+            );
+            assert!(
+                (0..3).all(|i| close(back.p_sd[i], r.p_sd[i])),
+                "{back:?} {r:?}"
+            );
+            assert!(close(back.distance, r.distance));
+            assert_eq!(back.degenerate, r.degenerate);
             Outcome::Accepted
         }
         Err(msg) => {

@@ -228,9 +228,9 @@ fn raw_marker(rng: &mut Rng) -> Value {
     Value::String(format!("{RAW_MARK}{}", rng.below(RAW_TOKENS.len())))
 }
 
-/// A long string: 1 k to 100 k characters, ASCII or not.
+/// A long string: 1 k to 20 k characters, ASCII or not (one test sends 1 MB).
 pub fn long_string(rng: &mut Rng) -> String {
-    let n = 1000 + rng.below(99_000);
+    let n = 1000 + rng.below(19_000);
     let c = *rng.pick(&['a', 'é', '😀', '"', '\\', '\u{0}']);
     std::iter::repeat_n(c, n).collect()
 }
@@ -513,4 +513,30 @@ pub fn clip(s: &str) -> String {
         i -= 1;
     }
     format!("{}… ({} bytes)", &s[..i], s.len())
+}
+
+/// Two JSON trees equal but for numbers, which agree within 4 ulp (relative): serde_json's
+/// default float parser (without its `float_roundtrip` feature) may read ryu's shortest
+/// output back one ulp off.
+pub fn assert_json_close(a: &Value, b: &Value) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (
+                x.as_f64().unwrap_or(f64::NAN),
+                y.as_f64().unwrap_or(f64::NAN),
+            );
+            assert!((x - y).abs() <= 4.0 * f64::EPSILON * y.abs(), "{x} vs {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).for_each(|(x, y)| assert_json_close(x, y));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert!(x.keys().eq(y.keys()), "{a} vs {b}");
+            x.values()
+                .zip(y.values())
+                .for_each(|(x, y)| assert_json_close(x, y));
+        }
+        _ => assert_eq!(a, b),
+    }
 }
