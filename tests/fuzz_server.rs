@@ -79,7 +79,7 @@ async fn garbage_on_one_client_leaves_another_clients_outputs_unchanged() {
     });
     let noise = tokio::spawn(async move {
         use futures_util::SinkExt;
-        let mut rng = Rng::new(base_seed() ^ 0x5e4e_e4);
+        let mut rng = Rng::new(base_seed() ^ 0x005e_4ee4);
         let mut sent = 0;
         while sent < GARBAGE {
             if let Some(m) = garbage(&mut rng) {

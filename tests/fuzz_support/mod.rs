@@ -451,7 +451,9 @@ pub fn mutate_text(rng: &mut Rng, text: &mut String) {
         }
         _ => {
             // Trailing garbage after a complete value.
-            text.push_str(*rng.pick(&[" ", "x", "{}", "\n", ",", "\u{0}"]));
+            const TAILS: [&str; 6] = [" ", "x", "{}", "\n", ",", "\u{0}"];
+            let tail = TAILS[rng.below(TAILS.len())];
+            text.push_str(tail);
         }
     }
 }
