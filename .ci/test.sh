@@ -57,6 +57,11 @@ cargo clippy --lib --bin iom-viz --no-default-features --features app --target w
 step "tests"
 cargo test
 
+# The fuzz tests ran above; print their case counts (stderr, captured by the harness there).
+step "fuzz case counts"
+cargo test -q --test fuzz_protocol --test fuzz_jsonl --test fuzz_url_query --test fuzz_tuning \
+  --test fuzz_server -- --nocapture --test-threads=1 2>&1 | grep -oE 'fuzz [^.].*' || { echo "no fuzz counts printed"; exit 1; }
+
 # The client alone, without the server or the app, natively and for the browser (its
 # clippy run is the --all-features one above).
 step "net: ws-client (ewebsock) test and wasm32 build (clippy: --all-features above)"
