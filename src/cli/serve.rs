@@ -98,6 +98,13 @@ pub struct ServeArgs {
     /// Topic of the re-clutch request (in).
     #[arg(long, default_value = topics::RECLUTCH)]
     pub reclutch_topic: String,
+    /// Topic of the master takeover request (in; needs --token and an authenticated client).
+    #[arg(long, default_value = topics::TAKE_MASTER)]
+    pub take_master_topic: String,
+    /// Map master samples from every client, interleaved in arrival order (by default
+    /// only the owner's, the first client to publish, are mapped; others are refused).
+    #[arg(long)]
+    pub allow_multiple_masters: bool,
     /// Topic of the desired slave pose (out).
     #[arg(long, default_value = topics::SLAVE_POSE_DESIRED)]
     pub desired_topic: String,
@@ -194,8 +201,10 @@ impl ServeArgs {
                     slave_pose_desired: self.desired_topic.clone(),
                     slave_pose: self.slave_topic.clone(),
                     mapping: self.mapping_topic.clone(),
+                    take_master: self.take_master_topic.clone(),
                 },
                 stale_timeout_ns: (self.stale_ms * 1e6) as u64,
+                allow_multiple_masters: self.allow_multiple_masters,
                 ..Default::default()
             },
             auth_timeout: Duration::from_secs_f64(self.auth_timeout_s),

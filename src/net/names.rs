@@ -20,6 +20,9 @@ pub mod topics {
     pub const SLAVE_JOINT_STATES: &str = "/iom/slave_joint_states";
     /// In: re-clutch (`std_msgs/Empty`).
     pub const RECLUTCH: &str = "/iom/reclutch";
+    /// In: take the master input over (`std_msgs/Empty`): only an authenticated client of
+    /// a server with a token may.
+    pub const TAKE_MASTER: &str = "/iom/take_master";
     /// Out: R_sd and p_sd (`geometry_msgs/PoseStamped`).
     pub const SLAVE_POSE_DESIRED: &str = "/iom/slave_pose_desired";
     /// Out: the slave's pose (`geometry_msgs/PoseStamped`).

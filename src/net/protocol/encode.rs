@@ -200,6 +200,8 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
         status: Degeneracy,
         degenerate: bool,
         stale: bool,
+        master_owner: Option<u64>,
+        master_contention: u64,
     }
     frame(
         topic,
@@ -214,6 +216,8 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
             status: mapping.status,
             degenerate: mapping.status == Degeneracy::Degenerate,
             stale: mapping.stale,
+            master_owner: mapping.master_owner,
+            master_contention: mapping.master_contention,
         },
     )
 }

@@ -132,4 +132,9 @@ pub struct Mapping {
     pub status: Degeneracy,
     /// `true` when no master sample arrived within the stale timeout; R_sd is then held.
     pub stale: bool,
+    /// Server id of the client whose master samples are mapped (`None`: no owner yet, or
+    /// the owner disconnected).
+    pub master_owner: Option<u64>,
+    /// Master samples refused so far because another client owned the master input.
+    pub master_contention: u64,
 }
