@@ -189,8 +189,16 @@ async fn clients_vanishing_mid_stream_leave_the_rest_untouched() {
         let m = keeper.next_on("/iom/slave_pose_desired").await;
         assert_eq!(m["header"]["seq"], k);
     }
-    // The master vanishes too; a new one takes over.
+    // The master vanishes too; a new one takes over once the server has seen the owner
+    // go (until then the one-master rule refuses the newcomer). Bounded wait.
     drop(master);
+    for _ in 0..200 {
+        if srv.handle.stats().master_owner.is_none() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(srv.handle.stats().master_owner.is_none(), "owner released");
     let mut master2 = TestClient::connect(&srv.url()).await;
     master2.send_json(pose(1000)).await;
     assert_eq!(

@@ -247,7 +247,8 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                     let r = Rates::between(&prev, &s);
                     eprintln!(
                         "iom-viz serve: {} clients, master {:.0} Hz, in {:.0}/s, out {:.0}/s, \
-                         dropped {} ({:.0}/s), errors {}, input {}",
+                         dropped {} ({:.0}/s), errors {}, input {}, master owner {}, \
+                         refused master samples {}",
                         s.clients,
                         r.master_hz,
                         r.msgs_in_hz,
@@ -255,7 +256,11 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                         s.dropped,
                         r.dropped_hz,
                         s.errors,
-                        s.input
+                        s.input,
+                        s.master_owner
+                            .as_ref()
+                            .map_or("none".to_string(), |o| format!("client {} ({})", o.id, o.addr)),
+                        s.master_contention
                     );
                     prev = s;
                 }
@@ -274,4 +279,38 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         anyhow::Ok(())
     })?;
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        serve: ServeArgs,
+    }
+
+    fn node_config(args: &[&str]) -> NodeConfig {
+        let cli = Cli::try_parse_from(std::iter::once("serve").chain(args.iter().copied()))
+            .expect("arguments parse");
+        cli.serve.config().expect("a configuration").0.node
+    }
+
+    #[test]
+    fn one_master_unless_multiple_are_allowed() {
+        let one = node_config(&["--engine", "ideal"]);
+        assert!(!one.allow_multiple_masters);
+        assert_eq!(one.topics.take_master, topics::TAKE_MASTER);
+        let many = node_config(&[
+            "--engine",
+            "ideal",
+            "--allow-multiple-masters",
+            "--take-master-topic",
+            "/x/take",
+        ]);
+        assert!(many.allow_multiple_masters);
+        assert_eq!(many.topics.take_master, "/x/take");
+    }
 }

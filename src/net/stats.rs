@@ -24,6 +24,19 @@ pub struct ClientSnapshot {
     pub errors: u64,
 }
 
+/// The client whose master samples the node maps.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MasterOwnerSnapshot {
+    /// Server-assigned id of the client.
+    pub id: u64,
+    /// Its peer address.
+    pub addr: String,
+    /// When it became the owner, seconds since the server started.
+    pub since_secs: f64,
+    /// Seconds since its last accepted sample (or its takeover).
+    pub idle_secs: f64,
+}
+
 /// The whole server.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StatsSnapshot {
@@ -49,8 +62,17 @@ pub struct StatsSnapshot {
     pub dropped: u64,
     /// Status errors sent for bad input.
     pub errors: u64,
-    /// Valid master samples received.
+    /// Valid master samples received (refused ones included).
     pub master_samples: u64,
+    /// The master owner now (`None`: none yet, or it disconnected). With multiple masters
+    /// allowed: the last client that published.
+    pub master_owner: Option<MasterOwnerSnapshot>,
+    /// Master samples refused because another client owned the master input.
+    pub master_contention: u64,
+    /// Times the master input got a new owner after the first.
+    pub master_handovers: u64,
+    /// Every client's master samples are mapped (`--allow-multiple-masters`).
+    pub allow_multiple_masters: bool,
     /// Output sets published (held ones included).
     pub outputs: u64,
     /// `"waiting"`, `"live"` or `"stale"`.

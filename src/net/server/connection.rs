@@ -18,6 +18,7 @@ use super::dispatch::handle_text;
 use super::handshake::{Admitted, accept};
 use super::queue::{Client, lock};
 use super::state::Shared;
+use crate::net::node::ClientRef;
 use crate::net::protocol::{ErrorKind, Level, ProtocolError};
 
 /// One connection from handshake to goodbye: a reader and a writer task, then the client
@@ -51,8 +52,10 @@ pub(super) async fn connection(shared: Arc<Shared>, stream: TcpStream, addr: Soc
         }
         _ = &mut writer => {}
     }
-    // Vanished or closed: forget it everywhere.
+    // Vanished or closed: forget it everywhere; if it owned the master input, the next
+    // publisher takes it.
     lock(&shared.clients).remove(&id);
+    lock(&shared.node).client_gone(id);
     let mut hub = shared.hub.write().unwrap_or_else(|e| e.into_inner());
     for subs in hub.values_mut() {
         subs.retain(|c| c.id != id);
@@ -112,6 +115,8 @@ async fn writer_loop(shared: Arc<Shared>, client: Arc<Client>, mut sink: WsSink)
 
 /// Per-connection protocol state.
 pub(super) struct Conn {
+    /// The client as the node sees it (id and address), for the one-master rule.
+    pub(super) me: ClientRef,
     pub(super) authed: bool,
     /// A wrong token was sent: the connection is closed (1008) after the error.
     pub(super) failed_auth: bool,
@@ -123,6 +128,10 @@ pub(super) struct Conn {
 /// oversized frame.
 async fn reader_loop(shared: Arc<Shared>, client: Arc<Client>, mut stream: WsStream, authed: bool) {
     let mut conn = Conn {
+        me: ClientRef {
+            id: client.id,
+            addr: client.addr.to_string(),
+        },
         authed,
         failed_auth: false,
         advertised: HashMap::new(),

@@ -1,6 +1,7 @@
 //! What the server does with each client op: authentication first (with a token), then
 //! advertise, subscribe and publish by the topic's role (master samples are mapped here,
-//! under the node lock; other topics are relayed).
+//! under the node lock, if the node's one-master rule admits their client; other topics
+//! are relayed).
 
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::Duration;
@@ -12,7 +13,7 @@ use super::handshake::check_credential;
 use super::queue::{Client, SubRequest, SubState, level_to_u8, lock};
 use super::state::{Shared, wall_stamp};
 use crate::net::engine::StampedMasterSample;
-use crate::net::node::TopicRole;
+use crate::net::node::{MasterError, TopicRole};
 use crate::net::protocol::{
     AuthCredential, ClientOp, ErrorKind, Flavour, Level, MsgKind, ProtocolError, decode_empty,
     decode_joint_state, decode_pose_stamped, parse_request, parse_type, publish_frame,
@@ -113,7 +114,9 @@ fn handle_op(
                 "{topic} was not advertised by this client"
             ))),
         },
-        ClientOp::Publish { topic, msg, .. } => publish(shared, client, conn, &topic, msg),
+        ClientOp::Publish { topic, msg, id } => {
+            publish(shared, client, conn, &topic, msg, id.as_deref())
+        }
         ClientOp::Subscribe {
             id,
             topic,
@@ -277,12 +280,16 @@ fn publish(
     conn: &mut Conn,
     topic: &str,
     msg: Value,
+    id: Option<&str>,
 ) -> Result<(), ProtocolError> {
+    if *topic == shared.cfg.node.topics.take_master {
+        return take_master(shared, client, conn, &msg, id);
+    }
     match shared.cfg.node.topics.role(topic) {
         Some(TopicRole::Output(_)) => Err(refused(format!(
             "{topic} is published by this node; clients may only subscribe"
         ))),
-        Some(TopicRole::Input(MsgKind::PoseStamped)) => publish_master(shared, topic, msg),
+        Some(TopicRole::Input(MsgKind::PoseStamped)) => publish_master(shared, conn, topic, msg),
         Some(TopicRole::Input(MsgKind::JointState)) => {
             let relay_copy = shared.has_subscribers(topic).then(|| msg.clone());
             let js = decode_joint_state(msg, wall_stamp())?;
@@ -317,17 +324,19 @@ fn publish(
     }
 }
 
-/// A master sample: decoded, relayed to watchers, then mapped now (arrival mode; the
-/// outputs are queued before the node lock is released, so they leave in mapping order)
-/// or stored for the next tick (fixed rate).
-fn publish_master(shared: &Shared, topic: &str, msg: Value) -> Result<(), ProtocolError> {
+/// A master sample: decoded, then, if the node admits its client (the one-master rule),
+/// relayed to watchers and mapped now (arrival mode; the outputs are queued before the
+/// node lock is released, so they leave in mapping order) or stored for the next tick
+/// (fixed rate). A refused sample is neither relayed nor mapped.
+fn publish_master(
+    shared: &Shared,
+    conn: &Conn,
+    topic: &str,
+    msg: Value,
+) -> Result<(), ProtocolError> {
     let relay_copy = shared.has_subscribers(topic).then(|| msg.clone());
     let pose = decode_pose_stamped(msg, wall_stamp())?;
     shared.counters.master_samples.fetch_add(1, Relaxed);
-    // Watchers see the input before the outputs computed from it.
-    if let Some(m) = relay_copy {
-        relay(shared, topic, &m);
-    }
     let sample = StampedMasterSample {
         header: pose.header,
         p_m: pose.position,
@@ -335,13 +344,64 @@ fn publish_master(shared: &Shared, topic: &str, msg: Value) -> Result<(), Protoc
     };
     let now = shared.now_ns();
     let mut node = lock(&shared.node);
-    if shared.cfg.rate_hz.is_some() {
-        node.store_master(sample, now);
+    // Watchers see the input before the outputs computed from it (both under the node
+    // lock, so in the order the samples were admitted).
+    let relay_input = |m: Option<Value>| {
+        if let Some(m) = m {
+            relay(shared, topic, &m);
+        }
+    };
+    let result = if shared.cfg.rate_hz.is_some() {
+        node.store_master_from(&conn.me, sample, now)
+            .map(|()| relay_input(relay_copy))
     } else {
-        let out = node
-            .on_master(&sample, now)
-            .map_err(|e| refused(format!("the engine refused the sample: {e}")))?;
-        shared.publish_outputs(&out);
+        match node.on_master_from(&conn.me, &sample, now) {
+            Ok(out) => {
+                relay_input(relay_copy);
+                shared.publish_outputs(&out);
+                Ok(())
+            }
+            Err(e @ MasterError::Engine(_)) => {
+                relay_input(relay_copy);
+                Err(e)
+            }
+            Err(e) => Err(e),
+        }
+    };
+    result.map_err(|e| refused(e.to_string()))
+}
+
+/// The takeover op: a publish on the take-over topic (`std_msgs/Empty`). Only a client
+/// authenticated with the server's token may take the master input over; the reply is an
+/// info status naming the previous owner.
+fn take_master(
+    shared: &Shared,
+    client: &Client,
+    conn: &Conn,
+    msg: &Value,
+    id: Option<&str>,
+) -> Result<(), ProtocolError> {
+    decode_empty(msg)?;
+    if shared.cfg.node.allow_multiple_masters {
+        client.status(
+            Level::Info,
+            "every client's master samples are mapped (--allow-multiple-masters): nothing to take over",
+            id,
+            &shared.counters.dropped,
+        );
+        return Ok(());
     }
+    // With a token, every op after the handshake comes from an authenticated client;
+    // without one nobody is, and a takeover would be open to anyone.
+    let authenticated = shared.cfg.token.is_some() && conn.authed;
+    let now = shared.now_ns();
+    let previous = lock(&shared.node)
+        .take_master(&conn.me, authenticated, now)
+        .map_err(|e| refused(e.to_string()))?;
+    let text = match previous {
+        Some(p) => format!("master input taken over from {p}: {} owns it now", conn.me),
+        None => format!("{} owns the master input", conn.me),
+    };
+    client.status(Level::Info, &text, id, &shared.counters.dropped);
     Ok(())
 }

@@ -96,7 +96,7 @@ pub(super) struct OutQueue {
 /// One connected client: its outgoing queue, status level and counters.
 pub(super) struct Client {
     pub(super) id: u64,
-    addr: SocketAddr,
+    pub(super) addr: SocketAddr,
     pub(super) q: Mutex<OutQueue>,
     /// Wakes the client's writer.
     pub(super) notify: Notify,

@@ -13,7 +13,7 @@ use super::config::ServerConfig;
 use super::queue::{Client, LazyFrames, lock};
 use crate::net::node::{InputState, Node, OutputSet};
 use crate::net::protocol::{Flavour, Stamp};
-use crate::net::stats::{ClientSnapshot, StatsSnapshot};
+use crate::net::stats::{ClientSnapshot, MasterOwnerSnapshot, StatsSnapshot};
 
 /// Server-wide counters of the stats API.
 #[derive(Default)]
@@ -83,14 +83,28 @@ impl Shared {
     }
 
     pub(super) fn stats(&self) -> StatsSnapshot {
-        let (engine, input, stale_events) = {
+        let now_ns = self.now_ns();
+        let (engine, input, stale_events, owner, contention, handovers) = {
             let n = lock(&self.node);
             let input = match n.input_state() {
                 InputState::Waiting => "waiting",
                 InputState::Live => "live",
                 InputState::Stale => "stale",
             };
-            (n.describe(), input, n.stale_events())
+            let owner = n.master_owner().map(|o| MasterOwnerSnapshot {
+                id: o.client.id,
+                addr: o.client.addr.clone(),
+                since_secs: o.since_ns as f64 * 1e-9,
+                idle_secs: now_ns.saturating_sub(o.last_ns) as f64 * 1e-9,
+            });
+            (
+                n.describe(),
+                input,
+                n.stale_events(),
+                owner,
+                n.master_contention(),
+                n.master_handovers(),
+            )
         };
         let mut per_client: Vec<ClientSnapshot> =
             lock(&self.clients).values().map(|c| c.snapshot()).collect();
@@ -109,6 +123,10 @@ impl Shared {
             dropped: c.dropped.load(Relaxed),
             errors: c.errors.load(Relaxed),
             master_samples: c.master_samples.load(Relaxed),
+            master_owner: owner,
+            master_contention: contention,
+            master_handovers: handovers,
+            allow_multiple_masters: self.cfg.node.allow_multiple_masters,
             outputs: c.outputs.load(Relaxed),
             input,
             stale_events,
