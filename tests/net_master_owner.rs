@@ -30,6 +30,22 @@ fn pose(seq: u32, angle: f64, id: &str) -> Value {
     v
 }
 
+/// A stale timeout longer than any wait here: the owner stays the owner between its
+/// samples however slowly a loaded machine runs the test (the stale hand-over is the node's
+/// unit test, with injected time).
+const LONG_STALE_NS: u64 = 3_600_000_000_000;
+
+/// A loopback server whose owner never goes stale during a test.
+fn owner_config() -> ServerConfig {
+    ServerConfig {
+        node: NodeConfig {
+            stale_timeout_ns: LONG_STALE_NS,
+            ..Default::default()
+        },
+        ..loopback_config()
+    }
+}
+
 /// The client's own address, as the server sees its peer.
 fn local_addr(c: &TestClient) -> String {
     match c.ws.get_ref() {
@@ -85,7 +101,7 @@ async fn owner_released(srv: &Running) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_second_publisher_is_refused_and_does_not_move_r_sd() {
-    let srv = start(loopback_config(), default_engine()).await;
+    let srv = start(owner_config(), default_engine()).await;
     let mut w = watcher(&srv.url()).await;
     let mut a = TestClient::connect(&srv.url()).await;
     let mut b = TestClient::connect(&srv.url()).await;
@@ -126,7 +142,7 @@ async fn a_second_publisher_is_refused_and_does_not_move_r_sd() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_owners_disconnect_hands_the_master_over() {
-    let srv = start(loopback_config(), default_engine()).await;
+    let srv = start(owner_config(), default_engine()).await;
     let mut w = watcher(&srv.url()).await;
     let mut a = TestClient::connect(&srv.url()).await;
     let mut b = TestClient::connect(&srv.url()).await;
@@ -159,7 +175,7 @@ async fn the_owners_disconnect_hands_the_master_over() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn takeover_without_a_token_is_refused() {
-    let srv = start(loopback_config(), default_engine()).await;
+    let srv = start(owner_config(), default_engine()).await;
     let mut w = watcher(&srv.url()).await;
     let mut a = TestClient::connect(&srv.url()).await;
     let mut b = TestClient::connect(&srv.url()).await;
@@ -184,7 +200,7 @@ async fn takeover_without_a_token_is_refused() {
 async fn an_authenticated_client_takes_the_master_over() {
     let cfg = ServerConfig {
         token: Some(TOKEN.into()),
-        ..loopback_config()
+        ..owner_config()
     };
     let srv = start(cfg, default_engine()).await;
     let url = format!("{}/?token={}", srv.url(), TOKEN.replace(' ', "%20"));

@@ -172,3 +172,80 @@ async fn roslibpy_round_trip(secret: Option<&'static str>) {
     assert_eq!(srv.handle.stats().errors, 1, "only our own sync probe");
     srv.stop().await;
 }
+
+/// roslibpy as a stray second master: another client owns the master input, so each of
+/// roslibpy's samples is refused (a `status` error to it, counted) and R_sd does not move.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn roslibpy_as_a_second_master_is_refused() {
+    let Some(py) = python() else { return };
+    const N: u64 = 20;
+    // The owner publishes once; a stale timeout longer than any wait here keeps it the
+    // owner however slowly Python starts (the stale hand-over is tested elsewhere).
+    let cfg = iom_viz::net::server::ServerConfig {
+        node: iom_viz::net::node::NodeConfig {
+            stale_timeout_ns: 3_600_000_000_000,
+            ..Default::default()
+        },
+        ..loopback_config()
+    };
+    let srv = start(cfg, default_engine()).await;
+    let mut owner = TestClient::connect(&srv.url()).await;
+    owner.subscribe("/iom/slave_pose_desired", None).await;
+    owner.sync().await;
+    let q = [0.0, 0.0, 0.0, 1.0];
+    owner
+        .send_json(publish("/iom/master_pose", pose_msg(1, [0.0; 3], q)))
+        .await;
+    let first = owner.next_on("/iom/slave_pose_desired").await;
+    let owner_id = srv.handle.stats().master_owner.expect("an owner").id;
+
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/roslibpy_refused.py");
+    let child = Command::new(py)
+        .args([script, &srv.addr.port().to_string(), &N.to_string()])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python starts");
+    let mut child = Some(child);
+    let py_errors = wait_for(&srv, &mut child, "N refused samples", |s| {
+        (s.master_contention >= N).then(|| {
+            s.per_client
+                .iter()
+                .filter(|c| c.id != owner_id)
+                .map(|c| c.errors)
+                .max()
+                .unwrap_or(0)
+        })
+    })
+    .await;
+    let mut c = child.take().unwrap();
+    writeln!(c.stdin.take().unwrap(), "go").expect("to python");
+    let out = tokio::task::spawn_blocking(move || finish(c))
+        .await
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("\"ok\": true"),
+        "script: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = srv.handle.stats();
+    assert_eq!(s.master_contention, N);
+    assert_eq!(py_errors, N, "one status error per refused sample");
+    assert_eq!(s.master_owner.map(|o| o.id), Some(owner_id));
+    // The owner's next sample (same pose) is the next output, with R_sd where it was.
+    owner
+        .send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q)))
+        .await;
+    let next = owner.next_on("/iom/slave_pose_desired").await;
+    assert_eq!(
+        next["header"]["seq"], 2,
+        "roslibpy's samples made no output"
+    );
+    let (a, b) = (
+        rot_from_wxyz("first", wxyz(&first)).unwrap(),
+        rot_from_wxyz("next", wxyz(&next)).unwrap(),
+    );
+    assert!(so3::distance(&a, &b) < 1e-12);
+    srv.stop().await;
+}
