@@ -343,8 +343,9 @@ impl Node {
         self.state = InputState::Live;
     }
 
-    /// Arrival mode: map a master sample now. A sample the engine refuses does not count
-    /// as fresh input.
+    /// Arrival mode: map a master sample now, from a single source (no one-master rule:
+    /// the server uses [`Node::on_master_from`]). A sample the engine refuses does not
+    /// count as fresh input.
     pub fn on_master(
         &mut self,
         sample: &StampedMasterSample,
@@ -355,7 +356,8 @@ impl Node {
         Ok(out)
     }
 
-    /// Fixed-rate mode: keep the latest sample for the next [`Node::tick`].
+    /// Fixed-rate mode: keep the latest sample for the next [`Node::tick`], from a single
+    /// source (no one-master rule: the server uses [`Node::store_master_from`]).
     pub fn store_master(&mut self, sample: StampedMasterSample, now_ns: u64) {
         self.mark_fresh(now_ns);
         self.latest = Some(sample);
