@@ -98,6 +98,13 @@ pub struct ServeArgs {
     /// Topic of the re-clutch request (in).
     #[arg(long, default_value = topics::RECLUTCH)]
     pub reclutch_topic: String,
+    /// Topic of the master takeover request (in; needs --token and an authenticated client).
+    #[arg(long, default_value = topics::TAKE_MASTER)]
+    pub take_master_topic: String,
+    /// Map master samples from every client, interleaved in arrival order (by default
+    /// only the owner's, the first client to publish, are mapped; others are refused).
+    #[arg(long)]
+    pub allow_multiple_masters: bool,
     /// Topic of the desired slave pose (out).
     #[arg(long, default_value = topics::SLAVE_POSE_DESIRED)]
     pub desired_topic: String,
@@ -194,8 +201,10 @@ impl ServeArgs {
                     slave_pose_desired: self.desired_topic.clone(),
                     slave_pose: self.slave_topic.clone(),
                     mapping: self.mapping_topic.clone(),
+                    take_master: self.take_master_topic.clone(),
                 },
                 stale_timeout_ns: (self.stale_ms * 1e6) as u64,
+                allow_multiple_masters: self.allow_multiple_masters,
                 ..Default::default()
             },
             auth_timeout: Duration::from_secs_f64(self.auth_timeout_s),
@@ -238,7 +247,8 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                     let r = Rates::between(&prev, &s);
                     eprintln!(
                         "iom-viz serve: {} clients, master {:.0} Hz, in {:.0}/s, out {:.0}/s, \
-                         dropped {} ({:.0}/s), errors {}, input {}",
+                         dropped {} ({:.0}/s), errors {}, input {}, master owner {}, \
+                         refused master samples {}",
                         s.clients,
                         r.master_hz,
                         r.msgs_in_hz,
@@ -246,7 +256,11 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                         s.dropped,
                         r.dropped_hz,
                         s.errors,
-                        s.input
+                        s.input,
+                        s.master_owner
+                            .as_ref()
+                            .map_or("none".to_string(), |o| format!("client {} ({})", o.id, o.addr)),
+                        s.master_contention
                     );
                     prev = s;
                 }
@@ -265,4 +279,38 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         anyhow::Ok(())
     })?;
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        serve: ServeArgs,
+    }
+
+    fn node_config(args: &[&str]) -> NodeConfig {
+        let cli = Cli::try_parse_from(std::iter::once("serve").chain(args.iter().copied()))
+            .expect("arguments parse");
+        cli.serve.config().expect("a configuration").0.node
+    }
+
+    #[test]
+    fn one_master_unless_multiple_are_allowed() {
+        let one = node_config(&["--engine", "ideal"]);
+        assert!(!one.allow_multiple_masters);
+        assert_eq!(one.topics.take_master, topics::TAKE_MASTER);
+        let many = node_config(&[
+            "--engine",
+            "ideal",
+            "--allow-multiple-masters",
+            "--take-master-topic",
+            "/x/take",
+        ]);
+        assert!(many.allow_multiple_masters);
+        assert_eq!(many.topics.take_master, "/x/take");
+    }
 }
