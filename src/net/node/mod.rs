@@ -320,7 +320,8 @@ impl Node {
         if self.cfg.allow_multiple_masters {
             return Ok(());
         }
-        self.ownership.admit(from, now_ns, self.cfg.stale_timeout_ns)
+        self.ownership
+            .admit(from, now_ns, self.cfg.stale_timeout_ns)
     }
 
     /// Arrival mode with the one-master rule: map a sample of `from` if it may publish
