@@ -1,5 +1,5 @@
-//! `iom-viz serve` fed by `iom-viz master-sim`, as processes; Ctrl-C (SIGINT) stops the
-//! node cleanly.
+//! `iom-viz serve` fed by `iom-viz master-sim`, as processes; SIGINT (Ctrl-C) and SIGTERM
+//! stop the node cleanly.
 //!
 //! The tests of this file run one at a time ([`one_at_a_time`]): one of them serves from a
 //! thread that never sleeps, pinned to CPU 0, and on a two-core machine the others would
@@ -67,15 +67,23 @@ fn output_within(cmd: &mut Command) -> Output {
 #[test]
 fn serve_master_sim_and_ctrl_c() {
     let _alone = one_at_a_time();
-    block_on(serve_and_feed(&[]));
+    block_on(serve_and_feed(&[], "INT"));
+}
+
+/// SIGTERM (what `kill`, systemd and container runtimes send) stops the node as Ctrl-C does.
+#[test]
+fn serve_master_sim_and_sigterm() {
+    let _alone = one_at_a_time();
+    block_on(serve_and_feed(&[], "TERM"));
 }
 
 /// The single busy-polling thread (pinned to CPU 0) serves the same stream, in order, and
-/// stops on Ctrl-C like the sleeping runtime.
+/// stops on Ctrl-C and SIGTERM like the sleeping runtime.
 #[test]
-fn serve_busy_poll_master_sim_and_ctrl_c() {
+fn serve_busy_poll_master_sim_and_signals() {
     let _alone = one_at_a_time();
-    block_on(serve_and_feed(&["--busy-poll", "--pin-cpu", "0"]));
+    block_on(serve_and_feed(&["--busy-poll", "--pin-cpu", "0"], "INT"));
+    block_on(serve_and_feed(&["--busy-poll", "--pin-cpu", "0"], "TERM"));
 }
 
 #[test]
@@ -100,7 +108,10 @@ impl Drop for KillOnDrop {
     }
 }
 
-async fn serve_and_feed(extra: &[&str]) {
+/// Serve, feed 200 samples with master-sim, check they arrive in order, then stop the node
+/// with `signal` (`INT` or `TERM`) and check it exits 0, says so, prints its totals and
+/// sends every client a close frame.
+async fn serve_and_feed(extra: &[&str], signal: &str) {
     let mut serve = KillOnDrop(
         Command::new(BIN)
             .args([
@@ -156,9 +167,9 @@ async fn serve_and_feed(extra: &[&str]) {
         }
     }
     assert_eq!(seqs, (0..200).collect::<Vec<_>>());
-    // Ctrl-C: the node closes its clients (1001) and exits 0.
+    // The signal: the node closes its clients (1001) and exits 0.
     let kill = Command::new("kill")
-        .args(["-INT", &serve.id().to_string()])
+        .args([&format!("-{signal}"), &serve.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
@@ -178,6 +189,10 @@ async fn serve_and_feed(extra: &[&str]) {
         .unwrap()
         .read_to_string(&mut err)
         .unwrap();
+    assert!(
+        err.contains(&format!("SIG{signal}, closing every client")),
+        "{err}"
+    );
     assert!(err.contains("stopped;"), "{err}");
     assert!(err.contains("200 master samples"), "{err}");
     // The subscriber got the node's close frame, "going away" (other frames skipped: the
@@ -194,6 +209,99 @@ async fn serve_and_feed(extra: &[&str]) {
         }
     }
     assert_eq!(code, Some(CloseCode::Away));
+}
+
+/// Start `iom-viz serve` on `bind` and read the URL it prints.
+fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
+    let mut serve = KillOnDrop(
+        Command::new(BIN)
+            .args(["serve", "--bind", bind, "--stats-every", "0"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("serve starts"),
+    );
+    let mut line = String::new();
+    BufReader::new(serve.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .trim()
+        .strip_prefix("iom-viz serve: listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    (serve, url)
+}
+
+/// The next master sample mapped by the node at `url`, as its seq (a fresh subscriber).
+async fn next_mapped_seq(url: &str) -> u64 {
+    let mut sub = TestClient::connect(url).await;
+    sub.subscribe("/iom/mapping", None).await;
+    sub.sync().await;
+    loop {
+        let m = sub.next_on("/iom/mapping").await;
+        if m["stale"] == false {
+            return m["header"]["seq"].as_u64().unwrap();
+        }
+    }
+}
+
+/// `master-sim --reconnect` rides out a node restart: the node stops (SIGTERM), comes back
+/// on the same address, and the stream goes on where the motion's clock is.
+#[test]
+fn master_sim_reconnects_to_a_restarted_node() {
+    let _alone = one_at_a_time();
+    block_on(async {
+        let (mut serve, url) = spawn_serve("127.0.0.1:0");
+        let addr = url.strip_prefix("ws://").unwrap().to_string();
+        let mut sim = KillOnDrop(
+            Command::new(BIN)
+                .args([
+                    "master-sim",
+                    "--url",
+                    &url,
+                    "--rate",
+                    "200",
+                    "--duration",
+                    "60",
+                    "--reconnect",
+                ])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("master-sim starts"),
+        );
+        let before = next_mapped_seq(&url).await;
+        let kill = Command::new("kill")
+            .args(["-TERM", &serve.0.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+        let deadline = Instant::now() + WAIT;
+        while serve.0.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < deadline, "serve did not stop");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // master-sim notices, retries while nothing listens, and finds the new node.
+        let (_serve2, url2) = spawn_serve(&addr);
+        assert_eq!(url2, url);
+        let after = next_mapped_seq(&url).await;
+        assert!(
+            after > before,
+            "the motion went on: seq {before} then {after}"
+        );
+        assert!(
+            matches!(sim.0.try_wait(), Ok(None)),
+            "master-sim kept running"
+        );
+        let _ = sim.0.kill();
+        let mut err = String::new();
+        let _ = sim.0.stderr.take().unwrap().read_to_string(&mut err);
+        assert!(err.contains("connection lost"), "{err}");
+        assert!(err.contains("reconnected to"), "{err}");
+    });
 }
 
 /// A non-loopback bind without a token is refused before any socket is opened. The address

@@ -214,7 +214,33 @@ impl ServeArgs {
     }
 }
 
-/// Run `iom-viz serve` until Ctrl-C.
+/// The first of SIGINT (Ctrl-C) and SIGTERM (what `kill`, systemd and container runtimes
+/// send), by name. Both stop the node the same way: every client gets a close frame and
+/// the totals are printed.
+async fn stop_signal() -> &'static str {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => tokio::select! {
+                _ = tokio::signal::ctrl_c() => "SIGINT",
+                _ = term.recv() => "SIGTERM",
+            },
+            // No SIGTERM handler could be installed: Ctrl-C still stops the node.
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+                "SIGINT"
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+        "Ctrl-C"
+    }
+}
+
+/// Run `iom-viz serve` until SIGINT (Ctrl-C) or SIGTERM.
 pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let (cfg, engine) = args.config()?;
     let mode = if args.busy_poll {
@@ -268,7 +294,8 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         }
         server
             .run(async {
-                let _ = tokio::signal::ctrl_c().await;
+                let name = stop_signal().await;
+                eprintln!("iom-viz serve: {name}, closing every client");
             })
             .await;
         let s = handle.stats();
