@@ -31,6 +31,37 @@ pub struct ClientConfig {
     pub throttle_ms: u32,
     /// Sent as `{"op":"auth","token":..}` right after connecting.
     pub token: Option<String>,
+    /// Reconnect after the connection closes or fails (a rosbridge server that restarts),
+    /// driven by [`RosbridgeClient::poll_at`]; `None`: stay closed.
+    pub reconnect: Option<ReconnectPolicy>,
+}
+
+/// When to try again after a connection is lost: after `first_delay_s`, doubling per
+/// failed attempt up to `max_delay_s` (so a server that is down costs a try every few
+/// seconds, not a busy loop), back to `first_delay_s` once a connection opens.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReconnectPolicy {
+    /// Delay before the first attempt, seconds.
+    pub first_delay_s: f64,
+    /// Longest delay between attempts, seconds.
+    pub max_delay_s: f64,
+}
+
+impl Default for ReconnectPolicy {
+    fn default() -> Self {
+        Self {
+            first_delay_s: 0.5,
+            max_delay_s: 5.0,
+        }
+    }
+}
+
+impl ReconnectPolicy {
+    /// The delay before attempt `attempt` (1-based), seconds.
+    pub fn delay_s(&self, attempt: u32) -> f64 {
+        let d = self.first_delay_s * 2f64.powi(attempt.saturating_sub(1).min(30) as i32);
+        d.min(self.max_delay_s).max(0.0)
+    }
 }
 
 impl Default for ClientConfig {
@@ -42,6 +73,7 @@ impl Default for ClientConfig {
             extra_topics: Vec::new(),
             throttle_ms: 0,
             token: None,
+            reconnect: None,
         }
     }
 }
@@ -80,6 +112,13 @@ pub enum ClientEvent {
     Error(String),
     /// The connection closed.
     Closed,
+    /// The connection is lost and will be tried again (see [`ClientConfig::reconnect`]).
+    Reconnecting {
+        /// 1-based attempt number.
+        attempt: u32,
+        /// Seconds until the attempt.
+        in_s: f64,
+    },
 }
 
 /// The client. Dropping it closes the connection.
@@ -92,6 +131,10 @@ pub struct RosbridgeClient {
     /// Frames waiting for the socket to open (a browser socket refuses early sends).
     pending: Vec<String>,
     advertised: Vec<String>,
+    /// Attempts since the last open connection.
+    attempt: u32,
+    /// When (the caller's clock, seconds) the next attempt is due.
+    retry_at_s: Option<f64>,
 }
 
 impl RosbridgeClient {
@@ -99,6 +142,22 @@ impl RosbridgeClient {
     pub fn connect(cfg: ClientConfig) -> Result<Self, String> {
         let (sender, receiver) = ewebsock::connect(cfg.url.clone(), ewebsock::Options::default())
             .map_err(|e| format!("cannot connect to {}: {e}", cfg.url))?;
+        let pending = Self::greeting(&cfg);
+        Ok(Self {
+            cfg,
+            sender,
+            receiver,
+            open: false,
+            closed: false,
+            pending,
+            advertised: Vec::new(),
+            attempt: 0,
+            retry_at_s: None,
+        })
+    }
+
+    /// What a new connection sends first: auth, then the subscriptions.
+    fn greeting(cfg: &ClientConfig) -> Vec<String> {
         let mut pending = Vec::new();
         if let Some(t) = &cfg.token {
             pending.push(auth_token_frame(t));
@@ -112,15 +171,12 @@ impl RosbridgeClient {
         for t in &cfg.extra_topics {
             pending.push(subscribe_frame(t, None, cfg.throttle_ms, 0));
         }
-        Ok(Self {
-            cfg,
-            sender,
-            receiver,
-            open: false,
-            closed: false,
-            pending,
-            advertised: Vec::new(),
-        })
+        pending
+    }
+
+    /// The URL this client connects to.
+    pub fn url(&self) -> &str {
+        &self.cfg.url
     }
 
     /// Whether the socket is open.
@@ -161,13 +217,69 @@ impl RosbridgeClient {
         ));
     }
 
-    /// Everything that happened since the last call (never blocks).
+    /// Everything that happened since the last call (never blocks). Never reconnects: use
+    /// [`RosbridgeClient::poll_at`] for that.
     pub fn poll(&mut self) -> Vec<ClientEvent> {
         let mut out = Vec::new();
+        self.drain(&mut out);
+        out
+    }
+
+    /// [`RosbridgeClient::poll`], and with a [`ClientConfig::reconnect`] policy, reconnect
+    /// once the connection is lost: `now_s` is the caller's monotonic clock in seconds
+    /// (the app's frame time; the client keeps none, as the browser has no `Instant`).
+    /// A lost connection gives [`ClientEvent::Reconnecting`] with the delay; at the
+    /// attempt the subscriptions and the token are sent again, and the topics published
+    /// before are advertised again before their next publish.
+    pub fn poll_at(&mut self, now_s: f64) -> Vec<ClientEvent> {
+        let mut out = Vec::new();
+        self.drain(&mut out);
+        let Some(policy) = self.cfg.reconnect else {
+            return out;
+        };
+        if !self.closed {
+            return out;
+        }
+        match self.retry_at_s {
+            None => {
+                self.attempt = self.attempt.saturating_add(1);
+                let in_s = policy.delay_s(self.attempt);
+                self.retry_at_s = Some(now_s + in_s);
+                out.push(ClientEvent::Reconnecting {
+                    attempt: self.attempt,
+                    in_s,
+                });
+            }
+            Some(at) if now_s >= at => {
+                self.retry_at_s = None;
+                match ewebsock::connect(self.cfg.url.clone(), ewebsock::Options::default()) {
+                    Ok((sender, receiver)) => {
+                        self.sender = sender;
+                        self.receiver = receiver;
+                        self.open = false;
+                        self.closed = false;
+                        self.pending = Self::greeting(&self.cfg);
+                        self.advertised.clear();
+                    }
+                    // Could not even start: counts as a failed attempt (next poll
+                    // schedules the one after).
+                    Err(e) => out.push(ClientEvent::Error(format!(
+                        "cannot connect to {}: {e}",
+                        self.cfg.url
+                    ))),
+                }
+            }
+            Some(_) => {}
+        }
+        out
+    }
+
+    fn drain(&mut self, out: &mut Vec<ClientEvent>) {
         while let Some(ev) = self.receiver.try_recv() {
             match ev {
                 ewebsock::WsEvent::Opened => {
                     self.open = true;
+                    self.attempt = 0;
                     for f in std::mem::take(&mut self.pending) {
                         self.sender.send(ewebsock::WsMessage::Text(f));
                     }
@@ -177,14 +289,18 @@ impl RosbridgeClient {
                     out.push(self.on_text(&t));
                 }
                 ewebsock::WsEvent::Message(_) => {}
-                ewebsock::WsEvent::Error(e) => out.push(ClientEvent::Error(e)),
+                // ewebsock ends a failed or broken connection with an error and no
+                // Closed event, so an error also marks it closed.
+                ewebsock::WsEvent::Error(e) => {
+                    self.closed = true;
+                    out.push(ClientEvent::Error(e));
+                }
                 ewebsock::WsEvent::Closed => {
                     self.closed = true;
                     out.push(ClientEvent::Closed);
                 }
             }
         }
-        out
     }
 
     fn on_text(&self, text: &str) -> ClientEvent {

@@ -66,6 +66,8 @@ pub enum ClientState {
     Connected,
     /// Closed by the peer or by an error.
     Closed,
+    /// Lost, and trying again after a delay (the server may be restarting).
+    Reconnecting,
 }
 
 impl ClientState {
@@ -76,6 +78,7 @@ impl ClientState {
             ClientState::Connecting => "connecting",
             ClientState::Connected => "connected",
             ClientState::Closed => "closed",
+            ClientState::Reconnecting => "reconnecting",
         }
     }
 }

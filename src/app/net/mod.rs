@@ -18,7 +18,7 @@ mod panel;
 pub use crate::net::live::{ClientState, LiveStats, MasterPose};
 
 use crate::geometry::Rot;
-use crate::net::client::{ClientConfig, ClientEvent, RosbridgeClient};
+use crate::net::client::{ClientConfig, ClientEvent, ReconnectPolicy, RosbridgeClient};
 use crate::net::names;
 use crate::net::protocol::{Flavour, Header};
 
@@ -86,6 +86,9 @@ impl NetPanel {
         let cfg = ClientConfig {
             url: self.url.trim().to_string(),
             master_topic: self.topic.trim().to_string(),
+            // A rosbridge server that restarts (or starts after the app) is picked up
+            // again without a click.
+            reconnect: Some(ReconnectPolicy::default()),
             ..Default::default()
         };
         match RosbridgeClient::connect(cfg) {
@@ -140,6 +143,7 @@ impl NetPanel {
                 self.state = ClientState::Closed;
             }
             ClientEvent::Closed => self.state = ClientState::Closed,
+            ClientEvent::Reconnecting { .. } => self.state = ClientState::Reconnecting,
         }
         None
     }
@@ -148,7 +152,7 @@ impl NetPanel {
     pub fn poll(&mut self, now: f64) -> Option<MasterPose> {
         let mut latest = None;
         if let Some(c) = self.client.as_mut() {
-            for ev in c.poll() {
+            for ev in c.poll_at(now) {
                 if let Some(r) = self.on_event(ev, now) {
                     latest = Some(r);
                 }

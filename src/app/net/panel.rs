@@ -33,7 +33,7 @@ impl NetPanel {
         ui.horizontal_wrapped(|ui| {
             let colour = match self.state {
                 ClientState::Connected => palette::STATUS_ON,
-                ClientState::Connecting => palette::STATUS_PENDING,
+                ClientState::Connecting | ClientState::Reconnecting => palette::STATUS_PENDING,
                 ClientState::Closed => palette::STATUS_CLOSED,
                 ClientState::Off => ui.visuals().weak_text_color(),
             };
