@@ -51,6 +51,11 @@ pub struct MasterSimArgs {
     /// frame_id of the poses.
     #[arg(long, default_value = "master_base")]
     pub frame_id: String,
+    /// When the server goes away (a restart), keep trying to connect again (0.1 s, doubling
+    /// to 2 s between tries) and go on with the motion where its clock is, instead of
+    /// exiting with an error.
+    #[arg(long)]
+    pub reconnect: bool,
 }
 
 type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
@@ -83,15 +88,52 @@ fn drain(ws: &mut Ws, quiet_after: &mut u32) -> anyhow::Result<()> {
     r
 }
 
-/// Run `iom-viz master-sim`.
-pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
-    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
-        anyhow::bail!("--rate must be in (0, 100000]");
-    }
+/// Connect, authenticate if there is a token, and advertise the topic.
+fn open(args: &MasterSimArgs, token: Option<&str>, flavour: Flavour) -> anyhow::Result<Ws> {
     let (mut ws, _) = tungstenite::connect(args.url.as_str())
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.url))?;
     if let MaybeTlsStream::Plain(s) = ws.get_mut() {
         s.set_nodelay(true)?;
+    }
+    if let Some(t) = token {
+        ws.send(Message::text(auth_token_frame(t)))?;
+    }
+    ws.send(Message::text(advertise_frame(
+        &args.topic,
+        MsgKind::PoseStamped.type_name(flavour),
+    )))?;
+    Ok(ws)
+}
+
+/// Try to connect again until it works or the run's time is up (`None`); the delay
+/// between tries doubles from 0.1 s to 2 s, so a server that is down costs no busy loop.
+fn reopen(
+    args: &MasterSimArgs,
+    token: Option<&str>,
+    flavour: Flavour,
+    start: Instant,
+    duration: f64,
+) -> Option<Ws> {
+    let mut delay = Duration::from_millis(100);
+    loop {
+        if duration > 0.0 && start.elapsed().as_secs_f64() >= duration {
+            return None;
+        }
+        std::thread::sleep(delay);
+        match open(args, token, flavour) {
+            Ok(ws) => return Some(ws),
+            Err(e) => {
+                delay = (delay * 2).min(Duration::from_secs(2));
+                eprintln!("iom-viz master-sim: {e}; trying again in {delay:?}");
+            }
+        }
+    }
+}
+
+/// Run `iom-viz master-sim`.
+pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
+    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
+        anyhow::bail!("--rate must be in (0, 100000]");
     }
     let flavour = if args.ros2 {
         Flavour::Ros2
@@ -103,13 +145,8 @@ pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
             .ok()
             .filter(|t| !t.is_empty())
     });
-    if let Some(t) = token {
-        ws.send(Message::text(auth_token_frame(&t)))?;
-    }
-    ws.send(Message::text(advertise_frame(
-        &args.topic,
-        MsgKind::PoseStamped.type_name(flavour),
-    )))?;
+    let mut ws = open(args, token.as_deref(), flavour)?;
+    let mut reconnects = 0u64;
     eprintln!(
         "iom-viz master-sim: {} at {} Hz on {} ({})",
         args.script, args.rate, args.topic, args.url
@@ -146,17 +183,27 @@ pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
             stamp,
             frame_id: args.frame_id.clone(),
         };
-        ws.send(Message::text(pose_stamped_frame(
-            &args.topic,
-            &header,
-            &p,
-            &r,
-            flavour,
-        )))?;
-        sent += 1;
-        if last_drain.elapsed() > Duration::from_millis(100) {
+        let frame = Message::text(pose_stamped_frame(&args.topic, &header, &p, &r, flavour));
+        let mut result = ws.send(frame).map_err(anyhow::Error::from);
+        if result.is_ok() && last_drain.elapsed() > Duration::from_millis(100) {
             last_drain = Instant::now();
-            drain(&mut ws, &mut quiet_after)?;
+            result = drain(&mut ws, &mut quiet_after);
+        }
+        match result {
+            Ok(()) => sent += 1,
+            Err(e) if args.reconnect => {
+                eprintln!("iom-viz master-sim: connection lost ({e}); reconnecting");
+                match reopen(args, token.as_deref(), flavour, start, duration) {
+                    Some(n) => {
+                        ws = n;
+                        reconnects += 1;
+                        quiet_after = 20;
+                        eprintln!("iom-viz master-sim: reconnected to {}", args.url);
+                    }
+                    None => break,
+                }
+            }
+            Err(e) => return Err(e),
         }
     }
     let secs = start.elapsed().as_secs_f64();
@@ -164,8 +211,13 @@ pub fn run_master_sim(args: &MasterSimArgs) -> anyhow::Result<ExitCode> {
     let _ = ws.close(None);
     let _ = ws.flush();
     eprintln!(
-        "iom-viz master-sim: sent {sent} samples in {secs:.3} s ({:.1} Hz), {late} more than one period late",
-        sent as f64 / secs.max(1e-9)
+        "iom-viz master-sim: sent {sent} samples in {secs:.3} s ({:.1} Hz), {late} more than one period late{}",
+        sent as f64 / secs.max(1e-9),
+        if args.reconnect {
+            format!(", {reconnects} reconnects")
+        } else {
+            String::new()
+        }
     );
     Ok(ExitCode::SUCCESS)
 }
