@@ -10,6 +10,7 @@ mod support;
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
 use iom_viz::app::testing::{ClientState, IomApp};
 use iom_viz::geometry::mapping::map;
 use iom_viz::geometry::so3::{self, rot_from_wxyz};
@@ -159,4 +160,48 @@ fn robot_mode_takes_live_poses_as_the_master() {
     });
     drop(h);
     rt.block_on(srv.stop());
+}
+
+/// The app's embedded server keeps one master too: the first client to publish drives
+/// R_m; a second client's samples are refused with a status error naming the owner and
+/// leave R_m alone; the network panel shows the owner and the refusals.
+#[test]
+fn embedded_server_takes_one_master() {
+    let rt = runtime();
+    let mut app = IomApp::default();
+    app.net.open = true;
+    app.net.server_opts.bind = "127.0.0.1:0".into();
+    app.net.start_server(app.method(), 0.0);
+    assert!(app.net.server_error.is_none(), "{:?}", app.net.server_error);
+    let addr = app.net.server_stats().expect("running").local_addr.clone();
+    let url = format!("ws://{addr}");
+    let mut h = Harness::builder()
+        .with_size([1100.0, 700.0])
+        .build_ui_state(|ui, app: &mut IomApp| app.ui(ui), app);
+    let mut owner = rt.block_on(TestClient::connect(&url));
+    let mut stray = rt.block_on(TestClient::connect(&url));
+    let q_owner = [0.0, 0.4f64.sin(), 0.0, 0.4f64.cos()];
+    let q_stray = [0.7f64.sin(), 0.0, 0.0, 0.7f64.cos()];
+    let r_owner = rot_from_wxyz("owner", [q_owner[3], q_owner[0], q_owner[1], q_owner[2]]).unwrap();
+    rt.block_on(owner.send_json(publish("/iom/master_pose", pose_msg(1, [0.0; 3], q_owner))));
+    frames_until(&mut h, |a| {
+        so3::distance(&a.geometry.inputs.r_m, &r_owner) < 1e-12
+    });
+    rt.block_on(stray.send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q_stray))));
+    let st = rt.block_on(stray.next_status());
+    assert!(
+        st["msg"].as_str().unwrap().contains("master owned by"),
+        "{st}"
+    );
+    // The panel's stats catch up (every 0.5 s of the app's clock) and show the refusal.
+    frames_until(&mut h, |a| {
+        a.net
+            .server_stats()
+            .is_some_and(|s| s.master_contention == 1)
+    });
+    assert!(so3::distance(&h.state().geometry.inputs.r_m, &r_owner) < 1e-12);
+    // The server keeps the app repainting, so a fixed number of frames, not `run`.
+    h.run_steps(2);
+    h.get_by_label_contains("refused samples 1");
+    drop(h);
 }

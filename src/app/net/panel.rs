@@ -114,6 +114,7 @@ impl NetPanel {
                     "dropped {} ({:.0}/s)  errors {} ({:.0}/s)  stale {}",
                     st.dropped, r.dropped_hz, st.errors, r.errors_hz, st.stale_events
                 ));
+                ui.label(master_owner_text(st));
             });
             for c in &st.per_client {
                 ui.small(format!(
@@ -131,6 +132,22 @@ impl NetPanel {
         } else {
             ui.label("[off]");
         }
+    }
+}
+
+/// Who drives R_m through the embedded server, and how many samples of others it refused.
+pub(crate) fn master_owner_text(st: &crate::net::stats::StatsSnapshot) -> String {
+    let owner = match &st.master_owner {
+        Some(o) => format!("#{} {} (idle {:.1} s)", o.id, o.addr, o.idle_secs),
+        None => "none".into(),
+    };
+    if st.allow_multiple_masters {
+        format!("master: every client (last: {owner})")
+    } else {
+        format!(
+            "master owner {owner}  refused samples {}  handovers {}",
+            st.master_contention, st.master_handovers
+        )
     }
 }
 

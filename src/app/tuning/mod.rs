@@ -82,14 +82,14 @@ impl TuningPanel {
                         .editor
                         .messages
                         .push(format!("saved \"{}\"", name.trim())),
-                    Err(e) => self.editor.messages.push(e),
+                    Err(e) => self.editor.messages.push(e.to_string()),
                 }
             }
         });
         if let Some(name) = load
             && let Err(e) = self.editor.load_preset(&name)
         {
-            self.editor.messages.push(e);
+            self.editor.messages.push(e.to_string());
         }
         if let Some(name) = delete {
             self.editor.delete_preset(&name);
@@ -114,7 +114,7 @@ impl TuningPanel {
                 if ui.button("Import").clicked() {
                     match Tuning::from_json(&self.json) {
                         Ok(t) => self.editor.set_tuning(t),
-                        Err(e) => self.editor.messages.push(e),
+                        Err(e) => self.editor.messages.push(e.to_string()),
                     }
                 }
             });
