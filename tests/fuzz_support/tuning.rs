@@ -1,7 +1,9 @@
 //! Tuning and preset JSON: the built-in presets as seeds, and the checks of
 //! `Tuning::from_json`, `TuningEditor::restore` (the kept storage) and preset names.
 
-use iom_viz::session::tuning::{KappaChoice, Tuning, TuningEditor, builtin_presets};
+use iom_viz::session::tuning::{
+    KappaChoice, PresetError, Tuning, TuningEditor, TuningJsonError, builtin_presets,
+};
 use serde_json::{Value, json};
 
 use super::{Outcome, Rng, assert_unit, clip, unicode_string};
@@ -78,16 +80,22 @@ pub fn check_accepted(t: &Tuning, input: &str) {
     assert_unit([q.w, q.i, q.j, q.k], "oR_m", input);
 }
 
-/// Run `Tuning::from_json` on one text and check it. A refusal is `tuning JSON: …`
-/// (serde's message, with line and column) or `tuning: <field>: <rule>`, and then the
-/// independently deserialised tuning's `validate` names the same field.
+/// Run `Tuning::from_json` on one text and check it. A refusal is typed: `Parse` (serde's
+/// message, with line and column: `tuning JSON: …`) exactly when serde refuses the text,
+/// or `Invalid` (`tuning: <field>: <rule>`), and then the independently deserialised
+/// tuning's `validate` names the same field.
 pub fn check_tuning(text: &str) -> Outcome {
     match Tuning::from_json(text) {
         Ok(t) => {
             check_accepted(&t, text);
             Outcome::Accepted
         }
-        Err(msg) => {
+        Err(err) => {
+            let msg = err.to_string();
+            match &err {
+                TuningJsonError::Parse(_) => assert!(msg.starts_with("tuning JSON: ")),
+                TuningJsonError::Invalid(e) => assert_eq!(msg, format!("tuning: {e}")),
+            }
             if let Some(rest) = msg.strip_prefix("tuning: ") {
                 let t: Tuning = serde_json::from_str(text).expect("parsed, then refused");
                 let e = t.validate().expect_err("refused, so invalid");
@@ -207,7 +215,15 @@ pub fn check_preset_name(name: &str) -> Outcome {
             Outcome::Accepted
         }
         Err(e) => {
-            assert!(!e.trim().is_empty());
+            match &e {
+                PresetError::EmptyName => assert!(name.trim().is_empty()),
+                PresetError::BuiltinName(n) => {
+                    assert_eq!(n, name.trim());
+                    assert!(builtin_presets().iter().any(|(b, _)| *b == n.as_str()));
+                }
+                other => panic!("saving a valid tuning refused: {other}"),
+            }
+            assert!(!e.to_string().trim().is_empty());
             Outcome::Rejected
         }
     }

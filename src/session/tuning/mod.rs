@@ -14,7 +14,7 @@ use crate::geometry::{Axis, EpdmAxis, FopOptions, Method, so3};
 use crate::robot::{ControllerConfig, Joints, TeleopMan};
 use crate::session::{KappaMode, SessionConfig};
 
-pub use presets::{TuningEditor, builtin_presets};
+pub use presets::{PresetError, TuningEditor, builtin_presets};
 
 /// Where the mapping's κ comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -102,6 +102,18 @@ pub struct TuningError {
     pub field: &'static str,
     /// What is wrong.
     pub rule: String,
+}
+
+/// Why tuning JSON was refused: it is not a tuning (syntax, types, unknown fields), or it
+/// is one that [`Tuning::validate`] refuses.
+#[derive(Debug, thiserror::Error)]
+pub enum TuningJsonError {
+    /// Not JSON of a tuning; serde's message names the line, column and field.
+    #[error("tuning JSON: {0}")]
+    Parse(#[from] serde_json::Error),
+    /// A tuning, but an invalid one.
+    #[error("tuning: {0}")]
+    Invalid(#[from] TuningError),
 }
 
 fn err(field: &'static str, rule: impl Into<String>) -> TuningError {
@@ -228,9 +240,9 @@ impl Tuning {
 
     /// Parse and validate JSON (missing fields take their defaults; unknown fields are
     /// refused, so a typo is not silently ignored).
-    pub fn from_json(json: &str) -> Result<Self, String> {
-        let t: Tuning = serde_json::from_str(json).map_err(|e| format!("tuning JSON: {e}"))?;
-        t.validate().map_err(|e| format!("tuning: {e}"))?;
+    pub fn from_json(json: &str) -> Result<Self, TuningJsonError> {
+        let t: Tuning = serde_json::from_str(json)?;
+        t.validate()?;
         Ok(t)
     }
 }
@@ -311,8 +323,10 @@ mod tests {
             f(&mut t);
             let e = t.validate().expect_err(field);
             assert_eq!(e.field, field, "{e}");
-            let msg = Tuning::from_json(&t.to_json()).expect_err(field);
-            assert!(msg.contains(field), "{msg}");
+            match Tuning::from_json(&t.to_json()).expect_err(field) {
+                TuningJsonError::Invalid(j) => assert_eq!(j, e),
+                other => panic!("{field}: {other}"),
+            }
         };
         bad(|t| t.controller.dt = 0.0, "dt");
         bad(|t| t.controller.dt = -1e-3, "dt");

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{KappaChoice, Lanes, Tuning};
+use super::{KappaChoice, Lanes, Tuning, TuningError};
 use crate::robot::ControllerConfig;
 
 /// The built-in presets, by name.
@@ -52,6 +52,23 @@ pub fn builtin_presets() -> Vec<(&'static str, Tuning)> {
             },
         ),
     ]
+}
+
+/// Why a preset could not be saved or loaded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PresetError {
+    /// The name is empty (after trimming).
+    #[error("preset name is empty")]
+    EmptyName,
+    /// The name is a built-in preset's.
+    #[error("\"{0}\" is a built-in preset")]
+    BuiltinName(String),
+    /// No user or built-in preset has the name.
+    #[error("no preset \"{0}\"")]
+    NotFound(String),
+    /// The working copy is not a valid tuning.
+    #[error(transparent)]
+    Invalid(#[from] TuningError),
 }
 
 /// What is kept in storage.
@@ -111,21 +128,21 @@ impl TuningEditor {
 
     /// Save the working copy as a user preset (it must be valid and the name non-empty;
     /// the names of built-in presets are taken).
-    pub fn save_preset(&mut self, name: &str) -> Result<(), String> {
+    pub fn save_preset(&mut self, name: &str) -> Result<(), PresetError> {
         let name = name.trim();
         if name.is_empty() {
-            return Err("preset name is empty".into());
+            return Err(PresetError::EmptyName);
         }
         if builtin_presets().iter().any(|(n, _)| *n == name) {
-            return Err(format!("\"{name}\" is a built-in preset"));
+            return Err(PresetError::BuiltinName(name.to_string()));
         }
-        self.tuning.validate().map_err(|e| e.to_string())?;
+        self.tuning.validate()?;
         self.user.insert(name.to_string(), self.tuning.clone());
         Ok(())
     }
 
     /// Load a preset (user presets first, then built-in).
-    pub fn load_preset(&mut self, name: &str) -> Result<(), String> {
+    pub fn load_preset(&mut self, name: &str) -> Result<(), PresetError> {
         let t = self
             .user
             .get(name)
@@ -136,7 +153,7 @@ impl TuningEditor {
                     .find(|(n, _)| *n == name)
                     .map(|(_, t)| t)
             })
-            .ok_or_else(|| format!("no preset \"{name}\""))?;
+            .ok_or_else(|| PresetError::NotFound(name.to_string()))?;
         self.set_tuning(t);
         Ok(())
     }
