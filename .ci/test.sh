@@ -62,6 +62,12 @@ step "fuzz case counts"
 cargo test -q --test fuzz_protocol --test fuzz_jsonl --test fuzz_url_query --test fuzz_tuning \
   --test fuzz_server -- --nocapture --test-threads=1 2>&1 | grep -oE 'fuzz [^.].*' || { echo "no fuzz counts printed"; exit 1; }
 
+# The node for 60 s under ten subscribers (one slow, one reconnecting), on the debug build
+# `cargo test` made: RSS growth <= 1 MB after warm-up, no frame lost by a normal subscriber,
+# a clean exit on SIGTERM. The 1 h run for the docs is the release build (docs/benchmarks.md).
+step "soak: serve + master-sim at 1 kHz, 60 s"
+cargo bench --profile dev --bench soak -- --duration-s 60 --check
+
 # The client alone, without the server or the app, natively and for the browser (its
 # clippy run is the --all-features one above).
 step "net: ws-client (ewebsock) test and wasm32 build (clippy: --all-features above)"
