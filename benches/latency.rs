@@ -5,7 +5,9 @@
 //! the node's own cost.
 //!
 //! `cargo bench --bench latency` (`IOM_BENCH_QUICK=1` for a short run,
-//! `IOM_BENCH_MODES=threads|busy` for one server mode, `IOM_BENCH_RATES=1000,...`).
+//! `IOM_BENCH_MODES=threads|busy` for one server mode, `IOM_BENCH_RATES=1000,...`;
+//! `IOM_BENCH_SETTLE=5`: only the goal node p99 ≤ relay p99 + 20 µs, busy-poll server and
+//! polling subscriber, over 5 runs).
 //! Publisher and subscriber are tungstenite clients on their own threads; the server runs
 //! on its own runtime, either 2 sleeping worker threads (`iom-viz serve`) or one
 //! busy-polling thread (`iom-viz serve --busy-poll`). The subscriber either blocks in
@@ -448,9 +450,85 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     server.stop();
 }
 
+/// The latency goal settled as a difference in the same run: node p99 ≤ relay p99 + 20 µs,
+/// for the busy-poll server and a polling subscriber, at each rate, over `runs` runs, each
+/// on a fresh server. Within a run relay and node alternate which goes first, so a drift of
+/// the machine's load during a run does not always favour the same path.
+fn settle(runs: usize, secs: f64, rates: &[f64]) {
+    const BUDGET_US: f64 = 20.0;
+    println!(
+        "settling: node p99 <= relay p99 + {BUDGET_US} µs, busy-poll server, polling subscriber, {runs} runs, {secs} s per row\n"
+    );
+    println!(
+        "| run | rate (Hz) | relay p50 (µs) | relay p99 (µs) | node p50 (µs) | node p99 (µs) | node − relay p99 (µs) | met | drops (relay, node) |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|---|---|");
+    let mut met = 0usize;
+    let mut total = 0usize;
+    for run in 1..=runs {
+        let engine = SessionEngine::new(
+            SessionConfig::default(),
+            Method::Iom,
+            TeleopMan::HOME,
+            SessionEngine::default_joint_names(),
+        )
+        .expect("engine");
+        let cfg = ServerConfig {
+            bind: "127.0.0.1:0".parse().expect("addr"),
+            node: iom_viz::net::node::NodeConfig {
+                stale_timeout_ns: 600_000_000_000,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let server =
+            RunningServer::spawn_with(cfg, Box::new(engine), RuntimeMode::BusyPoll { cpu: None })
+                .expect("server");
+        let url = format!("ws://{}", server.handle().local_addr());
+        for &rate in rates {
+            let n = (rate * secs) as usize;
+            let (relay, node) = if run % 2 == 1 {
+                let r = one_run(&url, RELAY, &server, rate, n, true, None);
+                (r, one_run(&url, NODE, &server, rate, n, true, None))
+            } else {
+                let nd = one_run(&url, NODE, &server, rate, n, true, None);
+                (one_run(&url, RELAY, &server, rate, n, true, None), nd)
+            };
+            let diff = node.pct(0.99) - relay.pct(0.99);
+            let ok = diff <= BUDGET_US && relay.clean() && node.clean();
+            met += usize::from(ok);
+            total += 1;
+            println!(
+                "| {run} | {rate} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {} | {}, {} |",
+                relay.pct(0.5),
+                relay.pct(0.99),
+                node.pct(0.5),
+                node.pct(0.99),
+                diff,
+                if ok { "yes" } else { "no" },
+                relay.sent - relay.received,
+                node.sent - node.received,
+            );
+        }
+        server.stop();
+    }
+    println!("\nmet in {met} of {total} (run, rate) pairs");
+}
+
 fn main() {
     let quick = std::env::var("IOM_BENCH_QUICK").is_ok_and(|v| v == "1");
     let secs = if quick { 0.5 } else { 3.0 };
+    let rates_env: Option<Vec<f64>> = std::env::var("IOM_BENCH_RATES")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect());
+    if let Some(runs) = std::env::var("IOM_BENCH_SETTLE")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        let rates = rates_env.unwrap_or_else(|| vec![1000.0, 10_000.0]);
+        settle(runs, secs, &rates);
+        return;
+    }
     let threads: usize = std::env::var("IOM_BENCH_THREADS")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -467,10 +545,7 @@ fn main() {
         ],
     };
     let tail = std::env::var("IOM_BENCH_TAIL").is_ok_and(|v| v == "1");
-    let rates: Vec<f64> = std::env::var("IOM_BENCH_RATES")
-        .ok()
-        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
-        .unwrap_or_else(|| vec![1000.0, 10_000.0]);
+    let rates: Vec<f64> = rates_env.unwrap_or_else(|| vec![1000.0, 10_000.0]);
     processing_cost();
     println!("latency: send of a master sample -> its frame at a subscriber, loopback");
     println!("node = /iom/master_pose -> session engine (IOM) -> /iom/slave_pose_desired");
