@@ -263,7 +263,10 @@ impl Drop for Proc {
     }
 }
 
-fn start_serve() -> Result<(Proc, String, Arc<Mutex<VecDeque<String>>>), String> {
+/// The node's newest log lines (stderr), kept by a reader thread.
+type Log = Arc<Mutex<VecDeque<String>>>;
+
+fn start_serve() -> Result<(Proc, String, Log), String> {
     let mut child = Command::new(BIN)
         .args(["serve", "--bind", "127.0.0.1:0", "--stats-every", "1"])
         .stdin(Stdio::null())
@@ -420,7 +423,7 @@ fn run(o: &Options) -> Result<bool, String> {
         // The last interval may be cut short by the master's end; the others must all see
         // frames, or the stream stalled.
         let full_interval = t + 1.0 < o.duration_s;
-        if full_interval && per_sub.iter().any(|&n| n == 0) {
+        if full_interval && per_sub.contains(&0) {
             starved.push(t);
         }
         let mean_rate =
@@ -519,7 +522,7 @@ fn run(o: &Options) -> Result<bool, String> {
         if normal_missed > 0 {
             fail(format!("normal subscribers missed {normal_missed} frames"));
         }
-        if normal_received.iter().any(|&n| n == 0) || !starved.is_empty() {
+        if normal_received.contains(&0) || !starved.is_empty() {
             fail(format!(
                 "a normal subscriber received nothing in an interval (at t = {starved:?} s)"
             ));
