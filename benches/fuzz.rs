@@ -69,7 +69,7 @@ fn run(name: &str, budget: Budget, seed: u64, mut case: impl FnMut(&mut Rng) -> 
 }
 
 fn main() {
-    use fuzz_support::{jsonl, protocol, tuning, url};
+    use fuzz_support::{jsonl, protocol, tuning, urdf, url};
     let (budget, seed) = parse_args();
     run("rosbridge parse_request", budget, seed, |r| {
         protocol::check_request(&protocol::frame(r))
@@ -98,5 +98,8 @@ fn main() {
     });
     run("tuning preset names", budget, seed, |r| {
         tuning::check_preset_name(&fuzz_support::unicode_string(r))
+    });
+    run("urdf", budget, seed, |r| {
+        urdf::check_urdf(&urdf::urdf_text(r))
     });
 }

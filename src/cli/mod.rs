@@ -13,6 +13,7 @@ pub mod experiment;
 pub mod jsonl;
 #[cfg(native_net)]
 pub mod master_sim;
+pub mod robot;
 #[cfg(native_net)]
 pub mod serve;
 
@@ -32,6 +33,8 @@ pub enum Command {
     Map(MapArgs),
     /// Reproduce the paper's Section VI experiments headless (CSV, PNG/SVG, summary).
     Experiment(experiment::ExperimentArgs),
+    /// A URDF arm's five-joint chain: print it, or stream tip poses and κ for joint vectors.
+    Robot(robot::RobotArgs),
     /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
     #[cfg(native_net)]
     Serve(serve::ServeArgs),
@@ -97,6 +100,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
         Some(Command::Experiment(a)) => experiment::run_experiment(&a),
+        Some(Command::Robot(a)) => robot::run_robot(&a),
         #[cfg(native_net)]
         Some(Command::Serve(a)) => serve::run_serve(&a),
         #[cfg(native_net)]

@@ -46,7 +46,9 @@
 //! Like eq 27, κ is a wrist-frame (body-frame) axis: the curve of the missing DoF is
 //! γ(θ) = R_m exp(θκ), κ right-multiplied.
 
+pub mod chain;
 pub mod controller;
+pub mod urdf;
 
 use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
 

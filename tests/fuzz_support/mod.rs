@@ -14,6 +14,7 @@
 pub mod jsonl;
 pub mod protocol;
 pub mod tuning;
+pub mod urdf;
 pub mod url;
 
 use serde_json::{Map, Value, json};
