@@ -47,7 +47,16 @@ pub fn exp(w: &RotVec) -> Rot {
     if m == 0.0 {
         return Rot::identity();
     }
-    let theta = if !(1e-150..=1e150).contains(&m) {
+    if m > 1e150 {
+        // ‖ω‖ itself may overflow (up to √3·f64::MAX), its half cannot: build the
+        // quaternion from the half angle and the scaled axis.
+        let u = w / m;
+        let nu = u.norm();
+        let (s, c) = ((0.5 * m) * nu).sin_cos();
+        let a = u / nu;
+        return Rot::new_unchecked(Quaternion::new(c, s * a.x, s * a.y, s * a.z));
+    }
+    let theta = if m < 1e-150 {
         m * (w / m).norm()
     } else {
         w.norm()
@@ -282,6 +291,28 @@ pub fn wrap_angle(a: f64) -> f64 {
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    /// Found by the tuning fuzzer (ᵒR_m = (−f64::MAX, 8.5, −f64::MAX)): ‖ω‖ overflowed to
+    /// ∞ and exp gave NaN. Any finite ω is a rotation: exp is unit and finite for all of
+    /// them, about ω's direction.
+    #[test]
+    fn exp_of_huge_rotation_vectors_is_a_rotation() {
+        for w in [
+            Vector3::new(-f64::MAX, 8.5, -f64::MAX),
+            Vector3::new(f64::MAX, f64::MAX, f64::MAX),
+            Vector3::new(0.0, 0.0, -f64::MAX),
+            Vector3::new(1e151, -3e150, 2e150),
+        ] {
+            let q = exp(&w);
+            assert!(q.coords.iter().all(|x| x.is_finite()), "{w:?}");
+            assert!((q.coords.norm() - 1.0).abs() < 1e-15, "{w:?}");
+            // The axis is ω's direction (the angle is beyond any precision).
+            let v = q.imag();
+            if v.norm() > 1e-3 {
+                assert!(v.normalize().cross(&w.normalize()).norm() < 1e-12, "{w:?}");
+            }
+        }
+    }
 
     #[test]
     fn exp_log_round_trip_small_and_pi() {
