@@ -1,0 +1,64 @@
+//! ns per kinematics call of a robot model: the closed-form Teleop-Man (pose + Jacobian in
+//! one pass, κ by eq 27) against a URDF chain (the SO-100 from assets/robots: pose +
+//! geometric Jacobian from the joint transforms, κ from the Jacobian's null space), in the
+//! same run. The ratio to `baseline/teleop_man` is the number to read.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
+use iom_viz::robot::{Joints, TeleopMan, kappa_from_jacobian};
+
+const SO100: &str = include_str!("../assets/robots/so100/so100.urdf");
+
+fn bench(c: &mut Criterion) {
+    let chain = chain_from_urdf(SO100, &ChainSpec::default()).expect("SO-100");
+    let tm = TeleopMan::default();
+    // Regular configurations of both arms (a fixed spread, the same every run).
+    let qs: Vec<Joints> = (0..64)
+        .map(|i| {
+            let t = i as f64 / 64.0;
+            Joints::from([
+                -1.0 + 2.0 * t,
+                0.5 + 2.0 * t,
+                -0.3 - 2.0 * t,
+                -1.5 + 2.5 * t,
+                -1.0 + 1.5 * t,
+            ])
+        })
+        .collect();
+    let mut i = 0usize;
+    let mut next = move || {
+        i = (i + 1) & 63;
+        i
+    };
+    let mut g = c.benchmark_group("robot");
+    g.bench_function("baseline/teleop_man", |b| {
+        b.iter(|| {
+            let q = &qs[next()];
+            let k = tm.kinematics(black_box(q));
+            (k, tm.kappa(q))
+        })
+    });
+    g.bench_function("teleop_man/kappa_from_jacobian", |b| {
+        b.iter(|| {
+            let q = &qs[next()];
+            let k = tm.kinematics(black_box(q));
+            kappa_from_jacobian(&k.jacobian, &k.pose.r)
+        })
+    });
+    g.bench_function("urdf_so100/kinematics", |b| {
+        b.iter(|| chain.kinematics(black_box(&qs[next()])))
+    });
+    g.bench_function("urdf_so100/kinematics_kappa", |b| {
+        b.iter(|| {
+            let q = black_box(&qs[next()]);
+            let k = chain.kinematics(q).expect("finite");
+            kappa_from_jacobian(&k.jacobian, &k.pose.r)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
