@@ -354,28 +354,38 @@ static ENGINE_AT: std::sync::OnceLock<Arrivals> = std::sync::OnceLock::new();
 const RELAY: (&str, &str) = ("/bench/relay", "/bench/relay");
 const NODE: (&str, &str) = ("/iom/master_pose", "/iom/slave_pose_desired");
 
-/// One server configuration of the run.
-fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: &mut Vec<String>) {
-    let engine = SessionEngine::new(
+/// The engine every run maps with: the session engine, IOM, the Teleop-Man at home.
+fn bench_engine() -> SessionEngine {
+    SessionEngine::new(
         SessionConfig::default(),
         Method::Iom,
         TeleopMan::HOME,
         SessionEngine::default_joint_names(),
     )
-    .expect("engine");
-    let cfg = ServerConfig {
+    .expect("engine")
+}
+
+/// A loopback server whose input never goes stale during a bench: runs follow each other
+/// closely, and a held (stale) R_sd from the previous run must not land in the next one.
+fn bench_config() -> ServerConfig {
+    ServerConfig {
         bind: "127.0.0.1:0".parse().expect("addr"),
-        // Runs follow each other closely: a held (stale) R_sd from the previous run must
-        // not land in the next one.
         node: iom_viz::net::node::NodeConfig {
             stale_timeout_ns: 600_000_000_000,
             ..Default::default()
         },
         ..Default::default()
-    };
+    }
+}
+
+/// One server configuration of the run.
+fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: &mut Vec<String>) {
     let at = ENGINE_AT.get_or_init(Default::default).clone();
-    let engine = Probe { inner: engine, at };
-    let server = RunningServer::spawn_with(cfg, Box::new(engine), mode).expect("server");
+    let engine = Probe {
+        inner: bench_engine(),
+        at,
+    };
+    let server = RunningServer::spawn_with(bench_config(), Box::new(engine), mode).expect("server");
     let url = format!("ws://{}", server.handle().local_addr());
     // Pinned server: the publisher (this thread) and the subscriber share the other CPU,
     // so nothing of the bench time-slices the server's core.
@@ -466,24 +476,12 @@ fn settle(runs: usize, secs: f64, rates: &[f64]) {
     let mut met = 0usize;
     let mut total = 0usize;
     for run in 1..=runs {
-        let engine = SessionEngine::new(
-            SessionConfig::default(),
-            Method::Iom,
-            TeleopMan::HOME,
-            SessionEngine::default_joint_names(),
+        let server = RunningServer::spawn_with(
+            bench_config(),
+            Box::new(bench_engine()),
+            RuntimeMode::BusyPoll { cpu: None },
         )
-        .expect("engine");
-        let cfg = ServerConfig {
-            bind: "127.0.0.1:0".parse().expect("addr"),
-            node: iom_viz::net::node::NodeConfig {
-                stale_timeout_ns: 600_000_000_000,
-                ..Default::default()
-            },
-            ..Default::default()
-        };
-        let server =
-            RunningServer::spawn_with(cfg, Box::new(engine), RuntimeMode::BusyPoll { cpu: None })
-                .expect("server");
+        .expect("server");
         let url = format!("ws://{}", server.handle().local_addr());
         for &rate in rates {
             let n = (rate * secs) as usize;

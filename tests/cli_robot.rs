@@ -3,6 +3,8 @@
 //! bad URDFs reported with exit status 1.
 #![cfg(feature = "cli")]
 
+mod fuzz_support;
+
 use std::io::Write;
 use std::process::{Command, Stdio};
 
@@ -10,6 +12,8 @@ use iom_viz::geometry::so3::rot_from_wxyz;
 use iom_viz::robot::Joints;
 use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
 use serde_json::Value;
+
+use fuzz_support::urdf::planar_chain;
 
 const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 const URDF: &str = concat!(
@@ -154,17 +158,7 @@ fn singular_lines_and_bad_urdfs_are_errors() {
     let dir = std::env::temp_dir().join(format!("iom-viz-robot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let planar = dir.join("planar.urdf");
-    let mut text = String::from(r#"<robot name="planar">"#);
-    for i in 0..6 {
-        text.push_str(&format!(r#"<link name="l{i}"/>"#));
-    }
-    for i in 0..5 {
-        text.push_str(&format!(
-            r#"<joint name="j{i}" type="continuous"><parent link="l{i}"/><child link="l{}"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/></joint>"#,
-            i + 1
-        ));
-    }
-    text.push_str("</robot>");
+    let text = planar_chain();
     std::fs::write(&planar, &text).unwrap();
     let p = planar.to_str().unwrap();
     let (code, out, _) = run(&["--urdf", p, "--input", "-"], "{\"q\":[0,0,0,0,0]}\n");

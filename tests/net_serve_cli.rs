@@ -112,33 +112,10 @@ impl Drop for KillOnDrop {
 /// with `signal` (`INT` or `TERM`) and check it exits 0, says so, prints its totals and
 /// sends every client a close frame.
 async fn serve_and_feed(extra: &[&str], signal: &str) {
-    let mut serve = KillOnDrop(
-        Command::new(BIN)
-            .args([
-                "serve",
-                "--bind",
-                "127.0.0.1:0",
-                "--stats-every",
-                "0",
-                "--engine",
-                "session",
-            ])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("serve starts"),
-    );
+    let mut args = vec!["--engine", "session"];
+    args.extend_from_slice(extra);
+    let (mut serve, url) = spawn_serve("127.0.0.1:0", &args, Stdio::piped());
     let serve = &mut serve.0;
-    let mut line = String::new();
-    BufReader::new(serve.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("iom-viz serve: listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
     let mut sub = TestClient::connect(&url).await;
     sub.subscribe("/iom/mapping", None).await;
     sub.sync().await;
@@ -211,14 +188,15 @@ async fn serve_and_feed(extra: &[&str], signal: &str) {
     assert_eq!(code, Some(CloseCode::Away));
 }
 
-/// Start `iom-viz serve` on `bind` and read the URL it prints.
-fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
+/// Start `iom-viz serve` on `bind` with `extra` arguments and read the URL it prints.
+fn spawn_serve(bind: &str, extra: &[&str], stderr: Stdio) -> (KillOnDrop, String) {
     let mut serve = KillOnDrop(
         Command::new(BIN)
             .args(["serve", "--bind", bind, "--stats-every", "0"])
+            .args(extra)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(stderr)
             .spawn()
             .expect("serve starts"),
     );
@@ -253,7 +231,7 @@ async fn next_mapped_seq(url: &str) -> u64 {
 fn master_sim_reconnects_to_a_restarted_node() {
     let _alone = one_at_a_time();
     block_on(async {
-        let (mut serve, url) = spawn_serve("127.0.0.1:0");
+        let (mut serve, url) = spawn_serve("127.0.0.1:0", &[], Stdio::null());
         let addr = url.strip_prefix("ws://").unwrap().to_string();
         let mut sim = KillOnDrop(
             Command::new(BIN)
@@ -285,7 +263,7 @@ fn master_sim_reconnects_to_a_restarted_node() {
             std::thread::sleep(Duration::from_millis(20));
         }
         // master-sim notices, retries while nothing listens, and finds the new node.
-        let (_serve2, url2) = spawn_serve(&addr);
+        let (_serve2, url2) = spawn_serve(&addr, &[], Stdio::null());
         assert_eq!(url2, url);
         let after = next_mapped_seq(&url).await;
         assert!(

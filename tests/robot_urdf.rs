@@ -5,6 +5,8 @@
 //! normal equations `kappa_from_jacobian` uses); singular configurations reported, and bad
 //! URDFs refused with the error that names what is wrong.
 
+mod fuzz_support;
+
 use std::f64::consts::PI;
 
 use iom_viz::geometry::so3;
@@ -13,7 +15,7 @@ use iom_viz::robot::chain::{KinematicsError, SerialChain};
 use iom_viz::robot::urdf::{ChainSpec, UrdfError, chain_from_urdf};
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 
-const SO100: &str = include_str!("../assets/robots/so100/so100.urdf");
+use fuzz_support::urdf::{SO100, planar_chain};
 
 fn so100() -> SerialChain {
     chain_from_urdf(SO100, &ChainSpec::default()).expect("the SO-100 loads")
@@ -354,17 +356,7 @@ fn random_chains_fk_jacobian_and_kappa() {
 /// everywhere, reported as singular, and FK stays finite.
 #[test]
 fn planar_chain_is_singular_not_nan() {
-    let mut text = String::from(r#"<robot name="planar">"#);
-    for i in 0..6 {
-        text.push_str(&format!(r#"<link name="l{i}"/>"#));
-    }
-    for i in 0..5 {
-        text.push_str(&format!(
-            r#"<joint name="j{i}" type="continuous"><parent link="l{i}"/><child link="l{}"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/></joint>"#,
-            i + 1
-        ));
-    }
-    text.push_str("</robot>");
+    let text = planar_chain();
     let c = chain_from_urdf(&text, &ChainSpec::default()).unwrap();
     let q = Joints::from([0.1, 0.2, -0.3, 0.4, 0.5]);
     assert!(matches!(c.kappa(&q), Err(KinematicsError::Singular(_))));

@@ -31,6 +31,23 @@ pub fn small_chain() -> String {
     s
 }
 
+/// A planar arm (every axis z): its tip can never leave the plane, so κ is undefined at
+/// every configuration.
+pub fn planar_chain() -> String {
+    let mut text = String::from(r#"<robot name="planar">"#);
+    for i in 0..6 {
+        text.push_str(&format!(r#"<link name="l{i}"/>"#));
+    }
+    for i in 0..5 {
+        text.push_str(&format!(
+            r#"<joint name="j{i}" type="continuous"><parent link="l{i}"/><child link="l{}"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/></joint>"#,
+            i + 1
+        ));
+    }
+    text.push_str("</robot>");
+    text
+}
+
 const NUMBER_TOKENS: [&str; 14] = [
     "NaN", "inf", "-inf", "1e999", "-1e308", "1e308", "x", "", "0x10", "1,2", "--1", "1e-320", "0",
     "3.14159",
