@@ -205,3 +205,39 @@ fn embedded_server_takes_one_master() {
     h.get_by_label_contains("refused samples 1");
     drop(h);
 }
+
+/// A wrong URL, as a new user types it: the panel says plainly what failed (the URL, and
+/// that nothing accepted the connection there), shows the next attempt, and its button
+/// stops the retrying.
+#[test]
+fn wrong_url_is_explained_and_retried() {
+    // A port nothing listens on: bind one, note it, close it.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut app = IomApp::default();
+    app.net.open = true;
+    app.net.url = format!("ws://127.0.0.1:{port}");
+    app.net.connect();
+    let mut h = Harness::builder()
+        .with_size([1100.0, 700.0])
+        .build_ui_state(|ui, app: &mut IomApp| app.ui(ui), app);
+    frames_until(&mut h, |a| a.net.state == ClientState::Reconnecting);
+    let err = h.state().net.live.last_error.clone().unwrap_or_default();
+    assert!(
+        err.starts_with(&format!(
+            "ws://127.0.0.1:{port}: nothing accepted the connection"
+        )),
+        "{err}"
+    );
+    h.run_steps(2);
+    h.get_by_label_contains("nothing accepted the connection");
+    h.get_by_label_contains("attempt ");
+    assert!(h.state().net.retry.is_some_and(|(attempt, _)| attempt >= 1));
+    h.get_by_label("Stop retrying").click();
+    h.run_steps(2);
+    assert_eq!(h.state().net.state, ClientState::Off);
+    h.get_by_label("Connect");
+}

@@ -83,9 +83,79 @@ impl ClientState {
     }
 }
 
+/// What a failed or lost connection to `url` means, in words, from the transport's error
+/// text (`None`: the server closed it), with that text kept at the end for the details.
+/// Native errors name the cause; a browser gives no reason at all, and says only that.
+pub fn explain_failure(url: &str, error: Option<&str>) -> String {
+    let Some(e) = error else {
+        return format!("{url}: closed by the server");
+    };
+    let l = e.to_ascii_lowercase();
+    let why = if l.contains("refused") {
+        "connection refused: nothing is listening at that address and port"
+    } else if l.contains("timed out") || l.contains("timedout") {
+        "no answer: the host is unreachable or a firewall drops the connection"
+    } else if l.contains("lookup") || l.contains("resolve") || l.contains("not known") {
+        "host not found"
+    } else if l.contains("unreachable") {
+        "network unreachable"
+    } else if l.contains("unable to connect") {
+        // tungstenite's word when every address of the host refused or did not answer.
+        "nothing accepted the connection at that address and port (refused or unreachable)"
+    } else if l.contains("http") || l.contains("handshake") {
+        "the server there did not accept a websocket (is it a rosbridge server?)"
+    } else if l.contains("url") || l.contains("scheme") {
+        "not a websocket URL (ws://host:port)"
+    } else if l.contains("unknown error") {
+        "the browser gives no reason: refused, unreachable or not a websocket server"
+    } else if l.contains("reset") || l.contains("broken pipe") || l.contains("eof") {
+        "the connection was dropped"
+    } else {
+        "connection failed"
+    };
+    format!("{url}: {why} ({e})")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn failures_are_explained_with_their_details() {
+        let u = "ws://127.0.0.1:1";
+        let refused = explain_failure(u, Some("IO error: Connection refused (os error 111)"));
+        assert!(
+            refused.starts_with("ws://127.0.0.1:1: connection refused"),
+            "{refused}"
+        );
+        assert!(refused.ends_with("(IO error: Connection refused (os error 111))"));
+        assert!(explain_failure(u, Some("Unknown error")).contains("the browser gives no reason"));
+        assert!(
+            explain_failure(
+                u,
+                Some("Connect: URL error: Unable to connect to ws://127.0.0.1:1/")
+            )
+            .contains("nothing accepted the connection")
+        );
+        assert!(
+            explain_failure(
+                u,
+                Some("failed to lookup address information: Name or service not known")
+            )
+            .contains("host not found")
+        );
+        assert!(
+            explain_failure(u, Some("HTTP error: 404 Not Found"))
+                .contains("did not accept a websocket")
+        );
+        assert_eq!(
+            explain_failure(u, None),
+            "ws://127.0.0.1:1: closed by the server"
+        );
+        assert!(
+            explain_failure(u, Some("something new")).contains("connection failed (something new)")
+        );
+    }
 
     #[test]
     fn rate_is_measured_per_window_and_falls_to_zero() {

@@ -19,6 +19,7 @@ pub use crate::net::live::{ClientState, LiveStats, MasterPose};
 
 use crate::geometry::Rot;
 use crate::net::client::{ClientConfig, ClientEvent, ReconnectPolicy, RosbridgeClient};
+use crate::net::live::explain_failure;
 use crate::net::names;
 use crate::net::protocol::{Flavour, Header};
 
@@ -40,6 +41,8 @@ pub struct NetPanel {
     pub live: LiveStats,
     /// R_sd frames published.
     pub published: u64,
+    /// While reconnecting: the attempt number and when (the app's clock, s) it is due.
+    pub retry: Option<(u32, f64)>,
     client: Option<RosbridgeClient>,
     /// Settings of the embedded server.
     #[cfg(native_net)]
@@ -63,6 +66,7 @@ impl Default for NetPanel {
             state: ClientState::Off,
             live: LiveStats::default(),
             published: 0,
+            retry: None,
             client: None,
             #[cfg(native_net)]
             server_opts: embedded::EmbeddedOptions {
@@ -106,6 +110,7 @@ impl NetPanel {
     /// Close the client.
     pub fn disconnect(&mut self) {
         self.client = None;
+        self.retry = None;
         self.state = ClientState::Off;
     }
 
@@ -122,7 +127,11 @@ impl NetPanel {
     /// Returns the master pose if the event carried one.
     pub fn on_event(&mut self, ev: ClientEvent, now: f64) -> Option<MasterPose> {
         match ev {
-            ClientEvent::Connected => self.state = ClientState::Connected,
+            ClientEvent::Connected => {
+                self.state = ClientState::Connected;
+                self.retry = None;
+                self.live.last_error = None;
+            }
             ClientEvent::Master(p) => {
                 self.live.sample(now, p.header.stamp);
                 return Some(MasterPose {
@@ -139,11 +148,17 @@ impl NetPanel {
                 self.live.last_error = Some(e);
             }
             ClientEvent::Error(e) => {
-                self.live.last_error = Some(e);
+                self.live.last_error = Some(explain_failure(self.url.trim(), Some(&e)));
                 self.state = ClientState::Closed;
             }
-            ClientEvent::Closed => self.state = ClientState::Closed,
-            ClientEvent::Reconnecting { .. } => self.state = ClientState::Reconnecting,
+            ClientEvent::Closed => {
+                self.live.last_error = Some(explain_failure(self.url.trim(), None));
+                self.state = ClientState::Closed;
+            }
+            ClientEvent::Reconnecting { attempt, in_s } => {
+                self.state = ClientState::Reconnecting;
+                self.retry = Some((attempt, now + in_s));
+            }
         }
         None
     }

@@ -20,12 +20,19 @@ impl NetPanel {
             ui.add(egui::TextEdit::singleline(&mut self.url).desired_width(170.0));
             ui.label("master topic");
             ui.add(egui::TextEdit::singleline(&mut self.topic).desired_width(140.0));
-            if self.client.is_some() {
-                if ui.button("Disconnect").clicked() {
+            // The button says what it does in this state.
+            let action = match (self.client.is_some(), self.state) {
+                (false, _) => "Connect",
+                (true, ClientState::Connecting) => "Cancel",
+                (true, ClientState::Reconnecting) => "Stop retrying",
+                (true, _) => "Disconnect",
+            };
+            if ui.button(action).clicked() {
+                if self.client.is_some() {
                     self.disconnect();
+                } else {
+                    self.connect();
                 }
-            } else if ui.button("Connect").clicked() {
-                self.connect();
             }
             ui.checkbox(&mut self.publish_sd, "publish R_sd on");
             ui.add(egui::TextEdit::singleline(&mut self.sd_topic).desired_width(170.0));
@@ -38,6 +45,9 @@ impl NetPanel {
                 ClientState::Off => ui.visuals().weak_text_color(),
             };
             ui.colored_label(colour, format!("[{}]", self.state.name()));
+            if let (ClientState::Reconnecting, Some((attempt, at))) = (self.state, self.retry) {
+                ui.label(format!("attempt {attempt} in {:.1} s", (at - now).max(0.0)));
+            }
             ui.label(format!(
                 "poses {}  {:.0} Hz  last stamp {}  invalid {}  published {}",
                 self.live.count,
@@ -52,7 +62,6 @@ impl NetPanel {
         });
         #[cfg(native_net)]
         self.server_ui(ui, method, now);
-        let _ = now;
     }
 
     #[cfg(native_net)]
