@@ -1,7 +1,8 @@
 //! The command line: a thin shell that parses arguments and calls the library.
 
 use std::fs::File;
-use std::io::{self, BufReader, BufWriter, Write};
+use std::io::{self, BufWriter, Read, Write};
+use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -52,6 +53,10 @@ pub struct MapArgs {
     /// Output file, or - for standard output.
     #[arg(long, default_value = "-")]
     pub output: PathBuf,
+    /// Worker threads that map lines (default: the available processors). The output is
+    /// the same, in input order, for any count; 1 maps on the main thread.
+    #[arg(long)]
+    pub threads: Option<NonZeroUsize>,
 }
 
 /// clap value parser for [`Method`].
@@ -65,12 +70,14 @@ fn is_dash(path: &Path) -> bool {
 
 /// Run `iom-viz map`.
 pub fn run_map(args: &MapArgs) -> anyhow::Result<ExitCode> {
-    let input: Box<dyn io::BufRead> = if is_dash(&args.input) {
-        Box::new(io::stdin().lock())
+    // Unbuffered here: the pipeline reads in chunks of its own.
+    let input: Box<dyn Read + Send> = if is_dash(&args.input) {
+        Box::new(io::stdin())
     } else {
-        Box::new(BufReader::new(File::open(&args.input).map_err(|e| {
-            anyhow::anyhow!("cannot open input {}: {e}", args.input.display())
-        })?))
+        Box::new(
+            File::open(&args.input)
+                .map_err(|e| anyhow::anyhow!("cannot open input {}: {e}", args.input.display()))?,
+        )
     };
     let output: Box<dyn Write> = if is_dash(&args.output) {
         Box::new(BufWriter::new(io::stdout().lock()))
@@ -79,7 +86,17 @@ pub fn run_map(args: &MapArgs) -> anyhow::Result<ExitCode> {
             anyhow::anyhow!("cannot create output {}: {e}", args.output.display())
         })?))
     };
-    let s = jsonl::map_stream(args.method, &FopOptions::default(), input, output)?;
+    let pipeline = match args.threads {
+        Some(n) => jsonl::Pipeline::with_threads(n),
+        None => jsonl::Pipeline::default(),
+    };
+    let s = jsonl::map_parallel(
+        args.method,
+        &FopOptions::default(),
+        input,
+        output,
+        &pipeline,
+    )?;
     if s.failed > 0 {
         eprintln!(
             "iom-viz map: {} of {} lines failed (see their error lines)",

@@ -1,5 +1,10 @@
 //! The JSON Lines format of `iom-viz map`: one mapping case per input line, one result (or
 //! error) per output line, in order, in constant memory.
+//!
+//! [`map_stream`] maps line by line on the calling thread; [`map_parallel`] cuts the input
+//! into chunks of whole lines, maps them on worker threads and writes them back in input
+//! order. Both read lines by the same rule ([`MAX_LINE_BYTES`], CRLF, a last line without
+//! newline) and map a line by the same code, so their output is the same to the byte.
 
 use std::io::{self, BufRead, Write};
 
@@ -10,6 +15,11 @@ use crate::geometry::{
     mapping::map,
     so3::{axis_from, rot_from_wxyz, rot_to_wxyz, vec_from},
 };
+
+mod case;
+mod pipeline;
+
+pub use pipeline::{Pipeline, map_parallel};
 
 /// Longest accepted input line, in bytes; longer lines are skipped (with an error line)
 /// without being held in memory.
@@ -61,18 +71,46 @@ fn arr<const N: usize>(what: &'static str, values: &[f64]) -> Result<[f64; N], G
     })
 }
 
+/// The validation of a case behind both parsed forms, in one order (r_m, r_s, kappa, p_m;
+/// each field's length before its values), so that a line with several faults reports
+/// the same one whichever form read it.
+fn validate(
+    r_m: impl FnOnce() -> Result<[f64; 4], GeometryError>,
+    r_s: impl FnOnce() -> Result<[f64; 4], GeometryError>,
+    kappa: impl FnOnce() -> Result<[f64; 3], GeometryError>,
+    p_m: Option<impl FnOnce() -> Result<[f64; 3], GeometryError>>,
+) -> Result<MapInput, GeometryError> {
+    Ok(MapInput {
+        r_m: rot_from_wxyz("r_m", r_m()?)?,
+        r_s: rot_from_wxyz("r_s", r_s()?)?,
+        kappa: axis_from("kappa", kappa()?)?,
+        p_m: match p_m {
+            Some(p) => vec_from("p_m", p()?)?,
+            None => nalgebra::Vector3::zeros(),
+        },
+    })
+}
+
 impl CaseJson {
     /// Validate into a mapping case.
     pub fn to_input(&self) -> Result<MapInput, GeometryError> {
-        Ok(MapInput {
-            r_m: rot_from_wxyz("r_m", arr("r_m", &self.r_m)?)?,
-            r_s: rot_from_wxyz("r_s", arr("r_s", &self.r_s)?)?,
-            kappa: axis_from("kappa", arr("kappa", &self.kappa)?)?,
-            p_m: match &self.p_m {
-                Some(p) => vec_from("p_m", arr("p_m", p)?)?,
-                None => nalgebra::Vector3::zeros(),
-            },
-        })
+        validate(
+            || arr("r_m", &self.r_m),
+            || arr("r_s", &self.r_s),
+            || arr("kappa", &self.kappa),
+            self.p_m.as_ref().map(|p| move || arr("p_m", p)),
+        )
+    }
+}
+
+impl case::CaseJson {
+    fn to_input(&self) -> Result<MapInput, GeometryError> {
+        validate(
+            || self.r_m.get("r_m"),
+            || self.r_s.get("r_s"),
+            || self.kappa.get("kappa"),
+            self.p_m.as_ref().map(|p| move || p.get("p_m")),
+        )
     }
 }
 
@@ -89,11 +127,14 @@ impl From<&MapOutput> for ResultJson {
 }
 
 /// Parse and map one line. Errors are messages for the error line.
+///
+/// The line is parsed as [`CaseJson`] is, into arrays on the stack (no allocation unless
+/// the line fails).
 pub fn map_line(method: Method, opts: &FopOptions, line: &str) -> Result<ResultJson, String> {
     if line.trim().is_empty() {
         return Err("empty line".into());
     }
-    let case: CaseJson =
+    let case: case::CaseJson =
         serde_json::from_str(line).map_err(|e| format!("invalid JSON case: {e}"))?;
     let input = case.to_input().map_err(|e| e.to_string())?;
     // Each line is an independent case, so no previous θ carries over: in the degenerate
@@ -110,16 +151,28 @@ pub struct Summary {
     pub failed: u64,
 }
 
+impl std::ops::AddAssign for Summary {
+    fn add_assign(&mut self, other: Summary) {
+        self.lines += other.lines;
+        self.failed += other.failed;
+    }
+}
+
+/// One input line as read.
 enum Line {
+    /// A line within [`MAX_LINE_BYTES`], appended to the buffer without its `\n` (or `\r\n`).
     Text,
+    /// A line over [`MAX_LINE_BYTES`], consumed and dropped.
     TooLong,
+    /// No more input.
     Eof,
 }
 
-/// Read one line into `buf` (without the newline), refusing to hold more than
-/// [`MAX_LINE_BYTES`]: an over-long line is consumed and dropped.
-fn read_line_bounded<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>) -> io::Result<Line> {
-    buf.clear();
+/// Read one line and append it to `buf` (without the newline, and without a `\r` before
+/// it), refusing to hold more than [`MAX_LINE_BYTES`] of it: an over-long line (its length
+/// counts a `\r` but not the `\n`) is consumed and dropped, leaving `buf` as it was.
+fn read_line_bounded<R: BufRead + ?Sized>(reader: &mut R, buf: &mut Vec<u8>) -> io::Result<Line> {
+    let start = buf.len();
     let mut too_long = false;
     let mut any = false;
     loop {
@@ -128,7 +181,7 @@ fn read_line_bounded<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>) -> io::Resul
             break;
         }
         any = true;
-        let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+        let (take, done) = match memchr::memchr(b'\n', chunk) {
             Some(i) => (i + 1, true),
             None => (chunk.len(), false),
         };
@@ -138,9 +191,9 @@ fn read_line_bounded<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>) -> io::Resul
             &chunk[..take]
         };
         if !too_long {
-            if buf.len() + body.len() > MAX_LINE_BYTES {
+            if buf.len() - start + body.len() > MAX_LINE_BYTES {
                 too_long = true;
-                buf.clear();
+                buf.truncate(start);
             } else {
                 buf.extend_from_slice(body);
             }
@@ -156,13 +209,53 @@ fn read_line_bounded<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>) -> io::Resul
     if too_long {
         return Ok(Line::TooLong);
     }
-    if buf.last() == Some(&b'\r') {
+    if buf.len() > start && buf.last() == Some(&b'\r') {
         buf.pop();
     }
     Ok(Line::Text)
 }
 
-/// Map a whole JSON Lines stream, writing one line per input line.
+/// A line as the mapper sees it: its bytes, or the fact that it was too long to keep.
+#[derive(Debug, Clone, Copy)]
+enum Raw<'a> {
+    Text(&'a [u8]),
+    TooLong,
+}
+
+/// Map input line `number` (1-based) and append its output line, newline included, to
+/// `out`. Returns whether the line failed.
+fn map_raw_into(
+    method: Method,
+    opts: &FopOptions,
+    number: u64,
+    raw: Raw<'_>,
+    out: &mut Vec<u8>,
+) -> io::Result<bool> {
+    let res = match raw {
+        Raw::TooLong => Err(format!("line longer than {MAX_LINE_BYTES} bytes")),
+        Raw::Text(bytes) => match std::str::from_utf8(bytes) {
+            Ok(s) => map_line(method, opts, s),
+            Err(e) => Err(format!("line is not UTF-8: {e}")),
+        },
+    };
+    let failed = res.is_err();
+    match res {
+        Ok(r) => serde_json::to_writer(&mut *out, &r),
+        Err(error) => serde_json::to_writer(
+            &mut *out,
+            &ErrorJson {
+                line: number,
+                error,
+            },
+        ),
+    }
+    .map_err(io::Error::other)?;
+    out.push(b'\n');
+    Ok(failed)
+}
+
+/// Map a whole JSON Lines stream line by line on this thread, writing one line per input
+/// line. [`map_parallel`] gives the same output, faster.
 pub fn map_stream<R: BufRead, W: Write>(
     method: Method,
     opts: &FopOptions,
@@ -173,31 +266,17 @@ pub fn map_stream<R: BufRead, W: Write>(
     let mut buf = Vec::with_capacity(256);
     let mut out = Vec::with_capacity(256);
     loop {
-        let res = match read_line_bounded(&mut input, &mut buf)? {
+        buf.clear();
+        let raw = match read_line_bounded(&mut input, &mut buf)? {
             Line::Eof => break,
-            Line::TooLong => Err(format!("line longer than {MAX_LINE_BYTES} bytes")),
-            Line::Text => match std::str::from_utf8(&buf) {
-                Ok(s) => map_line(method, opts, s),
-                Err(e) => Err(format!("line is not UTF-8: {e}")),
-            },
+            Line::TooLong => Raw::TooLong,
+            Line::Text => Raw::Text(&buf),
         };
         summary.lines += 1;
         out.clear();
-        match res {
-            Ok(r) => serde_json::to_writer(&mut out, &r),
-            Err(error) => {
-                summary.failed += 1;
-                serde_json::to_writer(
-                    &mut out,
-                    &ErrorJson {
-                        line: summary.lines,
-                        error,
-                    },
-                )
-            }
+        if map_raw_into(method, opts, summary.lines, raw, &mut out)? {
+            summary.failed += 1;
         }
-        .map_err(io::Error::other)?;
-        out.push(b'\n');
         output.write_all(&out)?;
     }
     output.flush()?;
