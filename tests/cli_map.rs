@@ -1,4 +1,5 @@
-//! `iom-viz map`: good lines, bad lines, empty input, files, and the exit status.
+//! `iom-viz map`: good lines, bad lines, empty input, files, the exit status, and the same
+//! bytes at any `--threads`.
 
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
@@ -20,13 +21,17 @@ fn run(args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn iom-viz");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    child.wait_with_output().unwrap()
+    // Fed from another thread: the child writes output while it reads, and a full stdout
+    // pipe would block it while this thread still wrote stdin.
+    let mut pipe = child.stdin.take().unwrap();
+    let stdin = stdin.to_owned();
+    let feeder = std::thread::spawn(move || pipe.write_all(stdin.as_bytes()));
+    let out = child.wait_with_output().unwrap();
+    // A child that refuses its arguments exits without reading.
+    match feeder.join().unwrap() {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => panic!("stdin: {e}"),
+        _ => out,
+    }
 }
 
 fn lines(o: &Output) -> Vec<Value> {
@@ -162,4 +167,37 @@ fn files_and_unknown_method() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open input"));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn thread_counts_give_the_same_bytes_and_status() {
+    // Enough lines for several chunks, good and bad mixed, CRLF, no final newline.
+    let mut input = String::new();
+    for i in 0..6000 {
+        input += match i % 7 {
+            0 => "{not json",
+            3 => r#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0,0,0]}"#,
+            _ => GOOD,
+        };
+        input += if i % 5 == 0 { "\r\n" } else { "\n" };
+    }
+    input.pop();
+    let one = run(&["--method", "iom", "--threads", "1"], &input);
+    assert_eq!(one.status.code(), Some(1));
+    assert_eq!(lines(&one).len(), 6000);
+    for threads in ["2", "3", "8"] {
+        let other = run(&["--method", "iom", "--threads", threads], &input);
+        assert_eq!(other.status.code(), Some(1), "--threads {threads}");
+        assert!(
+            other.stdout == one.stdout,
+            "--threads {threads}: other bytes"
+        );
+        assert_eq!(other.stderr, one.stderr, "--threads {threads}");
+    }
+    let default = run(&["--method", "iom"], &input);
+    assert!(default.stdout == one.stdout);
+    let out = run(&["--method", "iom", "--threads", "0"], GOOD);
+    assert_eq!(out.status.code(), Some(2), "clap refuses 0");
+    assert!(out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads"));
 }
