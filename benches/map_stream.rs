@@ -5,7 +5,8 @@
 //! `cargo bench --bench map_stream` (release). `MAP_BENCH_LINES` sets the line count
 //! (default 1,000,000), `MAP_BENCH_ROUNDS` the rounds (default 3), `MAP_BENCH_METHOD` the
 //! method (default iom). The input stays at `target/map_stream/cases.jsonl` for timing the
-//! binary itself. Every output is checked to be the baseline's bytes.
+//! binary itself (`MAP_BENCH_ROUNDS=0` only writes it). Every output is checked to be the
+//! baseline's bytes.
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
@@ -252,6 +253,10 @@ fn main() -> io::Result<()> {
         "input: {lines} lines, {:.1} MB, method {method}, {rounds} rounds",
         bytes as f64 / 1e6
     );
+    if rounds == 0 {
+        println!("input left at {}", input.display());
+        return Ok(());
+    }
     let paths = [
         Path_::Legacy,
         Path_::Stream,

@@ -79,3 +79,228 @@ pub(super) struct CaseJson {
     #[serde(default)]
     pub(super) p_m: Option<Fixed<3>>,
 }
+
+/// Powers of ten, exact in f64, as serde_json's table has them.
+const POW10: [f64; 20] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19,
+];
+
+/// Most digits a number may have for [`number`]: with up to 19 the significand never
+/// overflows a u64, which is where serde_json would switch to another algorithm.
+const MAX_DIGITS: usize = 19;
+
+/// A number spelt `-?(0|[1-9][0-9]*)(\.[0-9]+)?` with at most [`MAX_DIGITS`] digits, read
+/// to the bit as serde_json reads it without `float_roundtrip`: the digits as a u64
+/// significand, converted to f64 and divided by 10^(fraction digits), then negated
+/// (an integer is the significand converted, also `-0`). `None` for any other spelling,
+/// which then goes to serde_json.
+fn number(s: &[u8], i: &mut usize) -> Option<f64> {
+    let mut j = *i;
+    let negative = s.get(j) == Some(&b'-');
+    j += usize::from(negative);
+    let mut significand = 0u64;
+    let mut digits = 0;
+    let mut digit = |j: &mut usize, significand: &mut u64| -> Option<bool> {
+        match s.get(*j) {
+            Some(&c @ b'0'..=b'9') => {
+                if digits == MAX_DIGITS {
+                    return None;
+                }
+                digits += 1;
+                *significand = *significand * 10 + u64::from(c - b'0');
+                *j += 1;
+                Some(true)
+            }
+            _ => Some(false),
+        }
+    };
+    match s.get(j) {
+        // One leading zero only, as JSON wants.
+        Some(b'0') => {
+            j += 1;
+            if matches!(s.get(j), Some(b'0'..=b'9')) {
+                return None;
+            }
+        }
+        Some(b'1'..=b'9') => while digit(&mut j, &mut significand)? {},
+        _ => return None,
+    }
+    let mut fraction = 0;
+    if s.get(j) == Some(&b'.') {
+        j += 1;
+        while digit(&mut j, &mut significand)? {
+            fraction += 1;
+        }
+        if fraction == 0 {
+            return None;
+        }
+    }
+    if matches!(s.get(j), Some(b'e' | b'E')) {
+        return None;
+    }
+    let mut x = significand as f64;
+    if fraction > 0 {
+        x /= POW10[fraction];
+    }
+    *i = j;
+    Some(if negative { -x } else { x })
+}
+
+/// Step over `lit` at `s[*i..]`.
+fn expect(s: &[u8], i: &mut usize, lit: &[u8]) -> Option<()> {
+    let end = *i + lit.len();
+    (s.get(*i..end)? == lit).then(|| *i = end)
+}
+
+/// `n,n,...]` with exactly `N` numbers of [`number`]'s spelling.
+fn array<const N: usize>(s: &[u8], i: &mut usize) -> Option<Fixed<N>> {
+    let mut values = [0.0; N];
+    for (k, v) in values.iter_mut().enumerate() {
+        if k > 0 {
+            expect(s, i, b",")?;
+        }
+        *v = number(s, i)?;
+    }
+    expect(s, i, b"]")?;
+    Some(Fixed { values, len: N })
+}
+
+/// The line as compact JSON writers (serde_json, Python's `json.dumps` with
+/// `separators=(",", ":")`) write a case: `{"r_m":[..],"r_s":[..],"kappa":[..]}` with an
+/// optional `"p_m":[..]` last, no whitespace, plain numbers. Such a line is a case that
+/// serde_json reads to the same values, so `None` (any other line, also a valid one) only
+/// means: let serde_json read it.
+pub(super) fn compact(line: &[u8]) -> Option<CaseJson> {
+    let mut i = 0;
+    expect(line, &mut i, br#"{"r_m":["#)?;
+    let r_m = array::<4>(line, &mut i)?;
+    expect(line, &mut i, br#","r_s":["#)?;
+    let r_s = array::<4>(line, &mut i)?;
+    expect(line, &mut i, br#","kappa":["#)?;
+    let kappa = array::<3>(line, &mut i)?;
+    let p_m = match expect(line, &mut i, br#","p_m":["#) {
+        Some(()) => Some(array::<3>(line, &mut i)?),
+        None => None,
+    };
+    expect(line, &mut i, b"}")?;
+    (i == line.len()).then_some(CaseJson {
+        r_m,
+        r_s,
+        kappa,
+        p_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn serde_f64(s: &str) -> Option<f64> {
+        serde_json::from_str::<f64>(s).ok()
+    }
+
+    /// `number` on a whole string: Some only if it read all of it.
+    fn ours(s: &str) -> Option<f64> {
+        let mut i = 0;
+        number(s.as_bytes(), &mut i).filter(|_| i == s.len())
+    }
+
+    #[test]
+    fn numbers_at_the_edges() {
+        for s in [
+            "0",
+            "-0",
+            "0.0",
+            "-0.0",
+            "1",
+            "-1",
+            "0.5",
+            "9999999999999999999",
+            "999999999999999999.9",
+            "0.000000000000000001",
+            "18446744073709551615",
+            "0.15374606059683366",
+            "-0.9082995296471789",
+            "1.7976931348623157",
+            "123456789012345678.9",
+            "4.9406564584124654",
+            "0.1",
+            "0.30000000000000004",
+        ] {
+            let (a, b) = (ours(s), serde_f64(s));
+            if let Some(a) = a {
+                let b = b.unwrap_or_else(|| panic!("{s}: serde_json refused what we read"));
+                assert_eq!(a.to_bits(), b.to_bits(), "{s}: {a} vs {b}");
+            }
+        }
+        // Spellings left to serde_json: too many digits, exponents, JSON-invalid ones.
+        for s in [
+            "12345678901234567890",
+            "0.12345678901234567890",
+            "1e5",
+            "1E5",
+            "01",
+            "1.",
+            "-",
+            ".5",
+            "+1",
+            "--1",
+            "1.2.3",
+        ] {
+            assert_eq!(ours(s), None, "{s}");
+        }
+        assert_eq!(ours("-0").map(f64::to_bits), Some((-0.0f64).to_bits()));
+    }
+
+    #[test]
+    fn compact_reads_what_serde_reads() {
+        let line =
+            br#"{"r_m":[1,0,0,0],"r_s":[0.5,-0.5,0.5,-0.5],"kappa":[0,0,2],"p_m":[-0,1.25,3]}"#;
+        let c = compact(line).expect("compact");
+        let s: CaseJson = serde_json::from_slice(line).unwrap();
+        assert_eq!(format!("{c:?}"), format!("{s:?}"));
+        for other in [
+            &br#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0,0,2]} "#[..],
+            br#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0,0,2,1]}"#,
+            br#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0,0,2],"p_m":null}"#,
+            br#"{"r_s":[1,0,0,0],"r_m":[1,0,0,0],"kappa":[0,0,2]}"#,
+            br#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0, 0,2]}"#,
+            br#"{"r_m":[1,0,0,0],"r_s":[1,0,0,0],"kappa":[0,0,2],"x":1}"#,
+        ] {
+            assert!(
+                compact(other).is_none(),
+                "{}",
+                String::from_utf8_lossy(other)
+            );
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 20_000, ..ProptestConfig::default() })]
+
+        /// Any digit string in the accepted spelling reads to serde_json's bits; near-misses
+        /// (exponents, extra zeros or points) are left to it.
+        #[test]
+        fn number_is_serde_jsons(s in "-?(0|[1-9][0-9]{0,20})(\\.[0-9]{1,21})?([eE][+-]?[0-9]{1,3})?|-?0[0-9]{1,3}|[0-9.]{1,6}") {
+            if let Some(a) = ours(&s) {
+                let b = serde_f64(&s);
+                prop_assert!(b.is_some(), "{} read by us, refused by serde_json", s);
+                prop_assert_eq!(a.to_bits(), b.unwrap().to_bits(), "{}", s);
+            }
+        }
+
+        /// Shortest (zmij) spellings of arbitrary finite floats, as serde_json writes them.
+        #[test]
+        fn written_floats_read_back_as_serde_does(bits in any::<u64>(), small in -1.0f64..1.0) {
+            for x in [f64::from_bits(bits), small] {
+                if !x.is_finite() { continue; }
+                let s = serde_json::to_string(&x).unwrap();
+                if let Some(a) = ours(&s) {
+                    prop_assert_eq!(a.to_bits(), serde_f64(&s).unwrap().to_bits(), "{}", s);
+                }
+            }
+        }
+    }
+}

@@ -129,13 +129,16 @@ impl From<&MapOutput> for ResultJson {
 /// Parse and map one line. Errors are messages for the error line.
 ///
 /// The line is parsed as [`CaseJson`] is, into arrays on the stack (no allocation unless
-/// the line fails).
+/// the line fails); a line in the compact shape that JSON writers give, with plain numbers,
+/// is read directly, to the same values as serde_json's.
 pub fn map_line(method: Method, opts: &FopOptions, line: &str) -> Result<ResultJson, String> {
     if line.trim().is_empty() {
         return Err("empty line".into());
     }
-    let case: case::CaseJson =
-        serde_json::from_str(line).map_err(|e| format!("invalid JSON case: {e}"))?;
+    let case: case::CaseJson = match case::compact(line.as_bytes()) {
+        Some(c) => c,
+        None => serde_json::from_str(line).map_err(|e| format!("invalid JSON case: {e}"))?,
+    };
     let input = case.to_input().map_err(|e| e.to_string())?;
     // Each line is an independent case, so no previous θ carries over: in the degenerate
     // band a line gets the closed form's θ_min (flagged "degenerate"), 0 only at margin 0 (to one ulp of π).
