@@ -99,44 +99,39 @@ fn number(s: &[u8], i: &mut usize) -> Option<f64> {
     let mut j = *i;
     let negative = s.get(j) == Some(&b'-');
     j += usize::from(negative);
+    // Wrapping: past MAX_DIGITS digits the value is thrown away below.
     let mut significand = 0u64;
-    let mut digits = 0;
-    let mut digit = |j: &mut usize, significand: &mut u64| -> Option<bool> {
-        match s.get(*j) {
-            Some(&c @ b'0'..=b'9') => {
-                if digits == MAX_DIGITS {
-                    return None;
-                }
-                digits += 1;
-                *significand = *significand * 10 + u64::from(c - b'0');
-                *j += 1;
-                Some(true)
-            }
-            _ => Some(false),
+    let mut digits = |j: &mut usize, significand: &mut u64| {
+        let start = *j;
+        while let Some(&c @ b'0'..=b'9') = s.get(*j) {
+            *significand = significand
+                .wrapping_mul(10)
+                .wrapping_add(u64::from(c - b'0'));
+            *j += 1;
         }
+        *j - start
     };
-    match s.get(j) {
+    let whole = match s.get(j) {
         // One leading zero only, as JSON wants.
         Some(b'0') => {
             j += 1;
             if matches!(s.get(j), Some(b'0'..=b'9')) {
                 return None;
             }
+            1
         }
-        Some(b'1'..=b'9') => while digit(&mut j, &mut significand)? {},
+        Some(b'1'..=b'9') => digits(&mut j, &mut significand),
         _ => return None,
-    }
+    };
     let mut fraction = 0;
     if s.get(j) == Some(&b'.') {
         j += 1;
-        while digit(&mut j, &mut significand)? {
-            fraction += 1;
-        }
+        fraction = digits(&mut j, &mut significand);
         if fraction == 0 {
             return None;
         }
     }
-    if matches!(s.get(j), Some(b'e' | b'E')) {
+    if whole + fraction > MAX_DIGITS || matches!(s.get(j), Some(b'e' | b'E')) {
         return None;
     }
     let mut x = significand as f64;
