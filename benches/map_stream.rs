@@ -272,12 +272,12 @@ fn main() -> io::Result<()> {
             assert_eq!(n, lines as u64, "{}", p.name());
             rates[i].push(n as f64 / secs);
         }
-        for i in 1..paths.len() {
+        for (i, p) in paths.iter().enumerate().skip(1) {
             let same = same_bytes(
                 &dir.join("out-0.jsonl"),
                 &dir.join(format!("out-{i}.jsonl")),
             )?;
-            assert!(same, "{} differs from the baseline", paths[i].name());
+            assert!(same, "{} differs from the baseline", p.name());
         }
     }
     println!(

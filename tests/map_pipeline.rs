@@ -187,9 +187,24 @@ fn num(rng: &mut Rng, x: f64) -> String {
     }
 }
 
-fn arr(rng: &mut Rng, v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|&x| num(rng, x)).collect();
-    let sep = if rng.chance(0.1) { " , " } else { "," };
+/// An array as compact writers give it (`plain`: serde_json's shortest numbers, no
+/// spaces), or with mixed spellings and sometimes spaces.
+fn arr(rng: &mut Rng, v: &[f64], plain: bool) -> String {
+    let parts: Vec<String> = v
+        .iter()
+        .map(|&x| {
+            if plain {
+                serde_json::to_string(&x).unwrap()
+            } else {
+                num(rng, x)
+            }
+        })
+        .collect();
+    let sep = if !plain && rng.chance(0.1) {
+        " , "
+    } else {
+        ","
+    };
     format!("[{}]", parts.join(sep))
 }
 
@@ -202,17 +217,19 @@ fn good(rng: &mut Rng) -> String {
         rng.unit_quat()
     };
     let kappa = [rng.number(), rng.number(), rng.number()];
+    // Half of the lines in the shape that `iom-viz map` reads without serde_json.
+    let plain = rng.chance(0.5);
     let mut s = format!(
         r#"{{"r_m":{},"r_s":{},"kappa":{}"#,
-        arr(rng, &r_m),
-        arr(rng, &r_s),
-        arr(rng, &kappa)
+        arr(rng, &r_m, plain),
+        arr(rng, &r_s, plain),
+        arr(rng, &kappa, plain)
     );
     if rng.chance(0.5) {
         let p = [rng.number(), rng.number(), rng.number()];
-        s += &format!(r#","p_m":{}"#, arr(rng, &p));
+        s += &format!(r#","p_m":{}"#, arr(rng, &p, plain));
     }
-    if rng.chance(0.05) {
+    if !plain && rng.chance(0.05) {
         s += r#","note":{"any":[1,"x",null]}"#;
     }
     s.push('}');

@@ -71,7 +71,7 @@ impl<'de, const N: usize> Deserialize<'de> for Fixed<N> {
 
 /// [`super::CaseJson`] without allocations. It has that type's name, since serde's messages
 /// name the Rust struct (e.g. "expected struct CaseJson with 4 elements").
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 pub(super) struct CaseJson {
     pub(super) r_m: Fixed<4>,
     pub(super) r_s: Fixed<4>,
@@ -101,7 +101,7 @@ fn number(s: &[u8], i: &mut usize) -> Option<f64> {
     j += usize::from(negative);
     // Wrapping: past MAX_DIGITS digits the value is thrown away below.
     let mut significand = 0u64;
-    let mut digits = |j: &mut usize, significand: &mut u64| {
+    let digits = |j: &mut usize, significand: &mut u64| {
         let start = *j;
         while let Some(&c @ b'0'..=b'9') = s.get(*j) {
             *significand = significand
