@@ -19,7 +19,7 @@
 //! or the wrist's two rotations degenerate) the chain says so with
 //! [`KinematicsError::Singular`], never a NaN.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::{Jacobian, JointFrame, Joints, Kinematics, N_JOINTS, Pose, kappa_from_jacobian};
 use crate::geometry::Axis;
@@ -69,10 +69,15 @@ impl ChainJoint {
     /// The joint's own motion at `q`.
     fn motion(&self, q: f64) -> Isometry3<f64> {
         match self.kind {
-            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_scaled_axis(self.axis * q),
-            ),
+            JointKind::Revolute | JointKind::Continuous => {
+                // The axis is unit: the quaternion straight from the half angle.
+                let (s, c) = (0.5 * q).sin_cos();
+                let a = self.axis * s;
+                Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::new_unchecked(Quaternion::new(c, a.x, a.y, a.z)),
+                )
+            }
             JointKind::Prismatic => Isometry3::from_parts(
                 Translation3::from(self.axis * q),
                 UnitQuaternion::identity(),

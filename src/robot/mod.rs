@@ -50,7 +50,7 @@ pub mod chain;
 pub mod controller;
 pub mod urdf;
 
-use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::geometry::mapping::kappa_from_q5;
 use crate::geometry::{Axis, Rot};
@@ -315,8 +315,8 @@ fn wrist_rotation(q: &Joints) -> Rot {
 /// The motions that keep the wrist position fixed are the null space of the linear rows
 /// J_p, with projector N = I − J_p⁺J_p. The angular velocities they can produce are the
 /// column space of J_ω N (rank 2 for a 5-DoF chain away from singularities); the
-/// direction they cannot produce is its left null vector: the eigenvector of
-/// (J_ω N)(J_ω N)ᵀ with the smallest eigenvalue. It is a base-frame direction, turned
+/// direction they cannot produce is the normal of that plane: the cross product of the two
+/// columns of J_ω N that span it best. It is a base-frame direction, turned
 /// into the wrist frame by R_sᵀ (κ is right-multiplied: γ(θ) = R_m exp(θκ)).
 ///
 /// The sign of an axis is arbitrary; it is chosen so that the largest-magnitude component
@@ -334,17 +334,35 @@ pub fn kappa_from_jacobian(j: &Jacobian, r_s: &Rot) -> Option<Axis> {
     let inv = jjt.try_inverse()?;
     let n = SMatrix::<f64, N_JOINTS, N_JOINTS>::identity() - jp.transpose() * inv * jp;
     let a = jw * n;
-    let m = a * a.transpose();
-    let eig = SymmetricEigen::new(m);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
-    let (e0, e1) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
-    // A unique missing direction needs the other two singular values well away from it.
-    // (A NaN Jacobian makes e1 NaN: refused too.)
-    if e1.is_nan() || e1 <= 1e-9 * m.norm().max(f64::MIN_POSITIVE) || e0 > 1e-6 * e1 {
+    // The column space of A = J_ω N is a plane; its normal is the cross product of the two
+    // columns that span it best (a rank-2 3×5 matrix has some pair of columns spanning its
+    // column space well). Ten cross products instead of an eigendecomposition.
+    let f = a.norm_squared();
+    let mut best = Vector3::zeros();
+    let mut best_sq = 0.0;
+    for i in 0..N_JOINTS {
+        for k in i + 1..N_JOINTS {
+            let c = a.column(i).cross(&a.column(k));
+            let c_sq = c.norm_squared();
+            if c_sq > best_sq {
+                best = c;
+                best_sq = c_sq;
+            }
+        }
+    }
+    // A unique missing direction needs a plane (σ2 well away from 0: the best pair's
+    // cross product is ~σ1σ2, against ‖A‖² ~ σ1²) and no third direction (every column
+    // in the plane, to 1e-3 of ‖A‖). A NaN Jacobian fails the first test.
+    if !(best_sq > 1e-10 * f * f) {
         return None;
     }
-    let k_base: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();
+    let k_base = best / best_sq.sqrt();
+    let off_plane = (0..N_JOINTS)
+        .map(|i| a.column(i).dot(&k_base).abs())
+        .fold(0.0, f64::max);
+    if off_plane > 1e-3 * f.sqrt() {
+        return None;
+    }
     let mut k = r_s.inverse() * k_base;
     if k[k.iamax()] < 0.0 {
         k = -k;
