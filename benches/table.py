@@ -3,7 +3,9 @@
 
 One table per criterion group: mean time per iteration, its standard error, and each
 row's ratio to a baseline measured in the same run (the ratio is what compares across
-machines and loads). Above each table a line gives when the results were written, the
+machines and loads). A row that declares `Throughput::Elements(N)` is shown per element
+(mean and s.e. divided by N, its id followed by "per element, N per iteration"), so a
+slice of N mappings reads against the single-call rows. Above each table a line gives when the results were written, the
 machine (CPU count and model) and the 1-minute load average when the table was printed:
 run it right after `cargo bench`, so that the load describes the run.
 
@@ -103,8 +105,19 @@ def machine_line(written_at):
     )
 
 
+def elements(benchmark):
+    """N of a row's `Throughput::Elements(N)`, else None."""
+    t = benchmark.get("throughput")
+    if isinstance(t, dict):
+        n = t.get("Elements")
+        if isinstance(n, int) and n > 0:
+            return n
+    return None
+
+
 def read_group(root, group):
-    """Rows (function id, mean ns, s.e. ns) and the newest results' time, or an error."""
+    """Rows (function id, mean ns, s.e. ns, elements or None) and the newest results'
+    time, or an error. Mean and s.e. are per element where the row declares elements."""
     gdir = root / group
     if not gdir.is_dir():
         bench = GROUPS.get(group, (None, group))[1]
@@ -118,9 +131,12 @@ def read_group(root, group):
         if not (bj.is_file() and ej.is_file()):
             continue
         try:
-            fid = json.loads(bj.read_text())["function_id"]
+            bench = json.loads(bj.read_text())
+            fid = bench["function_id"]
             mean = json.loads(ej.read_text())["mean"]
-            rows.append((fid, mean["point_estimate"], mean["standard_error"]))
+            n = elements(bench)
+            per = n or 1
+            rows.append((fid, mean["point_estimate"] / per, mean["standard_error"] / per, n))
         except (OSError, ValueError, KeyError, TypeError) as e:
             return None, f"unreadable criterion result in {d}: {e}"
         newest = max(newest, ej.stat().st_mtime)
@@ -148,9 +164,9 @@ def table(root, group, baseline):
     if err:
         return None, err
     rows, newest = data
-    base = {fid: mean for fid, mean, _ in rows}.get(baseline)
+    base = {fid: mean for fid, mean, _, _ in rows}.get(baseline)
     if base is None:
-        found = ", ".join(fid for fid, _, _ in rows)
+        found = ", ".join(fid for fid, _, _, _ in rows)
         return None, f"baseline {baseline!r} not in group {group!r} (found: {found})"
     if time.time() - newest > STALE_AFTER_S:
         age_min = (time.time() - newest) / 60
@@ -165,9 +181,11 @@ def table(root, group, baseline):
         f"| benchmark | mean | ± s.e. | × {baseline} |",
         "|---|---:|---:|---:|",
     ]
-    for fid, mean, se in rows:
-        note = ROW_NOTES.get((group, fid))
-        name = f"`{fid}`" + (f" ({note})" if note else "")
+    for fid, mean, se, n in rows:
+        notes = [x for x in (ROW_NOTES.get((group, fid)),) if x]
+        if n:
+            notes.append(f"per element, {n} per iteration")
+        name = f"`{fid}`" + (f" ({'; '.join(notes)})" if notes else "")
         out.append(f"| {name} | {fmt_time(mean)} | {fmt_se(se, mean)} | {fmt_ratio(mean / base)} |")
     return out, None
 

@@ -519,6 +519,43 @@ fn atan_within_one_ulp_of_the_platform() {
 }
 
 #[test]
+fn atan_unit_ratio_within_one_ulp_of_atan2() {
+    // The half-angle quotients of the batch path: |y| ≤ x, from 0 to 1 and just over.
+    let mut s = 11u64;
+    let mut worst = (0u64, 0.0f64, 0.0f64);
+    let mut check = |y: f64, x: f64| {
+        let (a, r) = (fastmath::atan_unit_ratio(y, x), y.atan2(x));
+        let u = ulps(a, r);
+        if u > worst.0 {
+            worst = (u, y, x);
+        }
+    };
+    for _ in 0..2_000_000 {
+        let x = (splitmix(&mut s) >> 11) as f64 / (1u64 << 53) as f64 + 1e-3;
+        let t = (splitmix(&mut s) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+        check(t * x, x);
+    }
+    for t in [
+        0.0,
+        -0.0,
+        1e-300,
+        0.4375,
+        0.6875,
+        1.0,
+        -1.0,
+        1.0 + 4.0 * f64::EPSILON,
+    ] {
+        check(t, 1.0);
+        check(t * 0.3, 0.3);
+    }
+    eprintln!(
+        "fastmath::atan_unit_ratio: max {} ulp of atan2 (at y = {:e}, x = {:e})",
+        worst.0, worst.1, worst.2
+    );
+    assert!(worst.0 <= 1, "{worst:?}");
+}
+
+#[test]
 fn atan_ratio_within_one_ulp_of_atan2() {
     let mut s = 7u64;
     let mut worst = (0u64, 0.0f64, 0.0f64);

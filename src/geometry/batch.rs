@@ -29,7 +29,7 @@ use std::f64::consts::PI;
 use nalgebra::Quaternion;
 use wide::f64x4;
 
-use super::fastmath;
+use super::fastmath::{self, Lanes};
 use super::fop::{Fop, FopOptions, fop_twist};
 use super::mapping::{MapInput, MapOutput, Method, map};
 use super::so3::{Axis, Rot};
@@ -67,19 +67,72 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Batc
     }
 }
 
-/// Four cases in structure-of-arrays form: R_m and R_s as (w, x, y, z), κ as (x, y, z).
-struct In4 {
-    rm: [f64x4; 4],
-    rs: [f64x4; 4],
-    k: [f64x4; 3],
+/// What the kernel needs of four f64 lanes beyond the arctangent's arithmetic: one
+/// implementation per instruction set, with the same operations, so the same results.
+pub(crate) trait Block: Lanes {
+    /// Lanes from an array.
+    fn from_array(a: [f64; 4]) -> Self;
+    /// Lanes into an array.
+    fn to_array(self) -> [f64; 4];
+    /// Lane-wise √ (correctly rounded).
+    fn sqrt(self) -> Self;
+    /// Lane-wise `self > other` (false for NaN).
+    fn gt(self, other: Self) -> Self::Mask;
+    /// Lane-wise `self ≤ other` (false for NaN).
+    fn le(self, other: Self) -> Self::Mask;
+    /// Bit i set where lane i of `m` is true.
+    fn bits(m: Self::Mask) -> u32;
 }
 
-impl In4 {
+impl Block for f64x4 {
+    #[inline(always)]
+    fn from_array(a: [f64; 4]) -> Self {
+        f64x4::new(a)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        f64x4::to_array(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64x4::sqrt(self)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> f64x4 {
+        self.simd_gt(other)
+    }
+    #[inline(always)]
+    fn le(self, other: Self) -> f64x4 {
+        self.simd_le(other)
+    }
+    #[inline(always)]
+    fn bits(m: f64x4) -> u32 {
+        m.to_bitmask()
+    }
+}
+
+/// Four cases in structure-of-arrays form: R_m and R_s as (w, x, y, z), κ as (x, y, z).
+struct In4<V> {
+    rm: [V; 4],
+    rs: [V; 4],
+    k: [V; 3],
+}
+
+impl<V: Block> In4<V> {
     #[inline(always)]
     fn gather(r_m: [&Rot; 4], r_s: [&Rot; 4], k: [&Axis; 4]) -> Self {
         // nalgebra stores a quaternion as [x, y, z, w].
-        let q = |r: [&Rot; 4], i: usize| f64x4::new(r.map(|r| r.coords[i]));
-        let v = |k: [&Axis; 4], i: usize| f64x4::new(k.map(|k| k[i]));
+        // Written out rather than with array `map`, which the compiler may leave out of
+        // line, where the AVX lanes' instructions would not be enabled.
+        let q = |r: [&Rot; 4], i: usize| {
+            V::from_array([
+                r[0].coords[i],
+                r[1].coords[i],
+                r[2].coords[i],
+                r[3].coords[i],
+            ])
+        };
+        let v = |k: [&Axis; 4], i: usize| V::from_array([k[0][i], k[1][i], k[2][i], k[3][i]]);
         In4 {
             rm: [q(r_m, 3), q(r_m, 0), q(r_m, 1), q(r_m, 2)],
             rs: [q(r_s, 3), q(r_s, 0), q(r_s, 1), q(r_s, 2)],
@@ -102,7 +155,7 @@ struct Out4 {
 /// nalgebra's Hamilton product a·b on (w, x, y, z) lanes, in its operation order (so
 /// that the result equals `Rot * Rot` bit for bit).
 #[inline(always)]
-fn qmul(a: [f64x4; 4], b: [f64x4; 4]) -> [f64x4; 4] {
+fn qmul<V: Block>(a: [V; 4], b: [V; 4]) -> [V; 4] {
     let [aw, ax, ay, az] = a;
     let [bw, bx, by, bz] = b;
     [
@@ -115,51 +168,63 @@ fn qmul(a: [f64x4; 4], b: [f64x4; 4]) -> [f64x4; 4] {
 
 /// The swing–twist FOP of [`fop_twist`] on four lanes, up to the degenerate rule.
 #[inline(always)]
-fn twist4(c: &In4, opts: &FopOptions) -> Out4 {
-    let zero = f64x4::splat(0.0);
+fn twist4<V: Block>(c: &In4<V>, opts: &FopOptions) -> Out4 {
+    let sp = V::splat;
     // R_mᵀ is the conjugate: negating x, y, z is exact.
     let [mw, mx, my, mz] = c.rm;
     let q = qmul([mw, -mx, -my, -mz], c.rs);
     // The scalar path flips the sign where w < 0 (strictly: −0 keeps its sign).
-    let flip = q[0].simd_lt(zero);
-    let [w, vx, vy, vz] = q.map(|x| flip.select(-x, x));
+    let flip = q[0].lt(sp(0.0));
+    let f = |x: V| V::select(flip, -x, x);
+    let (w, vx, vy, vz) = (f(q[0]), f(q[1]), f(q[2]), f(q[3]));
     let [kx, ky, kz] = c.k;
     // nalgebra's dot (a + b) + c and cross product, and norm √((x² + y²) + z²).
     let b = vx * kx + vy * ky + vz * kz;
     let (cx, cy, cz) = (vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx);
-    let cn = (cx * cx + cy * cy + cz * cz).sqrt();
-    let s = (w * w + b * b).sqrt();
-    let inv = f64x4::splat(1.0) / s;
-    let distance = f64x4::splat(2.0) * fastmath::atan_ratio_x4(cn, s);
-    let margin = f64x4::splat(PI) - distance;
-    // 2·atan(b/w) ∈ [−π, π]; only −π needs mapping into (−π, π].
-    let theta = f64x4::splat(2.0) * fastmath::atan_ratio_x4(b, w);
-    let pi = f64x4::splat(PI);
-    let theta = theta.simd_le(-pi).select(pi, theta);
+    let cc = cx * cx + cy * cy + cz * cz;
+    let ss = w * w + b * b;
+    let (cn, s) = (cc.sqrt(), ss.sqrt());
+    let inv = sp(1.0) / s;
+    // Half angles: with ‖q‖ = √(s² + c²), d/2 = atan2(c, s) and θ/2 = atan2(b, w) (w ≥ 0)
+    // give d = 4·atan(c/(‖q‖ + s)) and θ = 4·atan(b/(s + w)), quotients in [−1, 1]
+    // (no cancellation: every sum is of non-negative terms), which need fewer of
+    // fdlibm's intervals than c/s and b/w ∈ [−∞, ∞].
+    let nq = (ss + cc).sqrt();
+    let distance = sp(4.0) * fastmath::atan_unit_nonneg(cn, nq + s);
+    let margin = sp(PI) - distance;
+    let theta = sp(4.0) * fastmath::atan_unit_signed(b, s + w);
+    // θ ∈ [−π, π] up to an ulp (√ may round s below |b| at w = 0): −π and below map to π
+    // as in the scalar path, above π clamps to it.
+    let pi = sp(PI);
+    let theta = V::select(theta.le(-pi), pi, V::select(pi.lt(theta), pi, theta));
     let bi = b * inv;
     let t = [w * inv, bi * kx, bi * ky, bi * kz];
     let r = qmul(c.rm, t);
     // Regular lanes: clear of both thresholds by the guard and above 0. NaN anywhere
     // (thresholds included) fails a comparison and so goes to the scalar path.
     let g = CLASSIFY_GUARD;
-    let clear = margin.simd_gt(f64x4::splat(opts.degenerate_below + g))
-        & margin.simd_gt(f64x4::splat(g))
-        & (margin - f64x4::splat(opts.warn_below))
-            .abs()
-            .simd_gt(f64x4::splat(g));
+    let clear = V::bits(margin.gt(sp(opts.degenerate_below + g)))
+        & V::bits(margin.gt(sp(g)))
+        & V::bits((margin - sp(opts.warn_below)).abs().gt(sp(g)));
     Out4 {
         theta: theta.to_array(),
         distance: distance.to_array(),
         margin: margin.to_array(),
-        r_perp: r.map(|x| x.to_array()),
-        scalar: !clear.to_bitmask() & 0b1111,
+        r_perp: [
+            r[0].to_array(),
+            r[1].to_array(),
+            r[2].to_array(),
+            r[3].to_array(),
+        ],
+        scalar: !clear & 0b1111,
     }
 }
 
 /// The four slice indices of block `start` (the last block padded with `len − 1`).
 #[inline(always)]
 fn lanes(start: usize, len: usize) -> [usize; 4] {
-    [0, 1, 2, 3].map(|i| (start + i).min(len - 1))
+    let l = |i: usize| (start + i).min(len - 1);
+    [l(0), l(1), l(2), l(3)]
 }
 
 /// The swing–twist foot of perpendicular ([`fop_twist`]) of every case
@@ -187,34 +252,13 @@ pub fn fop_twist_batch(
     if let Some(p) = previous_theta {
         check_len("previous_theta", n, p.len())?;
     }
-    for start in (0..n).step_by(4) {
-        let ix = lanes(start, n);
-        let c = In4::gather(
-            ix.map(|i| &r_m[i]),
-            ix.map(|i| &r_s[i]),
-            ix.map(|i| &kappa[i]),
-        );
-        let o = twist4(&c, opts);
-        for (lane, &i) in ix.iter().enumerate().take(n - start) {
-            out[i] = if o.scalar & (1 << lane) != 0 {
-                fop_twist(
-                    &r_m[i],
-                    &r_s[i],
-                    &kappa[i],
-                    opts,
-                    previous_theta.map(|p| p[i]),
-                )
-            } else {
-                Fop {
-                    theta_min: o.theta[lane],
-                    r_perp: rot_of(o.r_perp, lane),
-                    distance: o.distance[lane],
-                    degenerate_margin: o.margin[lane],
-                    status: opts.classify(o.margin[lane]),
-                }
-            };
-        }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, checked just above.
+        unsafe { avx::fop_blocks(r_m, r_s, kappa, opts, previous_theta, out) };
+        return Ok(());
     }
+    fop_blocks::<f64x4>(r_m, r_s, kappa, opts, previous_theta, out);
     Ok(())
 }
 
@@ -245,28 +289,56 @@ pub fn map_batch(
         }
         return Ok(());
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, checked just above.
+        unsafe { avx::iom_blocks(inputs, opts, previous_theta, out) };
+        return Ok(());
+    }
+    iom_blocks::<f64x4>(inputs, opts, previous_theta, out);
+    Ok(())
+}
+
+/// IOM of every case, four at a time in `V`; the lengths are checked by the caller.
+#[inline(always)]
+fn iom_blocks<V: Block>(
+    inputs: &[MapInput],
+    opts: &FopOptions,
+    previous_theta: Option<&[f64]>,
+    out: &mut [MapOutput],
+) {
+    let n = inputs.len();
     for start in (0..n).step_by(4) {
         let ix = lanes(start, n);
-        let c = ix.map(|i| &inputs[i]);
-        let c = In4::gather(c.map(|c| &c.r_m), c.map(|c| &c.r_s), c.map(|c| &c.kappa));
+        let c = [
+            &inputs[ix[0]],
+            &inputs[ix[1]],
+            &inputs[ix[2]],
+            &inputs[ix[3]],
+        ];
+        let c = In4::<V>::gather(
+            [&c[0].r_m, &c[1].r_m, &c[2].r_m, &c[3].r_m],
+            [&c[0].r_s, &c[1].r_s, &c[2].r_s, &c[3].r_s],
+            [&c[0].kappa, &c[1].kappa, &c[2].kappa, &c[3].kappa],
+        );
         let o = twist4(&c, opts);
         for (lane, &i) in ix.iter().enumerate().take(n - start) {
             let input = &inputs[i];
-            out[i] = if o.scalar & (1 << lane) != 0 {
-                map(Method::Iom, input, opts, previous_theta.map(|p| p[i]))
+            let slot = &mut out[i];
+            if o.scalar & (1 << lane) != 0 {
+                *slot = map(Method::Iom, input, opts, previous_theta.map(|p| p[i]));
             } else {
-                MapOutput {
-                    r_sd: rot_of(o.r_perp, lane),
-                    p_sd: input.p_m,
-                    theta_min: Some(o.theta[lane]),
-                    distance: o.distance[lane],
-                    degenerate_margin: Some(o.margin[lane]),
-                    status: opts.classify(o.margin[lane]),
-                }
-            };
+                // Field by field: a whole MapOutput built on the stack and copied costs
+                // more than the mapping (its wide reloads of narrow stores stall).
+                slot.r_sd = rot_of(o.r_perp, lane);
+                slot.p_sd = input.p_m;
+                slot.theta_min = Some(o.theta[lane]);
+                slot.distance = o.distance[lane];
+                slot.degenerate_margin = Some(o.margin[lane]);
+                slot.status = opts.classify(o.margin[lane]);
+            }
         }
     }
-    Ok(())
 }
 
 /// Lane `lane` of (w, x, y, z) lanes as a rotation (already unit: it is the scalar
@@ -276,4 +348,270 @@ fn rot_of(r: [[f64; 4]; 4], lane: usize) -> Rot {
     Rot::new_unchecked(Quaternion::new(
         r[0][lane], r[1][lane], r[2][lane], r[3][lane],
     ))
+}
+
+/// The swing–twist FOP of every case, four at a time in `V`; the lengths are checked by
+/// the caller.
+#[inline(always)]
+fn fop_blocks<V: Block>(
+    r_m: &[Rot],
+    r_s: &[Rot],
+    kappa: &[Axis],
+    opts: &FopOptions,
+    previous_theta: Option<&[f64]>,
+    out: &mut [Fop],
+) {
+    let n = r_m.len();
+    for start in (0..n).step_by(4) {
+        let ix = lanes(start, n);
+        let c = In4::<V>::gather(
+            [&r_m[ix[0]], &r_m[ix[1]], &r_m[ix[2]], &r_m[ix[3]]],
+            [&r_s[ix[0]], &r_s[ix[1]], &r_s[ix[2]], &r_s[ix[3]]],
+            [&kappa[ix[0]], &kappa[ix[1]], &kappa[ix[2]], &kappa[ix[3]]],
+        );
+        let o = twist4(&c, opts);
+        for (lane, &i) in ix.iter().enumerate().take(n - start) {
+            let slot = &mut out[i];
+            if o.scalar & (1 << lane) != 0 {
+                let prev = previous_theta.map(|p| p[i]);
+                *slot = fop_twist(&r_m[i], &r_s[i], &kappa[i], opts, prev);
+            } else {
+                // Field by field, as in map_batch.
+                slot.theta_min = o.theta[lane];
+                slot.r_perp = rot_of(o.r_perp, lane);
+                slot.distance = o.distance[lane];
+                slot.degenerate_margin = o.margin[lane];
+                slot.status = opts.classify(o.margin[lane]);
+            }
+        }
+    }
+}
+
+/// The kernel in 256-bit AVX registers, for CPUs that have them (the binary itself
+/// targets SSE2): four lanes per instruction instead of two, and the same operations in
+/// the same order, so the same results bit for bit (no fused multiply-add is enabled).
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    use super::{Block, FopOptions, MapInput, MapOutput};
+    use crate::geometry::fastmath::Lanes;
+    use crate::geometry::fop::Fop;
+    use crate::geometry::so3::{Axis, Rot};
+
+    /// Four lanes in a `__m256d`.
+    ///
+    /// Its operations use AVX instructions without checking for them: values of this
+    /// type exist only inside the two functions below, which are entered only after
+    /// `is_x86_feature_detected!("avx")`.
+    #[derive(Clone, Copy)]
+    pub(super) struct Avx(__m256d);
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for Avx {
+                type Output = Avx;
+                #[inline(always)]
+                fn $f(self, o: Avx) -> Avx {
+                    // SAFETY: see the type's docs.
+                    Avx(unsafe { $op(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binop!(Add, add, _mm256_add_pd);
+    binop!(Sub, sub, _mm256_sub_pd);
+    binop!(Mul, mul, _mm256_mul_pd);
+    binop!(Div, div, _mm256_div_pd);
+
+    /// The sign bits.
+    #[inline(always)]
+    fn sign() -> __m256d {
+        // SAFETY: see the type's docs.
+        unsafe { _mm256_set1_pd(-0.0) }
+    }
+
+    impl Neg for Avx {
+        type Output = Avx;
+        #[inline(always)]
+        fn neg(self) -> Avx {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_xor_pd(self.0, sign()) })
+        }
+    }
+
+    impl Lanes for Avx {
+        type Mask = __m256d;
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_set1_pd(v) })
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __m256d {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn select(m: __m256d, t: Self, f: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_blendv_pd(f.0, t.0, m) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_andnot_pd(sign(), self.0) })
+        }
+        #[inline(always)]
+        fn copysign(self, s: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe {
+                _mm256_or_pd(_mm256_andnot_pd(sign(), self.0), _mm256_and_pd(sign(), s.0))
+            })
+        }
+    }
+
+    impl Block for Avx {
+        #[inline(always)]
+        fn from_array(a: [f64; 4]) -> Self {
+            // SAFETY: see the type's docs; the load reads the four f64 of `a`.
+            Avx(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            let mut a = [0.0; 4];
+            // SAFETY: see the type's docs; the store writes the four f64 of `a`.
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
+            a
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __m256d {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> __m256d {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn bits(m: __m256d) -> u32 {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_movemask_pd(m) as u32 }
+        }
+    }
+
+    /// [`super::iom_blocks`] in AVX lanes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn iom_blocks(
+        inputs: &[MapInput],
+        opts: &FopOptions,
+        previous_theta: Option<&[f64]>,
+        out: &mut [MapOutput],
+    ) {
+        super::iom_blocks::<Avx>(inputs, opts, previous_theta, out)
+    }
+
+    /// [`super::fop_blocks`] in AVX lanes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn fop_blocks(
+        r_m: &[Rot],
+        r_s: &[Rot],
+        kappa: &[Axis],
+        opts: &FopOptions,
+        previous_theta: Option<&[f64]>,
+        out: &mut [Fop],
+    ) {
+        super::fop_blocks::<Avx>(r_m, r_s, kappa, opts, previous_theta, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::so3;
+    use nalgebra::{Unit, Vector3};
+
+    /// Deterministic cases over all of SO(3), with a few exactly degenerate ones.
+    fn cases(n: usize) -> Vec<MapInput> {
+        let mut s = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        (0..n)
+            .map(|i| {
+                let r_m = Rot::from_quaternion(Quaternion::new(next(), next(), next(), next()));
+                let k = Unit::new_normalize(Vector3::new(next(), next(), next()));
+                let r_s = if i % 7 == 3 {
+                    // π about an axis ⊥ κ: margin 0.
+                    let u = k.cross(&Vector3::new(next(), next(), next())).normalize();
+                    r_m * so3::exp(&(u * PI))
+                } else {
+                    Rot::from_quaternion(Quaternion::new(next(), next(), next(), next()))
+                };
+                MapInput {
+                    r_m,
+                    r_s,
+                    kappa: k,
+                    p_m: Vector3::new(next(), next(), next()),
+                }
+            })
+            .collect()
+    }
+
+    fn blank() -> MapOutput {
+        MapOutput {
+            r_sd: Rot::identity(),
+            p_sd: Vector3::zeros(),
+            theta_min: None,
+            distance: f64::NAN,
+            degenerate_margin: None,
+            status: crate::geometry::Degeneracy::Regular,
+        }
+    }
+
+    /// The AVX lanes and the portable ones give the same bits, so that results do not
+    /// depend on the CPU.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_lanes_equal_portable_lanes() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let cs = cases(203);
+        let o = FopOptions::default();
+        let prev: Vec<f64> = (0..cs.len()).map(|i| i as f64 * 0.01).collect();
+        for p in [None, Some(&prev[..])] {
+            let (mut a, mut b) = (vec![blank(); cs.len()], vec![blank(); cs.len()]);
+            iom_blocks::<f64x4>(&cs, &o, p, &mut a);
+            // SAFETY: AVX is present, checked above.
+            unsafe { avx::iom_blocks(&cs, &o, p, &mut b) };
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.r_sd.coords, y.r_sd.coords);
+                assert_eq!(x.theta_min.map(f64::to_bits), y.theta_min.map(f64::to_bits));
+                assert_eq!(x.distance.to_bits(), y.distance.to_bits());
+                assert_eq!(
+                    x.degenerate_margin.map(f64::to_bits),
+                    y.degenerate_margin.map(f64::to_bits)
+                );
+                assert_eq!(x.status, y.status);
+            }
+            assert!(a.iter().any(|x| x.degenerate()));
+        }
+    }
 }

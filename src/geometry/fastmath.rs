@@ -74,6 +74,10 @@ pub(crate) trait Lanes:
     fn lt(self, other: Self) -> Self::Mask;
     /// Lane-wise `if m { t } else { f }`.
     fn select(m: Self::Mask, t: Self, f: Self) -> Self;
+    /// Lane-wise |self|.
+    fn abs(self) -> Self;
+    /// Lane-wise magnitude of `self` with the sign of `sign`.
+    fn copysign(self, sign: Self) -> Self;
 }
 
 impl Lanes for f64 {
@@ -90,6 +94,14 @@ impl Lanes for f64 {
     fn select(m: bool, t: Self, f: Self) -> Self {
         if m { t } else { f }
     }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
+    }
 }
 
 impl Lanes for f64x4 {
@@ -105,6 +117,14 @@ impl Lanes for f64x4 {
     #[inline(always)]
     fn select(m: f64x4, t: Self, f: Self) -> Self {
         m.select(t, f)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64x4::abs(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64x4::copysign(self, sign)
     }
 }
 
@@ -145,7 +165,37 @@ pub(crate) fn atan_ratio_nonneg<L: Lanes>(y: L, x: L) -> L {
     den = L::select(in0, x, den);
     hi = L::select(in0, s(0.0), hi);
     lo = L::select(in0, s(0.0), lo);
-    let r = num / den;
+    atan_reduced(num / den, hi, lo)
+}
+
+/// atan(y/x) for 0 ≤ y ≤ x (y/x ∈ [0, 1]; a few ulps over 1 are still accurate), in
+/// [0, π/4]: fdlibm's first three intervals only, so two selects of four values fewer
+/// than [`atan_ratio_nonneg`]. 0/0 gives NaN.
+#[inline(always)]
+pub(crate) fn atan_unit_nonneg<L: Lanes>(y: L, x: L) -> L {
+    let s = L::splat;
+    let in0 = y.lt(x * s(0.4375));
+    let in1 = y.lt(x * s(0.6875));
+    // [11/16, 1]: π/4 + atan((t − 1)/(t + 1)).
+    let mut num = y - x;
+    let mut den = y + x;
+    let mut hi = s(ATAN_HI[1]);
+    let mut lo = s(ATAN_LO[1]);
+    num = L::select(in1, s(2.0) * y - x, num);
+    den = L::select(in1, s(2.0) * x + y, den);
+    hi = L::select(in1, s(ATAN_HI[0]), hi);
+    lo = L::select(in1, s(ATAN_LO[0]), lo);
+    num = L::select(in0, y, num);
+    den = L::select(in0, x, den);
+    hi = L::select(in0, s(0.0), hi);
+    lo = L::select(in0, s(0.0), lo);
+    atan_reduced(num / den, hi, lo)
+}
+
+/// fdlibm's final step: hi + lo + atan(r) for the reduced argument |r| ≤ 7/16.
+#[inline(always)]
+fn atan_reduced<L: Lanes>(r: L, hi: L, lo: L) -> L {
+    let s = L::splat;
     let z = r * r;
     let w = z * z;
     let s1 = z
@@ -155,17 +205,36 @@ pub(crate) fn atan_ratio_nonneg<L: Lanes>(y: L, x: L) -> L {
     hi - ((r * (s1 + s2) - lo) - r)
 }
 
+/// atan(y/x) for |y| ≤ x, the sign of y kept: [`atan_unit_nonneg`] of |y|. For the
+/// half-angle forms of the batch path, whose quotients lie in [−1, 1].
+#[inline]
+pub fn atan_unit_ratio(y: f64, x: f64) -> f64 {
+    atan_unit_signed(y, x)
+}
+
+/// [`atan_unit_ratio`] on any lanes.
+#[inline(always)]
+pub(crate) fn atan_unit_signed<L: Lanes>(y: L, x: L) -> L {
+    atan_unit_nonneg(y.abs(), x).copysign(y)
+}
+
 /// atan(y/x) for x ≥ 0 (any y), to within fdlibm's accuracy of atan2(y, x), with one
 /// division. Meant for arguments known to be a quotient with a non-negative denominator,
 /// where it equals atan2(y, x); the sign of y (also of ±0) is that of the result.
 #[inline]
 pub fn atan_ratio(y: f64, x: f64) -> f64 {
-    atan_ratio_nonneg(y.abs(), x).copysign(y)
+    atan_ratio_signed(y, x)
 }
 
 /// Four lanes of [`atan_ratio`]; lane i equals `atan_ratio(y[i], x[i])` bit for bit.
 #[inline]
 pub fn atan_ratio_x4(y: f64x4, x: f64x4) -> f64x4 {
+    atan_ratio_signed(y, x)
+}
+
+/// [`atan_ratio`] on any lanes.
+#[inline(always)]
+pub(crate) fn atan_ratio_signed<L: Lanes>(y: L, x: L) -> L {
     atan_ratio_nonneg(y.abs(), x).copysign(y)
 }
 
