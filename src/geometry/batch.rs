@@ -1,23 +1,27 @@
 //! Many mappings at once: the swing–twist FOP (eq 9–11) and IOM (eq 28–29) over slices,
-//! four cases at a time in [`wide::f64x4`] lanes.
+//! four cases at a time in SIMD lanes: [`wide::f64x4`] (SSE2 on x86-64, scalar code on
+//! wasm32), or 256-bit AVX registers where a runtime check finds them. Both run the same
+//! operations in the same order without fused multiply-add, so they give the same bits.
 //!
 //! # What a lane computes
-//! The same as [`fop_twist`], operation for operation: q = R_mᵀR_s with nalgebra's
-//! product formula, the sign flip at w < 0, b = v·κ, c = ‖v × κ‖, s = √(w² + b²) and
-//! R⊥ = R_m·(w, bκ)/s in nalgebra's order, so w, b, c, s and R_sd are the scalar path's
-//! bit for bit. Only the two arctangents differ: [`fastmath::atan_ratio_x4`] takes
-//! θ_min = 2·atan(b/w) and d = 2·atan(c/s) from the quotients directly (one division each,
-//! below 1 ulp), where the scalar path calls the platform's `atan` on a rounded quotient.
-//! θ_min, the distance and the margin therefore agree with [`fop_twist`] to a few ulps
-//! (the tests bound them by 1e-13); R_sd is the same.
+//! What [`fop_twist`] computes: q = R_mᵀR_s with nalgebra's product formula, the sign
+//! flip at w < 0, b = v·κ, c = ‖v × κ‖, s = √(w² + b²) and R⊥ = R_m·(w, bκ)/s in
+//! nalgebra's order, so w, b, c, s and R_sd are the scalar path's bit for bit. Only the
+//! two arctangents differ. The scalar path takes θ_min = 2·atan(b/w) and d = 2·atan(c/s)
+//! with the platform's `atan`; a lane takes the half angles
+//! θ_min = 4·atan(b/(s + w)) and d = 4·atan(c/(‖q‖ + s)), ‖q‖ = √(s² + c²), whose
+//! quotients lie in [−1, 1] (every sum is of non-negative terms, so nothing cancels), with
+//! fdlibm's arctangent ([`fastmath`], below 1 ulp) on three of its five intervals. θ_min,
+//! the distance and the margin agree with [`fop_twist`] to a few ulps (measured ≤ 4.5e-16,
+//! tested ≤ 1e-13); R_sd is the same.
 //!
 //! # The degenerate rule and the flags
 //! A lane whose margin is below [`FopOptions::degenerate_below`], or ≤ 0, is computed
 //! again by [`fop_twist`] itself, with its previous θ, so the degenerate rule is exactly
-//! the scalar one. The flags are the scalar ones too: the two margins differ by at most a
-//! few 1e-16 (both are π − 2·atan of the same c and s), so a lane within
-//! [`CLASSIFY_GUARD`] of either threshold also takes the scalar path, and every other
-//! lane classifies its margin on the same side of both thresholds as the scalar path.
+//! the scalar one. The flags are the scalar ones too: the two margins differ by a few
+//! ulps of π, so a lane within [`CLASSIFY_GUARD`] of either threshold also takes the
+//! scalar path, and every other lane's margin is on the same side of both thresholds as
+//! the scalar path's.
 //!
 //! A slice whose length is not a multiple of 4 ends in a block padded with copies of its
 //! last case, so a case's result does not depend on where it stands in the slice.
@@ -37,10 +41,10 @@ use super::so3::{Axis, Rot};
 /// A lane whose margin lies within this distance (rad) of [`FopOptions::degenerate_below`]
 /// or [`FopOptions::warn_below`], or below it above 0, is left to the scalar path.
 ///
-/// The batch margin and the scalar one are π − 2·atan of the same c and s, with
-/// arctangents within 1 ulp and arguments rounded differently by at most two ulps: they
-/// differ by at most ~2e-15 (the tests measure ≤ 1e-15). This guard is a thousand times
-/// that, and lanes so close to a threshold are rare enough to cost nothing.
+/// The batch margin and the scalar one are π minus the same angle, from the same w, b and
+/// c, by arctangents within 1 ulp of quotients rounded differently by a few ulps: they
+/// differ by a few ulps of π, ~2e-15 at most (the tests measure ≤ 4.5e-16). This guard is
+/// hundreds of times that, and lanes so close to a threshold are too rare to cost time.
 pub const CLASSIFY_GUARD: f64 = 1e-12;
 
 /// A slice of a batch call whose length does not match the inputs'.

@@ -4,7 +4,8 @@
 //!
 //! # Why a quotient
 //! Both arctangents of the swing–twist FOP are of a quotient with a non-negative
-//! denominator (θ_min = 2·atan(b/w), d = 2·atan(c/s)). fdlibm reduces t = y/x to
+//! denominator (θ_min = 2·atan(b/w), d = 2·atan(c/s), or their half-angle forms in the
+//! batch path, see [`crate::geometry::batch`]). fdlibm reduces t = y/x to
 //! |r| ≤ 7/16 by one of (2t − 1)/(2 + t), (t − 1)/(t + 1), (t − 1.5)/(1 + 1.5t), −1/t;
 //! with t = y/x each of these is again one quotient of two linear forms in (y, x), e.g.
 //! (2y − x)/(2x + y). So the quotient costs no division of its own: one division per
@@ -15,8 +16,10 @@
 //! With x = 1 the operations are fdlibm's own, in its order, so [`atan`] returns exactly
 //! fdlibm's result: below 1 ulp. [`atan_ratio`] rounds the reduced argument once from
 //! (y, x) instead of from a rounded t, which keeps it within the same bound of
-//! atan2(y, x). The tests compare both with the platform's `atan`/`atan2` over millions
-//! of points, including 0, subnormals, the interval boundaries, huge values and ±∞.
+//! atan2(y, x); [`atan_unit_ratio`], for |y| ≤ x, uses only the first three intervals.
+//! The tests compare all three with the platform's `atan`/`atan2` over millions of
+//! points, including 0, subnormals, the interval boundaries, huge values and ±∞: none is
+//! more than 1 ulp away.
 //!
 //! Lanes never interact and the SIMD operations are IEEE-754 lane-wise (no fused
 //! multiply-add is used), so a lane of the x4 form equals the scalar form bit for bit.
