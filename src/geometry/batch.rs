@@ -71,31 +71,37 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Batc
     }
 }
 
-/// What the kernel needs of four f64 lanes beyond the arctangent's arithmetic: one
+/// What the kernel needs of its lanes beyond the arctangent's arithmetic: one
 /// implementation per instruction set, with the same operations, so the same results.
 pub(crate) trait Block: Lanes {
-    /// Lanes from an array.
-    fn from_array(a: [f64; 4]) -> Self;
-    /// Lanes into an array.
-    fn to_array(self) -> [f64; 4];
+    /// How many lanes (at most [`MAX_LANES`]).
+    const LANES: usize;
+    /// Lane l set to `f(l)`.
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self;
+    /// The lanes into `out[..LANES]`.
+    fn store(self, out: &mut [f64; MAX_LANES]);
     /// Lane-wise √ (correctly rounded).
     fn sqrt(self) -> Self;
     /// Lane-wise `self > other` (false for NaN).
     fn gt(self, other: Self) -> Self::Mask;
     /// Lane-wise `self ≤ other` (false for NaN).
     fn le(self, other: Self) -> Self::Mask;
-    /// Bit i set where lane i of `m` is true.
+    /// Bit l set where lane l of `m` is true.
     fn bits(m: Self::Mask) -> u32;
 }
 
+/// The most lanes a [`Block`] has.
+const MAX_LANES: usize = 8;
+
 impl Block for f64x4 {
+    const LANES: usize = 4;
     #[inline(always)]
-    fn from_array(a: [f64; 4]) -> Self {
-        f64x4::new(a)
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+        f64x4::new([f(0), f(1), f(2), f(3)])
     }
     #[inline(always)]
-    fn to_array(self) -> [f64; 4] {
-        f64x4::to_array(self)
+    fn store(self, out: &mut [f64; MAX_LANES]) {
+        out[..4].copy_from_slice(&self.to_array());
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -115,44 +121,126 @@ impl Block for f64x4 {
     }
 }
 
-/// Four cases in structure-of-arrays form: R_m and R_s as (w, x, y, z), κ as (x, y, z).
-struct In4<V> {
+/// Two blocks side by side, every operation issued for both: two independent dependency
+/// chains (the kernel is a long chain of √, division and polynomial steps), so that one
+/// block's arithmetic fills the other's waits.
+#[derive(Clone, Copy)]
+pub(crate) struct Pair<V>(V, V);
+
+macro_rules! pair_op {
+    ($tr:ident, $f:ident) => {
+        impl<V: Block> std::ops::$tr for Pair<V> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Pair(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+pair_op!(Add, add);
+pair_op!(Sub, sub);
+pair_op!(Mul, mul);
+pair_op!(Div, div);
+
+impl<V: Block> std::ops::Neg for Pair<V> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pair(-self.0, -self.1)
+    }
+}
+
+impl<V: Block> Lanes for Pair<V> {
+    type Mask = (V::Mask, V::Mask);
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Pair(V::splat(v), V::splat(v))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        (self.0.lt(o.0), self.1.lt(o.1))
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, t: Self, f: Self) -> Self {
+        Pair(V::select(m.0, t.0, f.0), V::select(m.1, t.1, f.1))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pair(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        Pair(self.0.copysign(s.0), self.1.copysign(s.1))
+    }
+}
+
+impl<V: Block> Block for Pair<V> {
+    const LANES: usize = 2 * V::LANES;
+    #[inline(always)]
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+        Pair(V::from_fn(&f), V::from_fn(|l| f(l + V::LANES)))
+    }
+    #[inline(always)]
+    fn store(self, out: &mut [f64; MAX_LANES]) {
+        let mut hi = [0.0; MAX_LANES];
+        self.0.store(out);
+        self.1.store(&mut hi);
+        out[V::LANES..2 * V::LANES].copy_from_slice(&hi[..V::LANES]);
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self::Mask {
+        (self.0.gt(o.0), self.1.gt(o.1))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::Mask {
+        (self.0.le(o.0), self.1.le(o.1))
+    }
+    #[inline(always)]
+    fn bits(m: Self::Mask) -> u32 {
+        V::bits(m.0) | V::bits(m.1) << V::LANES
+    }
+}
+
+/// A block of cases in structure-of-arrays form: R_m and R_s as (w, x, y, z), κ as
+/// (x, y, z).
+struct In<V> {
     rm: [V; 4],
     rs: [V; 4],
     k: [V; 3],
 }
 
-impl<V: Block> In4<V> {
+impl<V: Block> In<V> {
+    /// Lane l from case `ix[l]`, whose R_m, R_s and κ the three functions give.
     #[inline(always)]
-    fn gather(r_m: [&Rot; 4], r_s: [&Rot; 4], k: [&Axis; 4]) -> Self {
+    fn gather<'a>(
+        rm: impl Fn(usize) -> &'a Rot,
+        rs: impl Fn(usize) -> &'a Rot,
+        k: impl Fn(usize) -> &'a Axis,
+    ) -> Self {
         // nalgebra stores a quaternion as [x, y, z, w].
-        // Written out rather than with array `map`, which the compiler may leave out of
-        // line, where the AVX lanes' instructions would not be enabled.
-        let q = |r: [&Rot; 4], i: usize| {
-            V::from_array([
-                r[0].coords[i],
-                r[1].coords[i],
-                r[2].coords[i],
-                r[3].coords[i],
-            ])
-        };
-        let v = |k: [&Axis; 4], i: usize| V::from_array([k[0][i], k[1][i], k[2][i], k[3][i]]);
-        In4 {
-            rm: [q(r_m, 3), q(r_m, 0), q(r_m, 1), q(r_m, 2)],
-            rs: [q(r_s, 3), q(r_s, 0), q(r_s, 1), q(r_s, 2)],
-            k: [v(k, 0), v(k, 1), v(k, 2)],
+        let q = |r: &dyn Fn(usize) -> &'a Rot, i: usize| V::from_fn(|l| r(l).coords[i]);
+        let v = |i: usize| V::from_fn(|l| k(l)[i]);
+        In {
+            rm: [q(&rm, 3), q(&rm, 0), q(&rm, 1), q(&rm, 2)],
+            rs: [q(&rs, 3), q(&rs, 0), q(&rs, 1), q(&rs, 2)],
+            k: [v(0), v(1), v(2)],
         }
     }
 }
 
-/// The results of four lanes, and which of them the scalar path must redo.
-struct Out4 {
-    theta: [f64; 4],
-    distance: [f64; 4],
-    margin: [f64; 4],
+/// The results of a block, lane by lane, and which lanes the scalar path must redo.
+struct Out {
+    theta: [f64; MAX_LANES],
+    distance: [f64; MAX_LANES],
+    margin: [f64; MAX_LANES],
     /// R⊥ as (w, x, y, z).
-    r_perp: [[f64; 4]; 4],
-    /// Bit i set: lane i is degenerate or within [`CLASSIFY_GUARD`] of a threshold.
+    r_perp: [[f64; MAX_LANES]; 4],
+    /// Bit l set: lane l is degenerate or within [`CLASSIFY_GUARD`] of a threshold.
     scalar: u32,
 }
 
@@ -170,9 +258,9 @@ fn qmul<V: Block>(a: [V; 4], b: [V; 4]) -> [V; 4] {
     ]
 }
 
-/// The swing–twist FOP of [`fop_twist`] on four lanes, up to the degenerate rule.
+/// The swing–twist FOP of [`fop_twist`] on a block's lanes, up to the degenerate rule.
 #[inline(always)]
-fn twist4<V: Block>(c: &In4<V>, opts: &FopOptions) -> Out4 {
+fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
     let sp = V::splat;
     // R_mᵀ is the conjugate: negating x, y, z is exact.
     let [mw, mx, my, mz] = c.rm;
@@ -202,33 +290,36 @@ fn twist4<V: Block>(c: &In4<V>, opts: &FopOptions) -> Out4 {
     let pi = sp(PI);
     let theta = V::select(theta.le(-pi), pi, V::select(pi.lt(theta), pi, theta));
     let bi = b * inv;
-    let t = [w * inv, bi * kx, bi * ky, bi * kz];
-    let r = qmul(c.rm, t);
+    let r = qmul(c.rm, [w * inv, bi * kx, bi * ky, bi * kz]);
     // Regular lanes: clear of both thresholds by the guard and above 0. NaN anywhere
     // (thresholds included) fails a comparison and so goes to the scalar path.
     let g = CLASSIFY_GUARD;
     let clear = V::bits(margin.gt(sp(opts.degenerate_below + g)))
         & V::bits(margin.gt(sp(g)))
         & V::bits((margin - sp(opts.warn_below)).abs().gt(sp(g)));
-    Out4 {
-        theta: theta.to_array(),
-        distance: distance.to_array(),
-        margin: margin.to_array(),
-        r_perp: [
-            r[0].to_array(),
-            r[1].to_array(),
-            r[2].to_array(),
-            r[3].to_array(),
-        ],
-        scalar: !clear & 0b1111,
-    }
+    let mut o = Out {
+        theta: [0.0; MAX_LANES],
+        distance: [0.0; MAX_LANES],
+        margin: [0.0; MAX_LANES],
+        r_perp: [[0.0; MAX_LANES]; 4],
+        scalar: !clear & ((1 << V::LANES) - 1),
+    };
+    theta.store(&mut o.theta);
+    distance.store(&mut o.distance);
+    margin.store(&mut o.margin);
+    let [rw, rx, ry, rz] = &mut o.r_perp;
+    r[0].store(rw);
+    r[1].store(rx);
+    r[2].store(ry);
+    r[3].store(rz);
+    o
 }
 
-/// The four slice indices of block `start` (the last block padded with `len − 1`).
+/// The slice indices of the block at `start` (the last block padded with `len − 1`).
 #[inline(always)]
-fn lanes(start: usize, len: usize) -> [usize; 4] {
+fn lanes(start: usize, len: usize) -> [usize; MAX_LANES] {
     let l = |i: usize| (start + i).min(len - 1);
-    [l(0), l(1), l(2), l(3)]
+    [l(0), l(1), l(2), l(3), l(4), l(5), l(6), l(7)]
 }
 
 /// The swing–twist foot of perpendicular ([`fop_twist`]) of every case
@@ -312,21 +403,15 @@ fn iom_blocks<V: Block>(
     out: &mut [MapOutput],
 ) {
     let n = inputs.len();
-    for start in (0..n).step_by(4) {
+    for start in (0..n).step_by(V::LANES) {
         let ix = lanes(start, n);
-        let c = [
-            &inputs[ix[0]],
-            &inputs[ix[1]],
-            &inputs[ix[2]],
-            &inputs[ix[3]],
-        ];
-        let c = In4::<V>::gather(
-            [&c[0].r_m, &c[1].r_m, &c[2].r_m, &c[3].r_m],
-            [&c[0].r_s, &c[1].r_s, &c[2].r_s, &c[3].r_s],
-            [&c[0].kappa, &c[1].kappa, &c[2].kappa, &c[3].kappa],
+        let c = In::<V>::gather(
+            |l| &inputs[ix[l]].r_m,
+            |l| &inputs[ix[l]].r_s,
+            |l| &inputs[ix[l]].kappa,
         );
-        let o = twist4(&c, opts);
-        for (lane, &i) in ix.iter().enumerate().take(n - start) {
+        let o = twist(&c, opts);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let input = &inputs[i];
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
@@ -334,7 +419,7 @@ fn iom_blocks<V: Block>(
             } else {
                 // Field by field: a whole MapOutput built on the stack and copied costs
                 // more than the mapping (its wide reloads of narrow stores stall).
-                slot.r_sd = rot_of(o.r_perp, lane);
+                slot.r_sd = rot_of(&o.r_perp, lane);
                 slot.p_sd = input.p_m;
                 slot.theta_min = Some(o.theta[lane]);
                 slot.distance = o.distance[lane];
@@ -348,7 +433,7 @@ fn iom_blocks<V: Block>(
 /// Lane `lane` of (w, x, y, z) lanes as a rotation (already unit: it is the scalar
 /// path's R⊥ bit for bit).
 #[inline(always)]
-fn rot_of(r: [[f64; 4]; 4], lane: usize) -> Rot {
+fn rot_of(r: &[[f64; MAX_LANES]; 4], lane: usize) -> Rot {
     Rot::new_unchecked(Quaternion::new(
         r[0][lane], r[1][lane], r[2][lane], r[3][lane],
     ))
@@ -366,15 +451,11 @@ fn fop_blocks<V: Block>(
     out: &mut [Fop],
 ) {
     let n = r_m.len();
-    for start in (0..n).step_by(4) {
+    for start in (0..n).step_by(V::LANES) {
         let ix = lanes(start, n);
-        let c = In4::<V>::gather(
-            [&r_m[ix[0]], &r_m[ix[1]], &r_m[ix[2]], &r_m[ix[3]]],
-            [&r_s[ix[0]], &r_s[ix[1]], &r_s[ix[2]], &r_s[ix[3]]],
-            [&kappa[ix[0]], &kappa[ix[1]], &kappa[ix[2]], &kappa[ix[3]]],
-        );
-        let o = twist4(&c, opts);
-        for (lane, &i) in ix.iter().enumerate().take(n - start) {
+        let c = In::<V>::gather(|l| &r_m[ix[l]], |l| &r_s[ix[l]], |l| &kappa[ix[l]]);
+        let o = twist(&c, opts);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
                 let prev = previous_theta.map(|p| p[i]);
@@ -382,7 +463,7 @@ fn fop_blocks<V: Block>(
             } else {
                 // Field by field, as in map_batch.
                 slot.theta_min = o.theta[lane];
-                slot.r_perp = rot_of(o.r_perp, lane);
+                slot.r_perp = rot_of(&o.r_perp, lane);
                 slot.distance = o.distance[lane];
                 slot.degenerate_margin = o.margin[lane];
                 slot.status = opts.classify(o.margin[lane]);
@@ -399,7 +480,7 @@ mod avx {
     use std::arch::x86_64::*;
     use std::ops::{Add, Div, Mul, Neg, Sub};
 
-    use super::{Block, FopOptions, MapInput, MapOutput};
+    use super::{Block, FopOptions, MAX_LANES, MapInput, MapOutput, Pair};
     use crate::geometry::fastmath::Lanes;
     use crate::geometry::fop::Fop;
     use crate::geometry::so3::{Axis, Rot};
@@ -477,17 +558,16 @@ mod avx {
     }
 
     impl Block for Avx {
+        const LANES: usize = 4;
         #[inline(always)]
-        fn from_array(a: [f64; 4]) -> Self {
-            // SAFETY: see the type's docs; the load reads the four f64 of `a`.
-            Avx(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+        fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_set_pd(f(3), f(2), f(1), f(0)) })
         }
         #[inline(always)]
-        fn to_array(self) -> [f64; 4] {
-            let mut a = [0.0; 4];
-            // SAFETY: see the type's docs; the store writes the four f64 of `a`.
-            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
-            a
+        fn store(self, out: &mut [f64; MAX_LANES]) {
+            // SAFETY: see the type's docs; the store writes out[0..4].
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
@@ -522,7 +602,7 @@ mod avx {
         previous_theta: Option<&[f64]>,
         out: &mut [MapOutput],
     ) {
-        super::iom_blocks::<Avx>(inputs, opts, previous_theta, out)
+        super::iom_blocks::<Pair<Avx>>(inputs, opts, previous_theta, out)
     }
 
     /// [`super::fop_blocks`] in AVX lanes.
@@ -538,7 +618,7 @@ mod avx {
         previous_theta: Option<&[f64]>,
         out: &mut [Fop],
     ) {
-        super::fop_blocks::<Avx>(r_m, r_s, kappa, opts, previous_theta, out)
+        super::fop_blocks::<Pair<Avx>>(r_m, r_s, kappa, opts, previous_theta, out)
     }
 }
 
