@@ -46,6 +46,9 @@ ROW_NOTES = {
         "the same with the live plots open: 3 lanes × 3 plots, 10 s window, "
         "history fed by the simulation"
     ),
+    ("geometry", "map_slice/iom"): "the scalar map over the slice",
+    ("geometry", "map_batch/iom"): "geometry::batch, AVX lanes where the CPU has them",
+    ("geometry", "fastmath_slice/atan_ratio_x4"): "wide::f64x4 (SSE2), all five intervals",
     ("plots", "history/record_3_lanes"): "one step of three lanes into the rings",
     ("plots", "decimate/60k_to_2000"): "one line, 60 s, sample by sample",
     ("plots", "decimate/60k_11_series_to_800"): "one lane's row, 60 s, from the blocks",
