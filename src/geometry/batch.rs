@@ -1,7 +1,8 @@
 //! Many mappings at once: the swing–twist FOP (eq 9–11) and IOM (eq 28–29) over slices,
-//! four cases at a time in SIMD lanes: [`wide::f64x4`] (SSE2 on x86-64, scalar code on
-//! wasm32), or 256-bit AVX registers where a runtime check finds them. Both run the same
-//! operations in the same order without fused multiply-add, so they give the same bits.
+//! in SIMD lanes: four cases per step in [`wide::f64x4`] (SSE2 on x86-64, scalar code on
+//! wasm32), or eight per step in two blocks of 256-bit AVX registers where a runtime
+//! check finds them. Both run the same operations in the same order without fused
+//! multiply-add, so they give the same bits.
 //!
 //! # What a lane computes
 //! What [`fop_twist`] computes: q = R_mᵀR_s with nalgebra's product formula, the sign
@@ -23,8 +24,8 @@
 //! scalar path, and every other lane's margin is on the same side of both thresholds as
 //! the scalar path's.
 //!
-//! A slice whose length is not a multiple of 4 ends in a block padded with copies of its
-//! last case, so a case's result does not depend on where it stands in the slice.
+//! A slice whose length is not a multiple of the step ends in a block padded with copies
+//! of its last case, so a case's result does not depend on where it stands in the slice.
 //!
 //! [`fop_twist`]: super::fop::fop_twist
 
@@ -124,6 +125,9 @@ impl Block for f64x4 {
 /// Two blocks side by side, every operation issued for both: two independent dependency
 /// chains (the kernel is a long chain of √, division and polynomial steps), so that one
 /// block's arithmetic fills the other's waits.
+///
+/// Only the AVX path pairs its blocks (the SSE2 form of f64x4 already issues two halves).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 #[derive(Clone, Copy)]
 pub(crate) struct Pair<V>(V, V);
 
@@ -323,7 +327,7 @@ fn lanes(start: usize, len: usize) -> [usize; MAX_LANES] {
 }
 
 /// The swing–twist foot of perpendicular ([`fop_twist`]) of every case
-/// (`r_m[i]`, `r_s[i]`, `kappa[i]`) into `out[i]`, four at a time.
+/// (`r_m[i]`, `r_s[i]`, `kappa[i]`) into `out[i]`, four or eight at a time.
 ///
 /// `previous_theta`, if given, has one entry per case and is passed to the degenerate
 /// rule as `Some(previous_theta[i])`: a non-finite entry means no previous θ, as it does
@@ -359,7 +363,7 @@ pub fn fop_twist_batch(
 
 /// [`map`] of every case of `inputs` into `out[i]` with one method.
 ///
-/// [`Method::Iom`] runs four cases at a time (the twist FOP as in [`fop_twist_batch`],
+/// [`Method::Iom`] runs four or eight cases at a time (the twist FOP as in [`fop_twist_batch`],
 /// eq 29: R_sd = R⊥, eq 28: p_sd = p_m); every other method calls [`map`] per case.
 /// `previous_theta` is as for [`fop_twist_batch`]: entry i is passed as
 /// `Some(previous_theta[i])`, so a non-finite entry means none.
