@@ -352,8 +352,8 @@ pub fn kappa_from_jacobian(j: &Jacobian, r_s: &Rot) -> Option<Axis> {
     }
     // A unique missing direction needs a plane (σ2 well away from 0: the best pair's
     // cross product is ~σ1σ2, against ‖A‖² ~ σ1²) and no third direction (every column
-    // in the plane, to 1e-3 of ‖A‖). A NaN Jacobian fails the first test.
-    if !(best_sq > 1e-10 * f * f) {
+    // in the plane, to 1e-3 of ‖A‖). A NaN or infinite Jacobian fails the first test.
+    if !f.is_finite() || best_sq <= 1e-10 * f * f {
         return None;
     }
     let k_base = best / best_sq.sqrt();
@@ -512,6 +512,17 @@ mod tests {
             assert!((elbow.p - shoulder.p - upper).norm() < 1e-12);
             let fore = elbow.r * Vector3::x() * m.forearm;
             assert!((wrist.p - elbow.p - fore).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn non_finite_jacobian_gives_none() {
+        let m = TeleopMan::default();
+        let q = Joints::new(0.3, 0.2, -0.5, 0.1, 0.4);
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut j = m.jacobian(&q);
+            j[(4, 2)] = bad;
+            assert!(kappa_from_jacobian(&j, &m.fk(&q).r).is_none(), "{bad}");
         }
     }
 
