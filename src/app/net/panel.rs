@@ -145,6 +145,7 @@ impl NetPanel {
 }
 
 /// Who drives R_m through the embedded server, and how many samples of others it refused.
+#[cfg(native_net)]
 pub(crate) fn master_owner_text(st: &crate::net::stats::StatsSnapshot) -> String {
     let owner = match &st.master_owner {
         Some(o) => format!("#{} {} (idle {:.1} s)", o.id, o.addr, o.idle_secs),
