@@ -95,3 +95,15 @@ fn fuzz_parse_server_frame() {
     tally.report("rosbridge parse_server_frame");
     assert!(tally.accepted() > 0 && tally.rejected > 0, "{tally:?}");
 }
+
+/// Found by the long fuzz run: serde read a frame struct from a JSON array by field order,
+/// so `["publish","/t",{..}]` was a publish. Frames are objects, on both sides.
+#[test]
+fn array_frames_are_refused() {
+    use iom_viz::net::protocol::parse_server_frame;
+    let arr = r#"["publish","/iom/slave_pose_desired",{"a":1}]"#;
+    let e = parse_server_frame(arr).unwrap_err();
+    assert!(e.to_string().contains("must be a JSON object"), "{e}");
+    assert!(parse_request(arr).is_err());
+    assert!(parse_request(r#"["publish","/iom/master_pose",{}]"#).is_err());
+}

@@ -272,8 +272,8 @@ pub fn check_server_frame(text: &str) -> Outcome {
         }
         Ok(ServerFrame::Publish { topic, msg }) => {
             let v: Value = serde_json::from_str(text).expect("accepted means JSON");
-            assert_eq!(v["topic"].as_str(), Some(topic.as_str()));
-            assert_eq!(v["msg"], msg);
+            assert_eq!(v["topic"].as_str(), Some(topic.as_str()), "{}", clip(text));
+            assert_eq!(v["msg"], msg, "{}", clip(text));
             Outcome::Accepted
         }
         Ok(ServerFrame::Status { .. }) => Outcome::Accepted,

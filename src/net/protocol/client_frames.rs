@@ -73,6 +73,14 @@ pub fn parse_server_frame(text: &str) -> Result<ServerFrame, ProtocolError> {
     let v: Value = serde_json::from_str(text).map_err(|e| {
         ProtocolError::new(ErrorKind::MalformedJson, format!("malformed JSON: {e}"))
     })?;
+    // serde reads a struct from an array too ([op, topic, msg, ...] by field order);
+    // a rosbridge frame is an object.
+    if !v.is_object() {
+        return Err(ProtocolError::new(
+            ErrorKind::BadField,
+            "a frame must be a JSON object",
+        ));
+    }
     let f: F = from_value(v, "frame")?;
     match f.op.as_str() {
         "publish" => match (f.topic, f.msg) {
