@@ -2,12 +2,13 @@
 //! joint vectors streamed as JSON Lines (one output line per input line, in order).
 
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::io::{self, BufRead, BufReader, BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use serde::{Deserialize, Serialize};
 
+use super::jsonl::{Line, read_line_bounded};
 use crate::geometry::so3::rot_to_wxyz;
 use crate::robot::Joints;
 use crate::robot::chain::SerialChain;
@@ -81,40 +82,6 @@ pub fn tip_line(chain: &SerialChain, line: &str) -> Result<TipJson, String> {
     })
 }
 
-/// Read one line (without its newline) of at most [`MAX_LINE_BYTES`]; `Ok(None)` at the
-/// end, `Ok(Some(Err(())))` for a longer line, which is consumed and dropped.
-fn next_line<R: BufRead>(r: &mut R, buf: &mut Vec<u8>) -> io::Result<Option<Result<(), ()>>> {
-    buf.clear();
-    let n = r
-        .by_ref()
-        .take(MAX_LINE_BYTES as u64 + 1)
-        .read_until(b'\n', buf)?;
-    if n == 0 {
-        return Ok(None);
-    }
-    if buf.last() == Some(&b'\n') {
-        buf.pop();
-        if buf.last() == Some(&b'\r') {
-            buf.pop();
-        }
-        return Ok(Some(Ok(())));
-    }
-    if buf.len() <= MAX_LINE_BYTES {
-        return Ok(Some(Ok(()))); // the last line, without a newline
-    }
-    // Too long: skip to the end of the line in bounded pieces.
-    loop {
-        buf.clear();
-        let n = r
-            .by_ref()
-            .take(MAX_LINE_BYTES as u64)
-            .read_until(b'\n', buf)?;
-        if n == 0 || buf.last() == Some(&b'\n') {
-            return Ok(Some(Err(())));
-        }
-    }
-}
-
 /// Map every line of `input`; returns (lines, failed).
 pub fn tip_stream<R: BufRead, W: Write>(
     chain: &SerialChain,
@@ -123,16 +90,18 @@ pub fn tip_stream<R: BufRead, W: Write>(
 ) -> io::Result<(u64, u64)> {
     let (mut lines, mut failed) = (0u64, 0u64);
     let mut buf = Vec::new();
-    while let Some(read) = next_line(&mut input, &mut buf)? {
-        lines += 1;
-        let result = match read {
-            Err(()) => Err(format!("line longer than {MAX_LINE_BYTES} bytes")),
-            Ok(()) => match std::str::from_utf8(&buf) {
+    loop {
+        buf.clear();
+        let result = match read_line_bounded(&mut input, &mut buf, MAX_LINE_BYTES)? {
+            Line::Eof => break,
+            Line::TooLong => Err(format!("line longer than {MAX_LINE_BYTES} bytes")),
+            Line::Text => match std::str::from_utf8(&buf) {
                 Ok(s) if s.trim().is_empty() => Err("empty line".to_string()),
                 Ok(s) => tip_line(chain, s),
                 Err(e) => Err(format!("line is not UTF-8: {e}")),
             },
         };
+        lines += 1;
         match result {
             Ok(t) => serde_json::to_writer(&mut output, &t),
             Err(e) => {

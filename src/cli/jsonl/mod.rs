@@ -162,19 +162,23 @@ impl std::ops::AddAssign for Summary {
 }
 
 /// One input line as read.
-enum Line {
-    /// A line within [`MAX_LINE_BYTES`], appended to the buffer without its `\n` (or `\r\n`).
+pub(crate) enum Line {
+    /// A line within the limit, appended to the buffer without its `\n` (or `\r\n`).
     Text,
-    /// A line over [`MAX_LINE_BYTES`], consumed and dropped.
+    /// A line over the limit, consumed and dropped.
     TooLong,
     /// No more input.
     Eof,
 }
 
 /// Read one line and append it to `buf` (without the newline, and without a `\r` before
-/// it), refusing to hold more than [`MAX_LINE_BYTES`] of it: an over-long line (its length
+/// it), refusing to hold more than `max_bytes` of it ([`MAX_LINE_BYTES`] for `map`): an over-long line (its length
 /// counts a `\r` but not the `\n`) is consumed and dropped, leaving `buf` as it was.
-fn read_line_bounded<R: BufRead + ?Sized>(reader: &mut R, buf: &mut Vec<u8>) -> io::Result<Line> {
+pub(crate) fn read_line_bounded<R: BufRead + ?Sized>(
+    reader: &mut R,
+    buf: &mut Vec<u8>,
+    max_bytes: usize,
+) -> io::Result<Line> {
     let start = buf.len();
     let mut too_long = false;
     let mut any = false;
@@ -194,7 +198,7 @@ fn read_line_bounded<R: BufRead + ?Sized>(reader: &mut R, buf: &mut Vec<u8>) -> 
             &chunk[..take]
         };
         if !too_long {
-            if buf.len() - start + body.len() > MAX_LINE_BYTES {
+            if buf.len() - start + body.len() > max_bytes {
                 too_long = true;
                 buf.truncate(start);
             } else {
@@ -270,7 +274,7 @@ pub fn map_stream<R: BufRead, W: Write>(
     let mut out = Vec::with_capacity(256);
     loop {
         buf.clear();
-        let raw = match read_line_bounded(&mut input, &mut buf)? {
+        let raw = match read_line_bounded(&mut input, &mut buf, MAX_LINE_BYTES)? {
             Line::Eof => break,
             Line::TooLong => Raw::TooLong,
             Line::Text => Raw::Text(&buf),

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
 use std::sync::{Mutex, PoisonError};
 
-use super::{Line, Raw, Summary, map_raw_into, read_line_bounded};
+use super::{Line, MAX_LINE_BYTES, Raw, Summary, map_raw_into, read_line_bounded};
 use crate::geometry::{FopOptions, Method};
 
 /// How [`map_parallel`] splits the work.
@@ -137,7 +137,7 @@ fn fill<R: Read>(reader: &mut BufReader<R>, chunk: &mut Chunk, cfg: &Pipeline) -
     chunk.spans.clear();
     loop {
         let start = chunk.data.len();
-        match read_line_bounded(reader, &mut chunk.data) {
+        match read_line_bounded(reader, &mut chunk.data, MAX_LINE_BYTES) {
             Err(e) => {
                 chunk.data.truncate(start);
                 return Fill::Failed(e);
