@@ -6,8 +6,12 @@
 //! margins ≥ 0.05; the arctangent within 1 ulp of the platform's `atan`, and its quotient
 //! form within 1 ulp of `atan2` (measured: 1 ulp at most, over 7 million points).
 
+#[path = "geometry_support/mod.rs"]
+mod geometry_support;
+
 use std::f64::consts::{FRAC_PI_2, PI};
 
+use geometry_support::rot;
 use iom_viz::geometry::{
     Axis, Degeneracy, Fop, FopOptions, MapInput, MapOutput, Method, Rot,
     batch::{BatchLengthError, fop_twist_batch, map_batch},
@@ -391,14 +395,6 @@ fn wrong_lengths_are_typed_errors_and_write_nothing() {
     let e = fop_twist_batch(&r, &r, &k, &FopOptions::default(), None, &mut f[..2]).unwrap_err();
     assert_eq!(e.what, "out");
     assert!(f.iter().all(|f| f.theta_min.is_nan()));
-}
-
-fn rot() -> impl Strategy<Value = Rot> {
-    (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
-        .prop_filter("non-zero quaternion", |(w, x, y, z)| {
-            w * w + x * x + y * y + z * z > 1e-3
-        })
-        .prop_map(|(w, x, y, z)| Rot::from_quaternion(Quaternion::new(w, x, y, z)))
 }
 
 /// κ of any direction, a third of them with zero components (an axis or a plane).

@@ -21,8 +21,12 @@
 //!   building R_s and R_mᵀR_s, which move θ = 2·atan2(b, w) by up to ~6δ/m; we allow
 //!   [`THETA_NUM`]/m = 1e-14/m (δ up to ~8ε): 1e-7 rad at m = 1e-7, 1e-2 rad at 1e-12.
 
+#[path = "geometry_support/mod.rs"]
+mod geometry_support;
+
 use std::f64::consts::PI;
 
+use geometry_support::{axis, rot};
 use iom_viz::geometry::{
     Axis, Degeneracy, FopMethod, FopOptions, MapInput, Mapper, Method, Rot,
     brute::fop_brute_distance,
@@ -335,20 +339,6 @@ fn iom_viz_map_reports_the_computed_theta() {
         assert_eq!(Some(theta), want.theta_min, "{method}");
         assert_eq!(d, want.distance, "{method}");
     }
-}
-
-fn rot() -> impl Strategy<Value = Rot> {
-    (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
-        .prop_filter("non-degenerate quaternion", |(w, x, y, z)| {
-            w * w + x * x + y * y + z * z > 1e-3
-        })
-        .prop_map(|(w, x, y, z)| Rot::from_quaternion(Quaternion::new(w, x, y, z)))
-}
-
-fn axis() -> impl Strategy<Value = Axis> {
-    (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
-        .prop_filter("non-zero", |(x, y, z)| x * x + y * y + z * z > 1e-3)
-        .prop_map(|(x, y, z)| Unit::new_normalize(Vector3::new(x, y, z)))
 }
 
 /// Margins over the whole band [0, 1e-6): exactly 0, uniform (mostly ~1e-7), and

@@ -3,10 +3,14 @@
 //! Tolerance: 1e-9 rad, on cases whose margin from the degenerate set is at least
 //! `MARGIN` (near the set θ_min is ill-conditioned by ~2/margin; see `geometry::fop`).
 
+#[path = "geometry_support/mod.rs"]
+mod geometry_support;
+
 use std::f64::consts::PI;
 
+use geometry_support::{axis, rot};
 use iom_viz::geometry::{
-    Axis, Degeneracy, FopMethod, FopOptions, MapInput, Method, Rot,
+    Degeneracy, FopMethod, FopOptions, MapInput, Method, Rot,
     brute::fop_brute,
     curve::{missing_dof_curve, perpendicular_curve},
     fop::{fop, fop_paper, fop_twist},
@@ -18,22 +22,6 @@ use proptest::prelude::*;
 
 const TOL: f64 = 1e-9;
 const MARGIN: f64 = 0.05;
-
-fn rot() -> impl Strategy<Value = Rot> {
-    // Gaussian-like components from uniform ones are fine: we only need coverage of S³,
-    // including hemispheres of both signs of w.
-    (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
-        .prop_filter("non-degenerate quaternion", |(w, x, y, z)| {
-            w * w + x * x + y * y + z * z > 1e-3
-        })
-        .prop_map(|(w, x, y, z)| Rot::from_quaternion(Quaternion::new(w, x, y, z)))
-}
-
-fn axis() -> impl Strategy<Value = Axis> {
-    (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
-        .prop_filter("non-zero", |(x, y, z)| x * x + y * y + z * z > 1e-3)
-        .prop_map(|(x, y, z)| Unit::new_normalize(Vector3::new(x, y, z)))
-}
 
 fn angle_diff(a: f64, b: f64) -> f64 {
     wrap_angle(a - b).abs()
