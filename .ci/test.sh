@@ -18,17 +18,21 @@ rustup target add wasm32-unknown-unknown >/dev/null
 # roslibpy (PyPI) runs unchanged against `iom-viz serve` in tests/net_roslibpy.rs; a venv
 # keeps it off the system Python, and IOM_VIZ_REQUIRE_ROSLIBPY makes that test fail rather
 # than skip when it is missing.
-step "roslibpy for the rosbridge compatibility test"
+step "Python venv: roslibpy, rosbags, mcap, mcap-ros2-support (the other sides of the interop tests)"
 VENV="${IOM_VIZ_VENV:-$PWD/target/ci-venv}"
-if ! "$VENV/bin/python" -c "import roslibpy" >/dev/null 2>&1; then
+# The recordings tests read bags written by rosbags and mcap-ros2-support and check our
+# MCAP with the PyPI mcap reader (and jsonschema for its schemas): the other side's code.
+PY_PINS="roslibpy==2.1.0 rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 jsonschema==4.25.1"
+if ! "$VENV/bin/python" -c "import roslibpy, rosbags, mcap, mcap_ros2, jsonschema" >/dev/null 2>&1; then
   if ! python3 -m venv --help >/dev/null 2>&1 || ! python3 -c "import ensurepip" >/dev/null 2>&1; then
     apt-get update -qq && apt-get install -y -qq python3 python3-venv >/dev/null
   fi
   rm -rf "$VENV"
   python3 -m venv "$VENV"
-  "$VENV/bin/pip" install -q roslibpy==2.1.0
+  # shellcheck disable=SC2086
+  "$VENV/bin/pip" install -q $PY_PINS
 fi
-export IOM_VIZ_PYTHON="$VENV/bin/python" IOM_VIZ_REQUIRE_ROSLIBPY=1
+export IOM_VIZ_PYTHON="$VENV/bin/python" IOM_VIZ_REQUIRE_ROSLIBPY=1 IOM_VIZ_REQUIRE_PY_RECORDINGS=1
 
 # The snapshot tests render on lavapipe (Mesa's software Vulkan); the browser test drives
 # Debian's chromium with playwright-core from web/tools (no browser download).

@@ -13,8 +13,11 @@ pub mod app;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod experiment;
+#[cfg(all(feature = "recordings", not(target_arch = "wasm32")))]
+pub mod formats;
 pub mod geometry;
 pub mod net;
+pub mod recording;
 pub mod robot;
 pub mod session;
 pub mod url_query;

@@ -5,7 +5,7 @@ use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::robot::{Configuration, Joints, TeleopMan};
 use iom_viz::session::script::{free_motion, rotations};
 use iom_viz::session::{
-    MasterSample, Recording, Session, SessionConfig, SessionError, SlaveMode, StepRecord,
+    MasterSample, RecordBuffer, Session, SessionConfig, SessionError, SlaveMode, StepRecord,
 };
 
 const ALL: [Method; 4] = [
@@ -15,10 +15,10 @@ const ALL: [Method; 4] = [
     Method::Epdm(EpdmAxis::X),
 ];
 
-fn record_run(steps: usize) -> Recording {
+fn record_run(steps: usize) -> RecordBuffer {
     let script = rotations(Configuration::Two);
     let mut s = Session::new(SessionConfig::default(), &ALL, script.q0).unwrap();
-    let mut rec = Recording::new(ALL.len(), steps);
+    let mut rec = RecordBuffer::new(ALL.len(), steps);
     for k in 0..steps {
         s.step_with(&script.sample(k as f64 * 1e-3), &mut rec)
             .unwrap();

@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 use iom_viz::geometry::{Axis, EpdmAxis, Method};
 use iom_viz::robot::Configuration;
 use iom_viz::session::script::rotations;
-use iom_viz::session::{KappaMode, Recording, Session, SessionConfig};
+use iom_viz::session::{KappaMode, RecordBuffer, Session, SessionConfig};
 use nalgebra::Vector3;
 
 #[path = "alloc_support/mod.rs"]
@@ -27,7 +27,7 @@ fn stepping_does_not_allocate() {
             ..SessionConfig::default()
         };
         let mut s = Session::new(config, &methods, script.q0).unwrap();
-        let mut rec = Recording::new(methods.len(), 1000);
+        let mut rec = RecordBuffer::new(methods.len(), 1000);
         let before = ALLOCS.load(Ordering::SeqCst);
         for (k, m) in samples.iter().enumerate() {
             if k == 700 {

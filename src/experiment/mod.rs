@@ -22,7 +22,7 @@ use crate::geometry::so3::rot_to_wxyz;
 use crate::geometry::{Axis, Degeneracy, EpdmAxis, Method};
 use crate::robot::Configuration;
 use crate::session::script::{self, Script};
-use crate::session::{KappaMode, Recording, Session, SessionConfig, SessionError, StepRecord};
+use crate::session::{KappaMode, RecordBuffer, Session, SessionConfig, SessionError, StepRecord};
 
 /// One of the paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -114,7 +114,7 @@ pub fn run_script(
     let dt = config.controller.dt;
     let n = script.steps(dt).min(max_steps.unwrap_or(usize::MAX));
     let mut session = Session::new(config, methods, script.q0)?;
-    let mut rec = Recording::new(methods.len(), n);
+    let mut rec = RecordBuffer::new(methods.len(), n);
     for k in 0..n {
         session.step_with(&script.sample(k as f64 * dt), &mut rec)?;
     }

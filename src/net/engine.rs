@@ -15,6 +15,7 @@ use crate::geometry::mapping::kappa_from_q5;
 use crate::geometry::so3;
 use crate::geometry::{Axis, BiasCompensation, MapInput, MapOutput, Mapper, Method, Rot};
 use crate::robot::Joints;
+use crate::session::clock::{StampClock, StepTiming};
 use crate::session::{
     KappaMode, MasterSample, Session, SessionConfig, SessionError, SlaveMode, StepRecord,
 };
@@ -38,6 +39,10 @@ pub struct EngineOutput {
     pub map: MapOutput,
     /// The missing DoF κ that was used.
     pub kappa: Axis,
+    /// The master position after eq 30 (the raw one when bias compensation is off).
+    pub p_m: Vector3<f64>,
+    /// The master orientation after eq 30.
+    pub r_m: Rot,
     /// The slave's position after the step (simulated, or reported by a real slave).
     pub p_s: Vector3<f64>,
     /// The slave's orientation after the step.
@@ -87,6 +92,10 @@ pub trait NodeEngine: Send {
     fn reclutch(&mut self);
     /// One line describing the engine (for logs and the stats API).
     fn describe(&self) -> String;
+    /// The full session record of the last step, for engines that run a [`Session`].
+    fn last_record(&self) -> Option<&StepRecord> {
+        None
+    }
 }
 
 /// Where [`SimEngine`] takes κ from.
@@ -197,6 +206,8 @@ impl NodeEngine for SimEngine {
         Ok(EngineOutput {
             map,
             kappa,
+            p_m,
+            r_m,
             p_s: self.p_s,
             r_s: self.r_s,
         })
@@ -244,11 +255,16 @@ impl NodeEngine for SimEngine {
 /// [`Session`] — eq 30, the mapping, the Teleop-Man two-layer controller and FK. A joint
 /// state naming all five joints switches the lane to measured mode: the real slave's
 /// joints then replace the simulated ones.
+///
+/// Each sample integrates the real Δt since the previous one, from the header stamps
+/// ([`StampClock`]; capped), so that replaying a recording of the node's input through
+/// a `SessionEngine` built the same way gives bit-identical outputs.
 #[derive(Debug, Clone)]
 pub struct SessionEngine {
     session: Session,
     joint_names: [String; 5],
     measured: bool,
+    clock: StampClock,
 }
 
 impl SessionEngine {
@@ -259,11 +275,29 @@ impl SessionEngine {
         q0: Joints,
         joint_names: [String; 5],
     ) -> Result<Self, SessionError> {
+        let nominal = cfg.controller.dt;
+        let timing = StepTiming {
+            nominal_dt_s: nominal,
+            dt_max_s: StepTiming::default().dt_max_s.max(nominal),
+            ..StepTiming::default()
+        };
         Ok(Self {
             session: Session::new(cfg, &[method], q0)?,
             joint_names,
             measured: false,
+            clock: StampClock::new(timing),
         })
+    }
+
+    /// The same engine with another stamp-to-Δt rule (the node passes its stale timeout).
+    pub fn with_timing(mut self, timing: StepTiming) -> Self {
+        self.clock = StampClock::new(timing);
+        self
+    }
+
+    /// The stamp-to-Δt rule in use.
+    pub fn timing(&self) -> &StepTiming {
+        self.clock.timing()
     }
 
     /// The default joint names `q1` … `q5`.
@@ -293,9 +327,12 @@ impl NodeEngine for SessionEngine {
             p: master.p_m,
             r: master.r_m,
         };
+        let tick = self.clock.tick(master.header.stamp.as_signed_nanos());
         let mut rec: Option<StepRecord> = None;
         self.session
-            .step_with(&sample, &mut |_lane: usize, r: &StepRecord| rec = Some(*r))?;
+            .step_dt_with(&sample, tick.dt_s, &mut |_lane: usize, r: &StepRecord| {
+                rec = Some(*r)
+            })?;
         let rec = rec.ok_or(EngineError::NoRecord)?;
         // d∠(R_s, R_sd) with the R_s the mapping saw (before the controller moved).
         let distance = so3::distance(&before.r, &rec.r_sd);
@@ -310,6 +347,8 @@ impl NodeEngine for SessionEngine {
                 status: rec.status,
             },
             kappa: rec.kappa,
+            p_m: rec.p_m,
+            r_m: rec.r_m,
             p_s: rec.p_s,
             r_s: rec.r_s,
         })
@@ -340,6 +379,10 @@ impl NodeEngine for SessionEngine {
 
     fn reclutch(&mut self) {
         self.session.reclutch();
+    }
+
+    fn last_record(&self) -> Option<&StepRecord> {
+        self.session.lanes().first().and_then(|l| l.last())
     }
 
     fn describe(&self) -> String {

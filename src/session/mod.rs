@@ -17,9 +17,12 @@
 //!   [`SlaveMode::Measured`] and call [`Session::set_joints`] with each measurement: the
 //!   controller's output is then only reported as [`StepRecord::q_cmd`], not integrated.
 //!
-//! Time: every step is one control period of `controller.dt`, whatever the samples'
-//! timestamps say; `MasterSample::t` is only recorded. A caller with samples at another
-//! rate resamples (or repeats the latest sample) to the control rate.
+//! Time: [`Session::step`] is one control period of `controller.dt`, whatever the samples'
+//! timestamps say (`MasterSample::t` is only recorded): the simulator and the scripted runs
+//! step at the control rate. Live and recorded input comes at its own, uneven rate:
+//! [`clock::StampClock`] turns the samples' stamps into the Δt that
+//! [`Session::step_dt_with`] integrates (capped, with gaps reported), so that a live node
+//! and a replay of its recording step identically.
 //!
 //! # Step order (one lane)
 //! 1. On the first sample, and after [`Session::reclutch`], capture the offsets of eq 30
@@ -31,6 +34,7 @@
 //!    κ is right-multiplied (γ(θ) = R_m exp(θκ)), so it is passed in the wrist frame.
 //! 5. One controller period towards (p_sd, R_sd) → new q, then R_s = FK(q).
 
+pub mod clock;
 pub mod driver;
 pub mod history;
 pub mod script;
@@ -249,17 +253,17 @@ impl<F: FnMut(usize, &StepRecord)> StepSink for F {
 }
 
 /// A preallocated recording: one buffer per lane with a fixed capacity. Once a buffer is
-/// full further records are counted in [`Recording::dropped`] and not stored, so recording
+/// full further records are counted in [`RecordBuffer::dropped`] and not stored, so recording
 /// never allocates after construction.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
+pub struct RecordBuffer {
     lanes: Vec<Vec<StepRecord>>,
     capacity: usize,
     /// Records that did not fit.
     pub dropped: usize,
 }
 
-impl Recording {
+impl RecordBuffer {
     /// Room for `capacity` steps of each of `lanes` lanes.
     pub fn new(lanes: usize, capacity: usize) -> Self {
         Self {
@@ -288,7 +292,7 @@ impl Recording {
     }
 }
 
-impl StepSink for Recording {
+impl StepSink for RecordBuffer {
     fn record(&mut self, lane: usize, record: &StepRecord) {
         match self.lanes.get_mut(lane) {
             Some(v) if v.len() < self.capacity => v.push(*record),
@@ -525,9 +529,27 @@ impl Session {
         sample: &MasterSample,
         sink: &mut S,
     ) -> Result<(), SessionError> {
+        let dt_s = self.controller.config.dt;
+        self.step_dt_with(sample, dt_s, sink)
+    }
+
+    /// One step of every lane that integrates `dt_s` instead of the controller's period
+    /// (the feed-forward velocity is estimated over it too): live and recorded input, whose
+    /// Δt comes from the stamps ([`clock::StampClock`]). `dt_s` must be finite and > 0.
+    pub fn step_dt_with<S: StepSink>(
+        &mut self,
+        sample: &MasterSample,
+        dt_s: f64,
+        sink: &mut S,
+    ) -> Result<(), SessionError> {
         if !sample.is_finite() {
             return Err(SessionError::NonFiniteSample { t: sample.t });
         }
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(SessionError::InvalidConfig("step dt must be finite and > 0"));
+        }
+        let mut controller = self.controller;
+        controller.config.dt = dt_s;
         let clutch = self.clutch_pending;
         self.clutch_pending = false;
         let model = &self.config.model;
@@ -558,15 +580,13 @@ impl Session {
             });
             let ff = match lane.prev_target {
                 Some((p0, r0)) if self.config.feedforward => {
-                    Feedforward::between(&p0, &r0, &out.p_sd, &out.r_sd, self.controller.config.dt)
+                    Feedforward::between(&p0, &r0, &out.p_sd, &out.r_sd, dt_s)
                 }
                 _ => Feedforward::default(),
             };
             lane.prev_target = Some((out.p_sd, out.r_sd));
             let mut q_cmd = lane.q;
-            let cs = self
-                .controller
-                .step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
+            let cs = controller.step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
             if lane.mode == SlaveMode::Simulated {
                 lane.q = q_cmd;
                 lane.kin = model.kinematics(&lane.q);

@@ -27,6 +27,22 @@ impl Stamp {
         }
     }
 
+    /// Signed nanoseconds since the epoch, saturating at the ends of i64.
+    pub fn as_signed_nanos(&self) -> i64 {
+        self.sec
+            .saturating_mul(NANOS_PER_SEC as i64)
+            .saturating_add(i64::from(self.nanosec))
+    }
+
+    /// A stamp from signed nanoseconds (`nanosec` stays in `[0, 10⁹)` for negative ones).
+    pub fn from_signed_nanos(ns: i64) -> Self {
+        let n = NANOS_PER_SEC as i64;
+        Stamp {
+            sec: ns.div_euclid(n),
+            nanosec: ns.rem_euclid(n) as u32,
+        }
+    }
+
     /// Nanoseconds since the epoch (negative stamps saturate to 0).
     pub fn as_nanos(&self) -> u128 {
         if self.sec < 0 {

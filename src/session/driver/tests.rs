@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use super::*;
 use crate::geometry::so3;
 use crate::robot::Configuration;
-use crate::session::Recording;
+use crate::session::RecordBuffer;
 
 fn sim(methods: &[Method]) -> Sim {
     Sim::new(SessionConfig::default(), methods).unwrap()
@@ -91,7 +91,7 @@ fn seek_gives_the_state_playing_gives() {
         b.advance(0.2, &mut ());
         b.reclutch();
         b.advance(0.1, &mut ());
-        let mut rec = Recording::new(3, 3000);
+        let mut rec = RecordBuffer::new(3, 3000);
         b.seek(a.time(), &mut rec);
         assert_eq!(a.steps(), b.steps());
         assert_eq!(rec.lane(0).len() as u64, b.steps());
