@@ -14,6 +14,8 @@ pub mod experiment;
 pub mod jsonl;
 #[cfg(native_net)]
 pub mod master_sim;
+#[cfg(feature = "recordings")]
+pub mod replay;
 pub mod robot;
 #[cfg(native_net)]
 pub mod serve;
@@ -36,6 +38,9 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// A URDF arm's five-joint chain: print it, or stream tip poses and κ for joint vectors.
     Robot(robot::RobotArgs),
+    /// Replay a recording or ROS 2 bag through one or more methods (to MCAP, JSONL, CSV).
+    #[cfg(feature = "recordings")]
+    Replay(replay::ReplayArgs),
     /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
     #[cfg(native_net)]
     Serve(serve::ServeArgs),
@@ -65,6 +70,19 @@ pub struct MapArgs {
 /// clap value parser for [`Method`].
 pub fn parse_method(name: &str) -> Result<Method, String> {
     name.parse::<Method>().map_err(|e| e.to_string())
+}
+
+/// A κ from "x,y,z" (normalised; a zero or non-finite one refused).
+pub fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--kappa {text:?}: {e}"))?;
+    let a: [f64; 3] = v
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--kappa needs three numbers x,y,z"))?;
+    Ok(crate::geometry::so3::axis_from("kappa", a)?)
 }
 
 fn is_dash(path: &Path) -> bool {
@@ -118,6 +136,8 @@ pub fn main() -> ExitCode {
         Some(Command::Map(a)) => run_map(&a),
         Some(Command::Experiment(a)) => experiment::run_experiment(&a),
         Some(Command::Robot(a)) => robot::run_robot(&a),
+        #[cfg(feature = "recordings")]
+        Some(Command::Replay(a)) => replay::run_replay(&a),
         #[cfg(native_net)]
         Some(Command::Serve(a)) => serve::run_serve(&a),
         #[cfg(native_net)]

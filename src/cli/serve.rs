@@ -5,7 +5,6 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use crate::geometry::Method;
-use crate::geometry::so3::axis_from;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::names::{DEFAULT_BIND, topics};
 use crate::net::node::{NodeConfig, Topics};
@@ -114,21 +113,32 @@ pub struct ServeArgs {
     /// Topic of the mapping report (out).
     #[arg(long, default_value = topics::MAPPING)]
     pub mapping_topic: String,
-}
-
-fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| anyhow::anyhow!("--kappa {text:?}: {e}"))?;
-    let a: [f64; 3] = v
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("--kappa needs three numbers x,y,z"))?;
-    Ok(axis_from("kappa", a)?)
+    /// Record the node's input and outputs to this MCAP file while it maps (written by a
+    /// thread off the sample path; `iom-viz replay FILE` reproduces the outputs).
+    #[cfg(feature = "recordings")]
+    #[arg(long)]
+    pub record: Option<std::path::PathBuf>,
 }
 
 impl ServeArgs {
+    /// What a recording of this node says about it (so that a replay runs the same engine).
+    #[cfg(feature = "recordings")]
+    pub fn meta(&self) -> crate::recording::RecordingMeta {
+        let mut m = super::replay::EngineArgs {
+            engine: Some(self.engine.clone()),
+            methods: vec![self.method],
+            start: Some(self.start.clone()),
+            joint_names: Some(self.joint_names.clone()),
+            kappa: self.kappa.clone(),
+            q5_joint: Some(self.q5_joint.clone()),
+            no_bias: self.no_bias,
+            stale_ms: Some(self.stale_ms),
+        }
+        .meta();
+        m.master_topic = self.master_topic.clone();
+        m
+    }
+
     /// The server configuration and engine these arguments describe.
     pub fn config(&self) -> anyhow::Result<(ServerConfig, Box<dyn NodeEngine>)> {
         if !(self.stale_ms.is_finite() && self.stale_ms > 0.0) {
@@ -142,7 +152,7 @@ impl ServeArgs {
                 .ok()
                 .filter(|t| !t.is_empty())
         });
-        let fixed = self.kappa.as_deref().map(parse_kappa).transpose()?;
+        let fixed = self.kappa.as_deref().map(super::parse_kappa).transpose()?;
         let engine: Box<dyn NodeEngine> = if self.engine == "ideal" {
             Box::new(SimEngine::new(SimEngineConfig {
                 method: self.method,
@@ -177,7 +187,12 @@ impl ServeArgs {
                 kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
                 ..Default::default()
             };
-            Box::new(SessionEngine::new(cfg, self.method, q0, names)?)
+            let timing = crate::session::clock::StepTiming {
+                nominal_dt_s: cfg.controller.dt,
+                stale_timeout_s: self.stale_ms * 1e-3,
+                ..Default::default()
+            };
+            Box::new(SessionEngine::new(cfg, self.method, q0, names)?.with_timing(timing))
         };
         let cfg = ServerConfig {
             bind: self.bind,
@@ -256,6 +271,16 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         }
         let server = Server::bind(cfg, engine).await?;
         let handle = server.handle();
+        #[cfg(feature = "recordings")]
+        let recorder = match &args.record {
+            Some(path) => {
+                let (tap, rec) = crate::formats::recorder::start(path, &args.meta(), args.method.name())?;
+                handle.set_tap(Some(Box::new(tap)));
+                eprintln!("iom-viz serve: recording to {}", path.display());
+                Some(rec)
+            }
+            None => None,
+        };
         // The address line goes to stdout (flushed) so scripts and tests can read the port.
         println!("iom-viz serve: listening on ws://{}", server.local_addr());
         use std::io::Write;
@@ -298,6 +323,20 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                 eprintln!("iom-viz serve: {name}, closing every client");
             })
             .await;
+        #[cfg(feature = "recordings")]
+        if let Some(rec) = recorder {
+            // Dropping the tap closes the channel: the writer drains it and writes the summary.
+            drop(handle.set_tap(None));
+            let t = rec.finish();
+            eprintln!(
+                "iom-viz serve: recording {}: {} messages written, {} dropped, {} not written{}",
+                t.path.display(),
+                t.written,
+                t.dropped,
+                t.failed,
+                t.error.map_or(String::new(), |e| format!(" ({e})"))
+            );
+        }
         let s = handle.stats();
         eprintln!(
             "iom-viz serve: stopped; {} clients served, {} master samples, {} outputs, {} dropped, {} errors",

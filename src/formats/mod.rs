@@ -10,4 +10,9 @@
 //!
 //! Native only (the `recordings` feature).
 
+pub mod input;
+pub mod mcap_native;
+pub mod output;
+#[cfg(native_net)]
+pub mod recorder;
 pub mod ros2;

@@ -197,7 +197,8 @@ pub fn from_matrix(m: &Matrix3<f64>) -> Rot {
 /// A rotation from Hamilton components `[w, x, y, z]`, validated.
 ///
 /// Rejects non-finite components, the zero quaternion and a norm off 1 by more than
-/// [`QUAT_NORM_TOLERANCE`]; within the tolerance the quaternion is normalised.
+/// [`QUAT_NORM_TOLERANCE`]; within the tolerance the quaternion is normalised (one already unit to
+/// within 4 ε is kept as it is, so that normalising twice changes nothing).
 pub fn rot_from_wxyz(what: &'static str, c: [f64; 4]) -> Result<Rot, GeometryError> {
     if c.iter().any(|x| !x.is_finite()) {
         return Err(GeometryError::NonFinite {
@@ -216,6 +217,12 @@ pub fn rot_from_wxyz(what: &'static str, c: [f64; 4]) -> Result<Rot, GeometryErr
             norm,
             tolerance: QUAT_NORM_TOLERANCE,
         });
+    }
+    // Unit to within rounding: taken as given, so that normalising is idempotent (a
+    // rotation written out and read back, as recordings do, is the same rotation to the
+    // bit, and a replay steps exactly as the live run did).
+    if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
+        return Ok(Rot::new_unchecked(q));
     }
     Ok(Rot::new_unchecked(q / norm))
 }

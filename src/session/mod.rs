@@ -546,7 +546,9 @@ impl Session {
             return Err(SessionError::NonFiniteSample { t: sample.t });
         }
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(SessionError::InvalidConfig("step dt must be finite and > 0"));
+            return Err(SessionError::InvalidConfig(
+                "step dt must be finite and > 0",
+            ));
         }
         let mut controller = self.controller;
         controller.config.dt = dt_s;

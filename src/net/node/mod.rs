@@ -120,6 +120,10 @@ impl Default for NodeConfig {
 pub struct OutputSet {
     /// The master sample's header with the node's `frame_id`: same stamp and `seq`.
     pub header: Header,
+    /// The master position after eq 30 (what the mapping saw).
+    pub p_m: Vector3<f64>,
+    /// The master orientation after eq 30.
+    pub r_m: Rot,
     /// p_sd.
     pub p_sd: Vector3<f64>,
     /// R_sd.
@@ -171,6 +175,25 @@ pub enum InputState {
     Stale,
 }
 
+/// Sees everything the node's engine sees and everything it outputs, in order: the seam
+/// a recorder hangs on (`serve --record`). Implementations must not block: they are called
+/// on the sample path with the node locked.
+pub trait NodeTap: Send {
+    /// A master sample about to be mapped (every engine step: in fixed-rate mode the latest
+    /// sample again at each tick).
+    fn input(&mut self, sample: &StampedMasterSample);
+    /// A joint state handed to the engine.
+    fn joints(&mut self, js: &JointState);
+    /// A re-clutch request handed to the engine.
+    fn reclutch(&mut self);
+    /// An output set (held ones flagged stale).
+    fn output(&mut self, out: &OutputSet);
+    /// Records lost so far (slow or full disk), reported in `/iom/mapping`.
+    fn dropped(&self) -> u64 {
+        0
+    }
+}
+
 /// The node: an engine, the output sequence, the stale rule and the master owner.
 pub struct Node {
     engine: Box<dyn NodeEngine>,
@@ -184,6 +207,7 @@ pub struct Node {
     state: InputState,
     stale_events: u64,
     ownership: Ownership,
+    tap: Option<Box<dyn NodeTap>>,
 }
 
 impl Node {
@@ -198,6 +222,7 @@ impl Node {
             latest: None,
             state: InputState::Waiting,
             stale_events: 0,
+            tap: None,
             ownership: Ownership::default(),
         }
     }
@@ -227,6 +252,16 @@ impl Node {
         self.stale_events
     }
 
+    /// Hang a tap on the node (replacing any previous one).
+    pub fn set_tap(&mut self, tap: Box<dyn NodeTap>) {
+        self.tap = Some(tap);
+    }
+
+    /// Take the tap off (to finish a recording).
+    pub fn take_tap(&mut self) -> Option<Box<dyn NodeTap>> {
+        self.tap.take()
+    }
+
     /// The last output set, if any.
     pub fn last(&self) -> Option<&OutputSet> {
         self.last.as_ref()
@@ -245,6 +280,8 @@ impl Node {
             frame_id: self.cfg.frame_id.clone(),
         };
         OutputSet {
+            p_m: engine_out.p_m,
+            r_m: engine_out.r_m,
             p_sd: engine_out.map.p_sd,
             r_sd: engine_out.map.r_sd,
             p_s: engine_out.p_s,
@@ -261,14 +298,21 @@ impl Node {
                 stale,
                 master_owner: self.ownership.owner_id(),
                 master_contention: self.ownership.contention,
+                recording_dropped: self.tap.as_ref().map(|t| t.dropped()),
             },
             header,
         }
     }
 
     fn map_now(&mut self, sample: &StampedMasterSample) -> Result<OutputSet, EngineError> {
+        if let Some(t) = &mut self.tap {
+            t.input(sample);
+        }
         let engine_out = self.engine.step(sample)?;
         let out = self.output(&sample.header, &engine_out, false);
+        if let Some(t) = &mut self.tap {
+            t.output(&out);
+        }
         self.last = Some(out.clone());
         Ok(out)
     }
@@ -414,7 +458,11 @@ impl Node {
     /// (the last R_sd, flagged stale) to publish once.
     pub fn check_stale(&mut self, now_ns: u64) -> Option<OutputSet> {
         if self.update_stale(now_ns) {
-            self.held()
+            let held = self.held();
+            if let (Some(t), Some(h)) = (&mut self.tap, &held) {
+                t.output(h);
+            }
+            held
         } else {
             None
         }
@@ -437,11 +485,17 @@ impl Node {
 
     /// A joint state from a real slave.
     pub fn joint_states(&mut self, js: &JointState) -> Result<String, EngineError> {
+        if let Some(t) = &mut self.tap {
+            t.joints(js);
+        }
         self.engine.joint_states(js)
     }
 
     /// Re-capture eq 30's offsets at the next sample.
     pub fn reclutch(&mut self) {
+        if let Some(t) = &mut self.tap {
+            t.reclutch();
+        }
         self.engine.reclutch();
     }
 

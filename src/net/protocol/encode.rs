@@ -202,6 +202,8 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
         stale: bool,
         master_owner: Option<u64>,
         master_contention: u64,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        recording_dropped: Option<u64>,
     }
     frame(
         topic,
@@ -218,6 +220,7 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
             stale: mapping.stale,
             master_owner: mapping.master_owner,
             master_contention: mapping.master_contention,
+            recording_dropped: mapping.recording_dropped,
         },
     )
 }

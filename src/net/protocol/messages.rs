@@ -153,4 +153,6 @@ pub struct Mapping {
     pub master_owner: Option<u64>,
     /// Master samples refused so far because another client owned the master input.
     pub master_contention: u64,
+    /// Records a recorder lost so far (slow or full disk); `None` when not recording.
+    pub recording_dropped: Option<u64>,
 }

@@ -71,6 +71,21 @@ impl ServerHandle {
         self.shared.local_addr
     }
 
+    /// Hang a tap on the node (a recorder), or take it off with `None` (returned).
+    pub fn set_tap(
+        &self,
+        tap: Option<Box<dyn super::node::NodeTap>>,
+    ) -> Option<Box<dyn super::node::NodeTap>> {
+        let mut node = lock(&self.shared.node);
+        match tap {
+            Some(t) => {
+                node.set_tap(t);
+                None
+            }
+            None => node.take_tap(),
+        }
+    }
+
     /// Ask the server to stop (clients get a close frame 1001 "going away").
     pub fn shutdown(&self) {
         self.shared.shutdown.send_replace(true);

@@ -1,0 +1,419 @@
+//! `iom-viz replay`: any recording or ROS 2 bag through one or more methods, to JSON Lines,
+//! CSV or our MCAP, streaming in constant memory.
+//!
+//! The engine settings default to what the recording says it ran with (our recordings
+//! carry them in their metadata), so a replay of `serve --record`'s file reproduces the
+//! node's outputs bit for bit; flags override them.
+
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use crate::formats::input::Input;
+use crate::formats::mcap_native::McapRecorder;
+use crate::formats::output::{McapSink, TextSink};
+use crate::geometry::Method;
+use crate::recording::replay::{
+    EngineKind, Marker, MarkerKind, Replay, ReplaySettings, ReplaySink, ReplayStep,
+};
+use crate::recording::{RecordingMeta, TOOL};
+use crate::robot::{Configuration, TeleopMan};
+use crate::session::KappaMode;
+use crate::session::clock::StepTiming;
+
+/// The engine settings shared by `serve` (recorded in the metadata) and `replay`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct EngineArgs {
+    /// `session` (Teleop-Man with its two-layer controller) or `ideal` (the slave
+    /// reaches R_sd at once). Default: the recording's, else session.
+    #[arg(long, value_parser = ["session", "ideal"])]
+    pub engine: Option<String>,
+    /// A mapping method (repeat for side-by-side lanes): iom, iom-paper, dmm, epdm-x,
+    /// epdm-y, epdm-z. Default: the recording's, else iom.
+    #[arg(long = "method", value_parser = super::parse_method)]
+    pub methods: Vec<Method>,
+    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8).
+    #[arg(long, value_parser = ["home", "config1", "config2", "config3"])]
+    pub start: Option<String>,
+    /// The slave's five joint names in the joint states (session engine).
+    #[arg(long, value_delimiter = ',')]
+    pub joint_names: Option<Vec<String>>,
+    /// A fixed missing DoF κ "x,y,z" (default: eq 27 from q5).
+    #[arg(long)]
+    pub kappa: Option<String>,
+    /// The 5th joint's name (κ of eq 27; ideal engine).
+    #[arg(long)]
+    pub q5_joint: Option<String>,
+    /// No initial bias compensation (eq 30; ideal engine only).
+    #[arg(long)]
+    pub no_bias: bool,
+    /// Stale timeout, ms (a longer gap between master stamps is a stale gap).
+    #[arg(long)]
+    pub stale_ms: Option<f64>,
+}
+
+/// Keys of [`RecordingMeta::extra`] that carry the engine settings.
+mod keys {
+    pub const START: &str = "start";
+    pub const JOINT_NAMES: &str = "joint_names";
+    pub const Q5_JOINT: &str = "q5_joint";
+    pub const NO_BIAS: &str = "no_bias";
+    pub const STALE_MS: &str = "stale_ms";
+    pub const KAPPA_FIXED: &str = "kappa_fixed";
+}
+
+impl EngineArgs {
+    /// The metadata of a recording made with these settings (what `serve --record`
+    /// writes, so that a replay runs the same engine).
+    pub fn meta(&self) -> RecordingMeta {
+        let methods = if self.methods.is_empty() {
+            vec![Method::Iom]
+        } else {
+            self.methods.clone()
+        };
+        let mut m = RecordingMeta {
+            tool: TOOL.into(),
+            robot: "teleop-man".into(),
+            methods: methods.iter().map(|m| m.name().to_string()).collect(),
+            engine: self.engine.clone().unwrap_or_else(|| "session".into()),
+            kappa: self
+                .kappa
+                .as_deref()
+                .map_or("joints (eq 27)".into(), |k| format!("fixed {k}")),
+            o_r_m_wxyz: Some([1.0, 0.0, 0.0, 0.0]),
+            master_topic: crate::net::names::topics::MASTER_POSE.into(),
+            ..RecordingMeta::default()
+        };
+        let mut put = |k: &str, v: String| {
+            m.extra.insert(k.into(), v);
+        };
+        put(
+            keys::START,
+            self.start.clone().unwrap_or_else(|| "home".into()),
+        );
+        if let Some(n) = &self.joint_names {
+            put(keys::JOINT_NAMES, n.join(","));
+        }
+        if let Some(q5) = &self.q5_joint {
+            put(keys::Q5_JOINT, q5.clone());
+        }
+        put(keys::NO_BIAS, self.no_bias.to_string());
+        if let Some(ms) = self.stale_ms {
+            put(keys::STALE_MS, ms.to_string());
+        }
+        if let Some(k) = &self.kappa {
+            put(keys::KAPPA_FIXED, k.clone());
+        }
+        m
+    }
+
+    /// The replay settings: flags, else the recording's metadata, else the defaults.
+    pub fn settings(&self, meta: Option<&RecordingMeta>) -> anyhow::Result<ReplaySettings> {
+        let extra = |k: &str| meta.and_then(|m| m.extra.get(k)).cloned();
+        let engine = self
+            .engine
+            .clone()
+            .or_else(|| meta.map(|m| m.engine.clone()).filter(|e| !e.is_empty()))
+            .unwrap_or_else(|| "session".into());
+        let methods = if !self.methods.is_empty() {
+            self.methods.clone()
+        } else {
+            let from_meta: Vec<Method> = meta
+                .map(|m| m.methods.iter().filter_map(|n| n.parse().ok()).collect())
+                .unwrap_or_default();
+            if from_meta.is_empty() {
+                vec![Method::Iom]
+            } else {
+                from_meta
+            }
+        };
+        let start = self
+            .start
+            .clone()
+            .or_else(|| extra(keys::START))
+            .unwrap_or_else(|| "home".into());
+        let q0 = match start.as_str() {
+            "config1" => Configuration::One.joints(),
+            "config2" => Configuration::Two.joints(),
+            "config3" => Configuration::Three.joints(),
+            "home" => TeleopMan::HOME,
+            other => anyhow::bail!("unknown start {other:?}"),
+        };
+        let names: Vec<String> = self.joint_names.clone().unwrap_or_else(|| {
+            extra(keys::JOINT_NAMES)
+                .map(|s| s.split(',').map(String::from).collect())
+                .unwrap_or_else(|| ["q1", "q2", "q3", "q4", "q5"].map(String::from).to_vec())
+        });
+        let joint_names: [String; 5] = names.try_into().map_err(|v: Vec<String>| {
+            anyhow::anyhow!("five joint names needed, got {}", v.len())
+        })?;
+        let kappa_text = self.kappa.clone().or_else(|| extra(keys::KAPPA_FIXED));
+        let fixed = kappa_text.as_deref().map(super::parse_kappa).transpose()?;
+        let no_bias = self.no_bias || extra(keys::NO_BIAS).is_some_and(|v| v == "true");
+        let stale_ms = match self.stale_ms {
+            Some(v) => v,
+            None => extra(keys::STALE_MS)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(100.0),
+        };
+        if !(stale_ms.is_finite() && stale_ms > 0.0) {
+            anyhow::bail!("--stale-ms must be > 0");
+        }
+        let mut s = ReplaySettings {
+            engine: if engine == "ideal" {
+                EngineKind::Ideal
+            } else {
+                EngineKind::Session
+            },
+            methods,
+            q0,
+            joint_names,
+            ..ReplaySettings::default()
+        };
+        s.session.kappa = fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed);
+        s.ideal.bias_compensation = !no_bias;
+        s.ideal.kappa = match fixed {
+            Some(k) => crate::net::engine::SimKappaSource::Fixed(k),
+            None => crate::net::engine::SimKappaSource::FromQ5 {
+                joint: self
+                    .q5_joint
+                    .clone()
+                    .or_else(|| extra(keys::Q5_JOINT))
+                    .unwrap_or_else(|| "q5".into()),
+                q5: 0.0,
+            },
+        };
+        s.timing = StepTiming {
+            nominal_dt_s: s.session.controller.dt,
+            stale_timeout_s: stale_ms * 1e-3,
+            ..StepTiming::default()
+        };
+        if no_bias && s.engine == EngineKind::Session {
+            anyhow::bail!("--no-bias is only for --engine ideal (the session applies eq 30)");
+        }
+        Ok(s)
+    }
+}
+
+/// Arguments of `iom-viz replay`.
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// A recording: our `.mcap`, a rosbag2 `.mcap` or `.db3`, or a rosbag2 directory.
+    pub input: PathBuf,
+    /// The master pose topic (default: ours `/iom/master_pose`; a bag's only pose topic).
+    #[arg(long)]
+    pub topic: Option<String>,
+    /// The slave joint-state topic (default: ours `/iom/joint_states`; a bag's only one).
+    #[arg(long)]
+    pub joints: Option<String>,
+    /// The engine settings.
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    /// Output: `.mcap` (ours), `.jsonl` or `.csv`; `-` for JSON Lines on standard output.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// No progress bar, even on a terminal.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Counts markers for the closing summary and forwards steps.
+struct Counting<'a, S> {
+    inner: &'a mut S,
+    markers: Vec<Marker>,
+    progress: &'a indicatif::ProgressBar,
+    steps: u64,
+}
+
+impl<S: ReplaySink> ReplaySink for Counting<'_, S> {
+    fn step(&mut self, step: &ReplayStep<'_>) {
+        self.inner.step(step);
+        self.steps += 1;
+        if self.steps.is_multiple_of(65_536) {
+            self.progress.set_position(step.sample);
+        }
+    }
+
+    fn marker(&mut self, m: &Marker) {
+        self.inner.marker(m);
+        // Bounded: a pathological file cannot make the summary grow without limit.
+        if self.markers.len() < 10_000 {
+            self.markers.push(m.clone());
+        }
+    }
+}
+
+enum Out {
+    Text(TextSink<Box<dyn Write>>),
+    Mcap(McapSink<BufWriter<File>>),
+}
+
+fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Result<Out> {
+    if path.as_os_str() == "-" {
+        let w: Box<dyn Write> = Box::new(BufWriter::new(std::io::stdout().lock()));
+        return Ok(Out::Text(TextSink::jsonl(w)));
+    }
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    let create = || -> anyhow::Result<Box<dyn Write>> {
+        Ok(Box::new(BufWriter::with_capacity(
+            1 << 16,
+            File::create(path)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", path.display()))?,
+        )))
+    };
+    Ok(match ext.as_str() {
+        "jsonl" | "ndjson" => Out::Text(TextSink::jsonl(create()?)),
+        "csv" => Out::Text(TextSink::csv(create()?)),
+        "mcap" => {
+            let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+            Out::Mcap(McapSink::new(McapRecorder::create(path, meta, &names)?))
+        }
+        _ => anyhow::bail!(
+            "{}: the output must end in .mcap, .jsonl or .csv (or be - for JSON Lines)",
+            path.display()
+        ),
+    })
+}
+
+fn describe(m: &Marker, methods: &[Method]) -> Option<String> {
+    let lane = |i: usize| methods.get(i).map_or("?", |m| m.name());
+    Some(match &m.kind {
+        MarkerKind::Clutch => "clutch".into(),
+        MarkerKind::StaleGap { gap_s } => format!("stale gap of {:.3} s", gap_s),
+        MarkerKind::Refused { reason } => format!("sample refused: {reason}"),
+        MarkerKind::JointsRefused { lane: l, reason } => {
+            format!("{}: joint state refused: {reason}", lane(*l))
+        }
+        MarkerKind::Degenerate { lane: l, .. } => format!("{}: degenerate", lane(*l)),
+        MarkerKind::NonIncreasingStamp | MarkerKind::NearDegenerate { .. } => return None,
+    })
+}
+
+/// Run `iom-viz replay`.
+pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+    let input = Input::open(&args.input, args.topic.as_deref(), args.joints.as_deref())?;
+    let settings = args.engine.settings(input.meta.as_ref())?;
+    let methods = settings.methods.clone();
+    let mut meta = input.meta.clone().unwrap_or_default();
+    meta.tool = TOOL.into();
+    meta.methods = methods.iter().map(|m| m.name().to_string()).collect();
+    meta.engine = match settings.engine {
+        EngineKind::Session => "session".into(),
+        EngineKind::Ideal => "ideal".into(),
+    };
+    meta.extra
+        .insert("replayed_from".into(), args.input.display().to_string());
+    let mut out = open_out(&args.out, &methods, &meta)?;
+    let mut replay = Replay::new(settings)?;
+    let progress = if !args.quiet && std::io::stderr().is_terminal() {
+        let p = indicatif::ProgressBar::new_spinner();
+        p.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {pos} samples, {per_sec} {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        p
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let started = Instant::now();
+    let mut read_error = None;
+    let (markers, summary) = {
+        let mut run = |sink: &mut dyn FnMut(&mut Replay, &crate::recording::Item)| {
+            for item in input.items()? {
+                match item {
+                    Ok(i) => sink(&mut replay, &i),
+                    Err(e) => {
+                        read_error = Some(e);
+                        break;
+                    }
+                }
+            }
+            anyhow::Ok(())
+        };
+        let mut markers = Vec::new();
+        match &mut out {
+            Out::Text(t) => {
+                let mut c = Counting {
+                    inner: t,
+                    markers: Vec::new(),
+                    progress: &progress,
+                    steps: 0,
+                };
+                run(&mut |r, i| r.feed(i, &mut c))?;
+                markers.append(&mut c.markers);
+            }
+            Out::Mcap(m) => {
+                let mut c = Counting {
+                    inner: m,
+                    markers: Vec::new(),
+                    progress: &progress,
+                    steps: 0,
+                };
+                run(&mut |r, i| r.feed(i, &mut c))?;
+                markers.append(&mut c.markers);
+            }
+        }
+        (markers, replay.summary().clone())
+    };
+    progress.finish_and_clear();
+    match out {
+        Out::Text(t) => {
+            t.finish()
+                .map_err(|e| anyhow::anyhow!("writing {}: {e}", args.out.display()))?;
+        }
+        Out::Mcap(m) => {
+            m.finish()?;
+        }
+    }
+    let secs = started.elapsed().as_secs_f64();
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(
+        err,
+        "iom-viz replay: {} samples through {} in {:.2} s ({:.0} samples/s); {} refused, {} clutches, {} stale gaps, {} joint states",
+        summary.samples,
+        methods
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        secs,
+        summary.samples as f64 / secs.max(1e-9),
+        summary.refused,
+        summary.clutches,
+        summary.stale_gaps,
+        summary.joint_states,
+    );
+    for (i, w) in summary.worst_tracking.iter().enumerate() {
+        if let Some((e, at)) = w {
+            let _ = writeln!(
+                err,
+                "  {}: worst tracking error {:.3e} rad at sample {at}; {} degenerate",
+                methods[i].name(),
+                e,
+                summary.degenerate[i]
+            );
+        }
+    }
+    for m in markers
+        .iter()
+        .filter_map(|m| describe(m, &methods).map(|d| (m, d)))
+        .take(20)
+    {
+        let _ = writeln!(err, "  sample {}: {}", m.0.sample, m.1);
+    }
+    if let Some(e) = read_error {
+        let _ = writeln!(
+            err,
+            "iom-viz replay: the input stopped early; the {} samples before it were replayed: {e}",
+            summary.samples
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,195 @@
+//! Opens any recording the replay understands, by looking at the path: our MCAP, a
+//! rosbag2 MCAP (CDR channels), a `.db3`, or a rosbag2 directory.
+
+use std::path::{Path, PathBuf};
+
+use super::mcap_native::{McapFileError, NativeMessage, NativeReader, topics};
+use super::ros2::{BagError, Ros2Bag, TopicInfo};
+use crate::recording::{Item, RecordingMeta};
+
+/// Why an input could not be opened or read.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// Our MCAP.
+    #[error(transparent)]
+    Mcap(#[from] McapFileError),
+    /// A ROS 2 bag.
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    /// The master topic is not given and cannot be guessed.
+    #[error("{path}: {detail}; topics:\n{listing}")]
+    Topic {
+        /// The input.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+        /// Every topic with its type and count.
+        listing: String,
+    },
+}
+
+/// The master pose types a replay can read.
+pub const POSE_TYPES: [&str; 3] = [
+    "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/TransformStamped",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+];
+
+/// What kind of file it is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputKind {
+    /// Ours (JSON channels).
+    Native,
+    /// A ROS 2 bag (MCAP with CDR channels, `.db3`, or a rosbag2 directory).
+    Ros2,
+}
+
+/// An opened input: its kind, metadata, topics and the chosen master topic.
+pub struct Input {
+    /// The path.
+    pub path: PathBuf,
+    /// The kind.
+    pub kind: InputKind,
+    /// Our metadata (ours only).
+    pub meta: Option<RecordingMeta>,
+    /// The master topic read.
+    pub master_topic: String,
+    /// The joint-state topic read, if any.
+    pub joints_topic: Option<String>,
+    bag: Option<Ros2Bag>,
+}
+
+/// The listing of a bag's topics, one per line.
+pub fn listing(topics: &[TopicInfo]) -> String {
+    topics
+        .iter()
+        .map(|t| {
+            let n = t.count.map_or("?".to_string(), |c| c.to_string());
+            format!("  {} ({}, {n} messages)", t.name, t.type_name)
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn is_mcap(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
+impl Input {
+    /// Open `path`, choosing the master topic: `master` if given; for ours
+    /// `/iom/master_pose`; for a bag the only topic of a pose type (an error lists the
+    /// topics when there are none or several). `joints` likewise picks a JointState topic
+    /// (a bag's only one when not given; none if the bag has several).
+    pub fn open(
+        path: &Path,
+        master: Option<&str>,
+        joints: Option<&str>,
+    ) -> Result<Input, InputError> {
+        let native = path.is_file() && is_mcap(path) && !super::ros2::is_ros2_mcap(path)?;
+        if native {
+            // The metadata record follows the schemas and channels at the start.
+            let mut r = NativeReader::open(path)?;
+            let mut meta = None;
+            for m in r.by_ref().take(1) {
+                m?;
+            }
+            if let Some(m) = r.meta() {
+                meta = Some(m.clone());
+            }
+            return Ok(Input {
+                path: path.to_path_buf(),
+                kind: InputKind::Native,
+                meta,
+                master_topic: master.unwrap_or(topics::MASTER_POSE).to_string(),
+                joints_topic: Some(joints.unwrap_or(topics::JOINT_STATES).to_string()),
+                bag: None,
+            });
+        }
+        let bag = Ros2Bag::open(path)?;
+        let topic_err = |detail: String| InputError::Topic {
+            path: path.to_path_buf(),
+            detail,
+            listing: listing(bag.topics()),
+        };
+        let master_topic = match master {
+            Some(t) => {
+                let Some(info) = bag.topics().iter().find(|i| i.name == t) else {
+                    return Err(topic_err(format!("no topic {t}")));
+                };
+                if !POSE_TYPES.contains(&info.type_name.as_str()) {
+                    return Err(topic_err(format!(
+                        "{t} is a {}, not a pose ({})",
+                        info.type_name,
+                        POSE_TYPES.join(", ")
+                    )));
+                }
+                t.to_string()
+            }
+            None => {
+                let poses: Vec<&TopicInfo> = bag
+                    .topics()
+                    .iter()
+                    .filter(|i| POSE_TYPES.contains(&i.type_name.as_str()))
+                    .collect();
+                match poses.as_slice() {
+                    [one] => one.name.clone(),
+                    [] => return Err(topic_err("no pose topic to read master poses from".into())),
+                    _ => {
+                        return Err(topic_err(
+                            "several pose topics: choose the master's with --topic".into(),
+                        ));
+                    }
+                }
+            }
+        };
+        let joints_topic = match joints {
+            Some(t) => Some(t.to_string()),
+            None => {
+                let js: Vec<&TopicInfo> = bag
+                    .topics()
+                    .iter()
+                    .filter(|i| i.type_name == "sensor_msgs/msg/JointState")
+                    .collect();
+                match js.as_slice() {
+                    [one] => Some(one.name.clone()),
+                    _ => None,
+                }
+            }
+        };
+        Ok(Input {
+            path: path.to_path_buf(),
+            kind: InputKind::Ros2,
+            meta: None,
+            master_topic,
+            joints_topic,
+            bag: Some(bag),
+        })
+    }
+
+    /// The bag's topics (ROS 2 inputs).
+    pub fn topics(&self) -> Option<&[TopicInfo]> {
+        self.bag.as_ref().map(|b| b.topics())
+    }
+
+    /// The items in log-time order, streamed. A read error ends the stream after the
+    /// readable prefix.
+    pub fn items(
+        &self,
+    ) -> Result<Box<dyn Iterator<Item = Result<Item, InputError>> + '_>, InputError> {
+        match &self.bag {
+            Some(bag) => {
+                let it = bag.messages(&self.master_topic, self.joints_topic.as_deref())?;
+                Ok(Box::new(it.map(|r| r.map_err(InputError::from))))
+            }
+            None => {
+                let r = NativeReader::open(&self.path)?.with_master_topic(&self.master_topic);
+                Ok(Box::new(r.filter_map(|m| match m {
+                    Ok(NativeMessage::Item(i)) => Some(Ok(i)),
+                    Ok(_) => None,
+                    Err(e) => Some(Err(InputError::from(e))),
+                })))
+            }
+        }
+    }
+}

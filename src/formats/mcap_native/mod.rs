@@ -1,0 +1,779 @@
+//! Our own MCAP recordings: written by `serve --record`, `record` and `replay --out X.mcap`,
+//! read back by [`NativeReader`].
+//!
+//! One channel per topic, JSON message encoding with a `jsonschema` schema per message type
+//! ([`messages::Kind`]), zstd chunks, the summary written on close, and the
+//! [`RecordingMeta`] (tuning included) as an MCAP metadata record named `iom-viz`.
+//!
+//! Topics ([`topics`]): the node's (`/iom/master_pose`, `/iom/joint_states`,
+//! `/iom/slave_pose_desired`, `/iom/slave_pose`, `/iom/mapping`), `/iom/events` (clutch,
+//! stale gaps, drops), and for Foxglove `/tf` (`foxglove.FrameTransforms`: `world` →
+//! `master`, `slave_desired`, `slave`) and `/iom/poses` (`foxglove.PosesInFrame`: master,
+//! slave desired, slave, in `world`). A replay with several lanes writes each lane's
+//! outputs under `/iom/<method>/…` and frames `<method>/slave…`.
+//!
+//! A file cut short (a crash, SIGKILL, a full disk) is readable up to its last complete
+//! chunk: chunks are closed every [`CHUNK_SIZE`] bytes of messages (about half a second at
+//! 1 kHz), so little is lost.
+
+pub mod messages;
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use self::messages::*;
+use crate::geometry::Rot;
+use crate::recording::{Event, Item, JointSample, MasterPose, RecordingMeta};
+
+/// Topic names of our recordings.
+pub mod topics {
+    /// Raw master poses (the node's input).
+    pub const MASTER_POSE: &str = "/iom/master_pose";
+    /// Slave joint states (input).
+    pub const JOINT_STATES: &str = "/iom/joint_states";
+    /// Clutch, stale and drop events.
+    pub const EVENTS: &str = "/iom/events";
+    /// R_sd, p_sd.
+    pub const SLAVE_POSE_DESIRED: &str = "/iom/slave_pose_desired";
+    /// The slave's pose.
+    pub const SLAVE_POSE: &str = "/iom/slave_pose";
+    /// The mapping report.
+    pub const MAPPING: &str = "/iom/mapping";
+    /// Foxglove transforms.
+    pub const TF: &str = "/tf";
+    /// Foxglove poses.
+    pub const POSES: &str = "/iom/poses";
+}
+
+/// Uncompressed bytes of messages per chunk.
+pub const CHUNK_SIZE: u64 = 512 * 1024;
+
+/// The metadata record's name.
+pub const META_NAME: &str = "iom-viz";
+
+/// Errors of our MCAP files.
+#[derive(Debug, thiserror::Error)]
+pub enum McapFileError {
+    /// The file could not be opened or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The MCAP layer refused (corrupt, truncated, not MCAP).
+    #[error("{path}: {detail} (after {offset} bytes, {records} records read)")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What the MCAP reader said.
+        detail: String,
+        /// Bytes read from the file before the error.
+        offset: u64,
+        /// Records read before the error.
+        records: u64,
+    },
+    /// A message did not decode as its schema says.
+    #[error("{path}: message {index} on {topic}: {detail}")]
+    Message {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// The message's index in the file (0-based, all topics).
+        index: u64,
+        /// What was expected.
+        detail: String,
+    },
+}
+
+/// One lane's outputs for one sample, as the writer takes them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneOutput<'a> {
+    /// The master sample's stamp, ns.
+    pub stamp_ns: i64,
+    /// The method's name (used as the topic prefix when there are several lanes).
+    pub method: &'a str,
+    /// Output sequence number.
+    pub seq: u64,
+    /// The master position after eq 30.
+    pub p_m: Vector3<f64>,
+    /// The master orientation after eq 30.
+    pub r_m: Rot,
+    /// p_sd.
+    pub p_sd: Vector3<f64>,
+    /// R_sd.
+    pub r_sd: Rot,
+    /// The slave's position.
+    pub p_s: Vector3<f64>,
+    /// The slave's orientation.
+    pub r_s: Rot,
+    /// θ_min.
+    pub theta_min: Option<f64>,
+    /// κ (wrist frame).
+    pub kappa: [f64; 3],
+    /// d∠(R_s, R_sd).
+    pub distance: f64,
+    /// IOM's degenerate margin.
+    pub degenerate_margin: Option<f64>,
+    /// Degeneracy.
+    pub status: crate::geometry::Degeneracy,
+    /// Held output.
+    pub stale: bool,
+}
+
+struct LaneChannels {
+    desired: u16,
+    slave: u16,
+    mapping: u16,
+    frame_prefix: String,
+}
+
+/// Writes one recording. Call [`McapRecorder::finish`] to write the summary; a recorder
+/// dropped without it leaves a file readable up to its last complete chunk.
+pub struct McapRecorder<W: Write + Seek> {
+    w: mcap::Writer<W>,
+    schemas: HashMap<&'static str, u16>,
+    master: u16,
+    joints: u16,
+    events: u16,
+    tf: u16,
+    poses: u16,
+    lanes: HashMap<String, LaneChannels>,
+    several_lanes: bool,
+    seq: u32,
+    buf: Vec<u8>,
+    messages: u64,
+}
+
+impl McapRecorder<BufWriter<File>> {
+    /// Create (truncate) `path` and write the header, the schemas, the input channels and
+    /// the metadata record.
+    pub fn create(
+        path: &Path,
+        meta: &RecordingMeta,
+        lanes: &[&str],
+    ) -> Result<Self, McapFileError> {
+        let io = |source| McapFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let f = File::create(path).map_err(io)?;
+        Self::new(BufWriter::with_capacity(1 << 16, f), meta, lanes).map_err(|e| match e {
+            McapFileError::Mcap { detail, .. } => McapFileError::Mcap {
+                path: path.to_path_buf(),
+                detail,
+                offset: 0,
+                records: 0,
+            },
+            other => other,
+        })
+    }
+}
+
+fn mcap_err(e: mcap::McapError) -> McapFileError {
+    McapFileError::Mcap {
+        path: PathBuf::new(),
+        detail: e.to_string(),
+        offset: 0,
+        records: 0,
+    }
+}
+
+impl<W: Write + Seek> McapRecorder<W> {
+    /// A recorder over any seekable writer, with one set of output channels per lane
+    /// (method name; the node's topics when there is one lane).
+    pub fn new(out: W, meta: &RecordingMeta, lanes: &[&str]) -> Result<Self, McapFileError> {
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(
+                std::env::var("ZL")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0),
+            )
+            .chunk_size(Some(CHUNK_SIZE))
+            .profile("")
+            .library(crate::recording::TOOL)
+            .create(out)
+            .map_err(mcap_err)?;
+        let mut schemas = HashMap::new();
+        for k in Kind::ALL {
+            let id = w
+                .add_schema(k.name(), "jsonschema", k.schema().as_bytes())
+                .map_err(mcap_err)?;
+            schemas.insert(k.name(), id);
+        }
+        let none = BTreeMap::new();
+        let ch = |w: &mut mcap::Writer<W>, k: Kind, topic: &str| {
+            w.add_channel(schemas[k.name()], topic, "json", &none)
+                .map_err(mcap_err)
+        };
+        let master = ch(&mut w, Kind::PoseStamped, topics::MASTER_POSE)?;
+        let joints = ch(&mut w, Kind::JointState, topics::JOINT_STATES)?;
+        let events = ch(&mut w, Kind::Event, topics::EVENTS)?;
+        let tf = ch(&mut w, Kind::FrameTransforms, topics::TF)?;
+        let poses = ch(&mut w, Kind::PosesInFrame, topics::POSES)?;
+        let several_lanes = lanes.len() > 1;
+        let mut lane_map = HashMap::new();
+        for &m in lanes {
+            let (prefix, frame_prefix) = if several_lanes {
+                (format!("/iom/{m}/"), format!("{m}/"))
+            } else {
+                ("/iom/".to_string(), String::new())
+            };
+            let desired = ch(
+                &mut w,
+                Kind::PoseStamped,
+                &format!("{prefix}slave_pose_desired"),
+            )?;
+            let slave = ch(&mut w, Kind::PoseStamped, &format!("{prefix}slave_pose"))?;
+            let mapping = ch(&mut w, Kind::Mapping, &format!("{prefix}mapping"))?;
+            lane_map.insert(
+                m.to_string(),
+                LaneChannels {
+                    desired,
+                    slave,
+                    mapping,
+                    frame_prefix,
+                },
+            );
+        }
+        let meta_json = serde_json::to_string(meta).unwrap_or_else(|_| "{}".into());
+        let mut md = BTreeMap::new();
+        md.insert("meta".to_string(), meta_json);
+        md.insert("tool".to_string(), crate::recording::TOOL.to_string());
+        w.write_metadata(&mcap::records::Metadata {
+            name: META_NAME.into(),
+            metadata: md,
+        })
+        .map_err(mcap_err)?;
+        Ok(Self {
+            w,
+            schemas,
+            master,
+            joints,
+            events,
+            tf,
+            poses,
+            lanes: lane_map,
+            several_lanes,
+            seq: 0,
+            buf: Vec::with_capacity(1024),
+            messages: 0,
+        })
+    }
+
+    /// Messages written so far.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    fn put<T: serde::Serialize>(
+        &mut self,
+        channel: u16,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        msg: &T,
+    ) -> Result<(), McapFileError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg).map_err(|e| McapFileError::Mcap {
+            path: PathBuf::new(),
+            detail: e.to_string(),
+            offset: 0,
+            records: 0,
+        })?;
+        self.seq = self.seq.wrapping_add(1);
+        self.w
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: self.seq,
+                    log_time: log_time_ns,
+                    publish_time: publish_time_ns,
+                },
+                &self.buf,
+            )
+            .map_err(mcap_err)?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// One recording item (input side).
+    pub fn item(&mut self, item: &Item) -> Result<(), McapFileError> {
+        match &item.event {
+            Event::Master(m) => self.master(item.log_time_ns, m),
+            Event::Joints(j) => self.joints(item.log_time_ns, j),
+            Event::Clutch { stamp_ns } => self.event(item.log_time_ns, *stamp_ns, "clutch", ""),
+        }
+    }
+
+    /// A raw master sample.
+    pub fn master(&mut self, log_time_ns: u64, m: &MasterPose) -> Result<(), McapFileError> {
+        let msg = PoseStampedMsg {
+            header: HeaderMsg {
+                stamp: TimeMsg::from_ns(m.stamp_ns),
+                frame_id: String::new(),
+            },
+            pose: PoseMsg {
+                position: m.p.into(),
+                orientation: QuatMsg::from_wxyz(m.r_wxyz),
+            },
+        };
+        let ch = self.master;
+        self.put(ch, log_time_ns, stamp_u64(m.stamp_ns), &msg)
+    }
+
+    /// A joint state.
+    pub fn joints(&mut self, log_time_ns: u64, j: &JointSample) -> Result<(), McapFileError> {
+        let msg = JointStateMsg {
+            header: HeaderMsg {
+                stamp: TimeMsg::from_ns(j.stamp_ns),
+                frame_id: String::new(),
+            },
+            name: j.name.clone(),
+            position: j.position.clone(),
+            velocity: Vec::new(),
+            effort: Vec::new(),
+        };
+        let ch = self.joints;
+        self.put(ch, log_time_ns, stamp_u64(j.stamp_ns), &msg)
+    }
+
+    /// An event (`clutch`, `stale`, `dropped`, `error`).
+    pub fn event(
+        &mut self,
+        log_time_ns: u64,
+        stamp_ns: i64,
+        kind: &str,
+        detail: &str,
+    ) -> Result<(), McapFileError> {
+        let msg = EventMsg {
+            stamp: TimeMsg::from_ns(stamp_ns),
+            kind: kind.into(),
+            detail: detail.into(),
+        };
+        let ch = self.events;
+        self.put(ch, log_time_ns, stamp_u64(stamp_ns), &msg)
+    }
+
+    /// One lane's outputs: PoseStamped R_sd and R_s, the mapping report, and the Foxglove
+    /// transforms and poses. `recording_dropped` goes into the mapping report.
+    pub fn output(
+        &mut self,
+        log_time_ns: u64,
+        o: &LaneOutput<'_>,
+        recording_dropped: u64,
+    ) -> Result<(), McapFileError> {
+        let Some(lane) = self.lanes.get(o.method) else {
+            return Err(McapFileError::Message {
+                path: PathBuf::new(),
+                topic: String::new(),
+                index: self.messages,
+                detail: format!("no output channels for method {:?}", o.method),
+            });
+        };
+        let (desired, slave, mapping) = (lane.desired, lane.slave, lane.mapping);
+        let prefix = lane.frame_prefix.clone();
+        let header = HeaderMsg {
+            stamp: TimeMsg::from_ns(o.stamp_ns),
+            frame_id: "world".into(),
+        };
+        let pose = |p: &Vector3<f64>, r: &Rot| PoseMsg {
+            position: [p.x, p.y, p.z].into(),
+            orientation: QuatMsg::from_rot(r),
+        };
+        let (pm, psd, ps) = (
+            pose(&o.p_m, &o.r_m),
+            pose(&o.p_sd, &o.r_sd),
+            pose(&o.p_s, &o.r_s),
+        );
+        let pt = stamp_u64(o.stamp_ns);
+        self.put(
+            desired,
+            log_time_ns,
+            pt,
+            &PoseStampedMsg {
+                header: header.clone(),
+                pose: psd,
+            },
+        )?;
+        self.put(
+            slave,
+            log_time_ns,
+            pt,
+            &PoseStampedMsg {
+                header: header.clone(),
+                pose: ps,
+            },
+        )?;
+        self.put(
+            mapping,
+            log_time_ns,
+            pt,
+            &MappingMsg {
+                header,
+                seq: o.seq,
+                method: o.method.into(),
+                theta_min: o.theta_min,
+                kappa: o.kappa.into(),
+                distance: o.distance,
+                degenerate_margin: o.degenerate_margin,
+                status: o.status,
+                stale: o.stale,
+                recording_dropped,
+            },
+        )?;
+        let ts = FoxTime::from_ns(o.stamp_ns);
+        let tf = |child: &str, p: &PoseMsg| FrameTransformMsg {
+            timestamp: ts,
+            parent_frame_id: "world".into(),
+            child_frame_id: format!("{prefix}{child}"),
+            translation: p.position,
+            rotation: p.orientation,
+        };
+        let msg = FrameTransformsMsg {
+            transforms: vec![
+                tf("master", &pm),
+                tf("slave_desired", &psd),
+                tf("slave", &ps),
+            ],
+        };
+        let ch = self.tf;
+        self.put(ch, log_time_ns, pt, &msg)?;
+        let ch = self.poses;
+        self.put(
+            ch,
+            log_time_ns,
+            pt,
+            &PosesInFrameMsg {
+                timestamp: ts,
+                frame_id: "world".into(),
+                poses: vec![pm, psd, ps],
+            },
+        )
+    }
+
+    /// Close the last chunk (what a crash after this point keeps).
+    pub fn flush(&mut self) -> Result<(), McapFileError> {
+        self.w.flush().map_err(mcap_err)
+    }
+
+    /// Write the summary and the footer; returns the writer.
+    pub fn finish(mut self) -> Result<W, McapFileError> {
+        self.w.finish().map_err(mcap_err)?;
+        Ok(self.w.into_inner())
+    }
+
+    /// Whether this recorder writes several lanes (outputs under `/iom/<method>/`).
+    pub fn several_lanes(&self) -> bool {
+        self.several_lanes
+    }
+
+    /// The schema ids by name (for tests).
+    pub fn schema_ids(&self) -> &HashMap<&'static str, u16> {
+        &self.schemas
+    }
+}
+
+fn stamp_u64(ns: i64) -> u64 {
+    ns.max(0) as u64
+}
+
+/// A message of one of our recordings, decoded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NativeMessage {
+    /// An input item (master pose, joint state, clutch).
+    Item(Item),
+    /// A PoseStamped on an output topic.
+    Pose {
+        /// Topic.
+        topic: String,
+        /// Log time.
+        log_time_ns: u64,
+        /// The message.
+        msg: PoseStampedMsg,
+    },
+    /// A mapping report.
+    Mapping {
+        /// Topic.
+        topic: String,
+        /// Log time.
+        log_time_ns: u64,
+        /// The message.
+        msg: Box<MappingMsg>,
+    },
+    /// Anything else (Foxglove channels, other events, foreign topics): topic only.
+    Other {
+        /// Topic.
+        topic: String,
+    },
+}
+
+/// Reads one of our recordings front to back in constant memory (it never needs the
+/// summary, so a truncated file reads up to its last complete chunk).
+pub struct NativeReader<R: Read> {
+    source: R,
+    reader: mcap::sans_io::LinearReader,
+    ctx: Ctx,
+    schemas: HashMap<u16, Option<Kind>>,
+    meta: Option<RecordingMeta>,
+    offset: u64,
+    records: u64,
+    messages: u64,
+    done: bool,
+}
+
+impl NativeReader<std::io::BufReader<File>> {
+    /// Open a file.
+    pub fn open(path: &Path) -> Result<Self, McapFileError> {
+        let f = File::open(path).map_err(|source| McapFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(Self::new(
+            path,
+            std::io::BufReader::with_capacity(1 << 16, f),
+        ))
+    }
+}
+
+impl<R: Read> NativeReader<R> {
+    /// A reader over any source; `path` is only used in messages.
+    pub fn new(path: &Path, source: R) -> Self {
+        Self {
+            source,
+            reader: mcap::sans_io::LinearReader::new(),
+            ctx: Ctx {
+                path: path.to_path_buf(),
+                channels: HashMap::new(),
+                master_topic: topics::MASTER_POSE.into(),
+                joints_topic: topics::JOINT_STATES.into(),
+            },
+            schemas: HashMap::new(),
+            meta: None,
+            offset: 0,
+            records: 0,
+            messages: 0,
+            done: false,
+        }
+    }
+
+    /// Read master poses from another topic (a PoseStamped one).
+    pub fn with_master_topic(mut self, topic: &str) -> Self {
+        self.ctx.master_topic = topic.into();
+        self
+    }
+
+    /// The metadata record, once it has been read (it comes before the first message).
+    pub fn meta(&self) -> Option<&RecordingMeta> {
+        self.meta.as_ref()
+    }
+
+    /// Bytes consumed from the file so far.
+    pub fn offset(&self) -> u64 {
+        self.offset
+    }
+
+    fn err(&self, detail: String) -> McapFileError {
+        McapFileError::Mcap {
+            path: self.ctx.path.clone(),
+            detail,
+            offset: self.offset,
+            records: self.records,
+        }
+    }
+
+    /// The topics seen so far and their message kinds (`None`: not one of ours).
+    pub fn channels(&self) -> impl Iterator<Item = (&str, Option<Kind>)> {
+        self.ctx.channels.values().map(|(t, k)| (t.as_str(), *k))
+    }
+
+    /// The next message; `None` at the end; an error stops the reader.
+    pub fn next_message(&mut self) -> Option<Result<NativeMessage, McapFileError>> {
+        if self.done {
+            return None;
+        }
+        let r = self.next_inner();
+        if matches!(r, None | Some(Err(_))) {
+            self.done = true;
+        }
+        r
+    }
+
+    fn next_inner(&mut self) -> Option<Result<NativeMessage, McapFileError>> {
+        loop {
+            let event = match self.reader.next_event()? {
+                Ok(e) => e,
+                Err(e) => return Some(Err(self.err(e.to_string()))),
+            };
+            match event {
+                mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
+                    let buf = self.reader.insert(need);
+                    let n = loop {
+                        match self.source.read(buf) {
+                            Ok(n) => break n,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => {
+                                return Some(Err(McapFileError::Io {
+                                    path: self.ctx.path.clone(),
+                                    source: e,
+                                }));
+                            }
+                        }
+                    };
+                    self.offset += n as u64;
+                    self.reader.notify_read(n);
+                }
+                mcap::sans_io::LinearReadEvent::Record { data, opcode } => {
+                    self.records += 1;
+                    let rec = match mcap::parse_record(opcode, data) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            return Some(Err(McapFileError::Mcap {
+                                path: self.ctx.path.clone(),
+                                detail: e.to_string(),
+                                offset: self.offset,
+                                records: self.records,
+                            }));
+                        }
+                    };
+                    match rec {
+                        mcap::records::Record::Schema { header, .. } => {
+                            self.schemas
+                                .insert(header.id, Kind::from_name(&header.name));
+                        }
+                        mcap::records::Record::Channel(c) => {
+                            let kind = self.schemas.get(&c.schema_id).copied().flatten();
+                            let kind = (c.message_encoding == "json").then_some(kind).flatten();
+                            self.ctx.channels.insert(c.id, (c.topic, kind));
+                        }
+                        mcap::records::Record::Metadata(m) if m.name == META_NAME => {
+                            if let Some(j) = m.metadata.get("meta") {
+                                self.meta = serde_json::from_str(j).ok();
+                            }
+                        }
+                        mcap::records::Record::Message { header, data } => {
+                            let index = self.messages;
+                            self.messages += 1;
+                            return Some(self.ctx.decode(
+                                index,
+                                header.channel_id,
+                                header.log_time,
+                                &data,
+                            ));
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+}
+
+struct Ctx {
+    path: PathBuf,
+    channels: HashMap<u16, (String, Option<Kind>)>,
+    master_topic: String,
+    joints_topic: String,
+}
+
+impl Ctx {
+    fn decode(
+        &self,
+        index: u64,
+        channel: u16,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<NativeMessage, McapFileError> {
+        let Some((topic, kind)) = self.channels.get(&channel) else {
+            return Err(McapFileError::Message {
+                path: self.path.clone(),
+                topic: String::new(),
+                index,
+                detail: format!("message on unknown channel {channel}"),
+            });
+        };
+        let bad = |e: serde_json::Error| McapFileError::Message {
+            path: self.path.clone(),
+            topic: topic.clone(),
+            index,
+            detail: e.to_string(),
+        };
+        let item = |event| Ok(NativeMessage::Item(Item { log_time_ns, event }));
+        match kind {
+            Some(Kind::PoseStamped) => {
+                let msg: PoseStampedMsg = serde_json::from_slice(data).map_err(bad)?;
+                if *topic == self.master_topic {
+                    item(Event::Master(MasterPose {
+                        stamp_ns: msg.header.stamp.as_ns(),
+                        p: msg.pose.position.xyz(),
+                        r_wxyz: msg.pose.orientation.wxyz(),
+                    }))
+                } else {
+                    Ok(NativeMessage::Pose {
+                        topic: topic.clone(),
+                        log_time_ns,
+                        msg,
+                    })
+                }
+            }
+            Some(Kind::JointState) if *topic == self.joints_topic => {
+                let msg: JointStateMsg = serde_json::from_slice(data).map_err(bad)?;
+                if msg.name.len() != msg.position.len() {
+                    return Err(McapFileError::Message {
+                        path: self.path.clone(),
+                        topic: topic.clone(),
+                        index,
+                        detail: format!(
+                            "{} names but {} positions",
+                            msg.name.len(),
+                            msg.position.len()
+                        ),
+                    });
+                }
+                item(Event::Joints(JointSample {
+                    stamp_ns: msg.header.stamp.as_ns(),
+                    name: msg.name,
+                    position: msg.position,
+                }))
+            }
+            Some(Kind::Event) if topic == topics::EVENTS => {
+                let msg: EventMsg = serde_json::from_slice(data).map_err(bad)?;
+                if msg.kind == "clutch" {
+                    item(Event::Clutch {
+                        stamp_ns: msg.stamp.as_ns(),
+                    })
+                } else {
+                    Ok(NativeMessage::Other {
+                        topic: topic.clone(),
+                    })
+                }
+            }
+            Some(Kind::Mapping) => {
+                let msg: MappingMsg = serde_json::from_slice(data).map_err(bad)?;
+                Ok(NativeMessage::Mapping {
+                    topic: topic.clone(),
+                    log_time_ns,
+                    msg: Box::new(msg),
+                })
+            }
+            _ => Ok(NativeMessage::Other {
+                topic: topic.clone(),
+            }),
+        }
+    }
+}
+
+impl<R: Read> Iterator for NativeReader<R> {
+    type Item = Result<NativeMessage, McapFileError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_message()
+    }
+}

@@ -1,0 +1,474 @@
+//! Recordings end to end: `serve --record` fed by `master-sim` (processes), replayed by
+//! `iom-viz replay`, gives the node's outputs bit for bit; a node killed with SIGKILL
+//! leaves a file readable up to its last complete chunk; cut files give their readable
+//! prefix and an error naming the file and the offset; a synthetic recording with
+//! jitter, a gap and a clutch replays as stepping the engine directly does.
+#![cfg(all(native_net, feature = "cli", feature = "recordings"))]
+
+use std::io::{BufRead, BufReader, Cursor};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use iom_viz::formats::mcap_native::{McapRecorder, NativeMessage, NativeReader, topics};
+use iom_viz::geometry::Method;
+use iom_viz::net::engine::{NodeEngine, SessionEngine, StampedMasterSample};
+use iom_viz::net::protocol::{Header, Stamp};
+use iom_viz::recording::replay::{MarkerKind, Replay, ReplaySettings, ReplayStep};
+use iom_viz::recording::{Event, Item, MasterPose, RecordingMeta};
+use iom_viz::robot::Configuration;
+use iom_viz::session::script;
+
+const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
+const WAIT: Duration = Duration::from_secs(20);
+
+/// The process tests share the two cores with the rest of the suite: one at a time.
+fn one_at_a_time() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+struct KillOnDrop(Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("iom-viz-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn spawn_serve(extra: &[&str]) -> (KillOnDrop, String) {
+    let mut serve = KillOnDrop(
+        Command::new(BIN)
+            .args(["serve", "--bind", "127.0.0.1:0", "--stats-every", "0"])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("serve starts"),
+    );
+    let mut line = String::new();
+    BufReader::new(serve.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .trim()
+        .strip_prefix("iom-viz serve: listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    (serve, url)
+}
+
+fn output_within(cmd: &mut Command) -> Output {
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let deadline = Instant::now() + WAIT;
+    while child.try_wait().expect("wait").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!(
+                "still running after {WAIT:?}; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+fn wait_exit(child: &mut Child) -> std::process::ExitStatus {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        assert!(Instant::now() < deadline, "did not stop");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn master_sim(url: &str, script: &str, count: u32) {
+    let sim = output_within(Command::new(BIN).args([
+        "master-sim",
+        "--url",
+        url,
+        "--rate",
+        "1000",
+        "--count",
+        &count.to_string(),
+        "--script",
+        script,
+    ]));
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+}
+
+/// The R_sd and p_sd the node published (its recording's `/iom/slave_pose_desired`),
+/// with their stamps, skipping held (stale) outputs.
+fn recorded_outputs(path: &Path) -> Vec<(i64, [f64; 7])> {
+    let mut stale_seqs = std::collections::HashSet::new();
+    let mut poses = Vec::new();
+    for m in NativeReader::open(path).unwrap() {
+        match m.unwrap() {
+            NativeMessage::Pose { topic, msg, .. } if topic == topics::SLAVE_POSE_DESIRED => {
+                let p = msg.pose;
+                poses.push((
+                    msg.header.stamp.as_ns(),
+                    [
+                        p.position.x,
+                        p.position.y,
+                        p.position.z,
+                        p.orientation.w,
+                        p.orientation.x,
+                        p.orientation.y,
+                        p.orientation.z,
+                    ],
+                ));
+            }
+            NativeMessage::Mapping { msg, .. } if msg.stale => {
+                stale_seqs.insert(poses.len() - 1);
+            }
+            _ => {}
+        }
+    }
+    poses
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| !stale_seqs.contains(i))
+        .map(|(_, p)| p)
+        .collect()
+}
+
+fn replayed(jsonl: &Path) -> Vec<(i64, [f64; 7])> {
+    // The numbers are read from their text with Rust's exact parser: serde_json's default
+    // one can be an ulp off, which is what this test must not hide or invent.
+    #[derive(serde::Deserialize)]
+    struct Line<'a> {
+        stamp_ns: i64,
+        #[serde(borrow)]
+        p_sd: Vec<&'a serde_json::value::RawValue>,
+        #[serde(borrow)]
+        r_sd: Vec<&'a serde_json::value::RawValue>,
+    }
+    let text = std::fs::read_to_string(jsonl).unwrap();
+    text.lines()
+        .map(|l| {
+            let v: Line = serde_json::from_str(l).unwrap();
+            let f = |r: &serde_json::value::RawValue| r.get().parse::<f64>().unwrap();
+            let mut a = [0.0; 7];
+            for (i, r) in v.p_sd.iter().chain(&v.r_sd).enumerate() {
+                a[i] = f(r);
+            }
+            (v.stamp_ns, a)
+        })
+        .collect()
+}
+
+/// Quaternions q and −q are the same rotation; the node writes whichever it computed, so
+/// compare bit for bit up to that one sign.
+fn same_pose_bits(a: &[f64; 7], b: &[f64; 7]) -> bool {
+    let eq = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
+    let neg: Vec<f64> = b[3..].iter().map(|x| -x).collect();
+    eq(&a[..3], &b[..3]) && (eq(&a[3..], &b[3..]) || eq(&a[3..], &neg))
+}
+
+#[test]
+fn a_recorded_live_session_replays_bit_for_bit() {
+    let _one = one_at_a_time();
+    let rec = tmp("live.mcap");
+    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--method", "iom"]);
+    master_sim(&url, "smooth", 1500);
+    let kill = Command::new("kill")
+        .args(["-TERM", &serve.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert!(wait_exit(&mut serve.0).success());
+    let recorded = recorded_outputs(&rec);
+    assert_eq!(recorded.len(), 1500, "every sample's output recorded");
+
+    let out = tmp("live.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mine = replayed(&out);
+    assert_eq!(mine.len(), recorded.len());
+    for (i, (a, b)) in mine.iter().zip(&recorded).enumerate() {
+        assert_eq!(a.0, b.0, "stamp of sample {i}");
+        assert!(
+            same_pose_bits(&a.1, &b.1),
+            "sample {i}: {:?} vs {:?}",
+            a.1,
+            b.1
+        );
+    }
+    // The slave moved and turned: the comparison is not between two constant streams.
+    let first = recorded.first().unwrap().1;
+    let last = recorded.last().unwrap().1;
+    assert!(
+        first[..3]
+            .iter()
+            .zip(&last[..3])
+            .any(|(a, b)| (a - b).abs() > 1e-3)
+    );
+    assert!(
+        first[3..]
+            .iter()
+            .zip(&last[3..])
+            .any(|(a, b)| (a - b).abs() > 1e-3)
+    );
+    // Another method reads the same recording (lanes), in the same run.
+    let two = tmp("two.csv");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--method",
+        "iom",
+        "--method",
+        "dmm",
+        "--out",
+        two.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let csv = std::fs::read_to_string(&two).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 1500);
+    assert!(csv.lines().nth(2).unwrap().contains(",dmm,"));
+}
+
+#[test]
+fn a_node_killed_mid_recording_leaves_a_readable_prefix() {
+    let _one = one_at_a_time();
+    let rec = tmp("killed.mcap");
+    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap()]);
+    // 3 s at 1 kHz: several chunks are closed (size and the 1 s flush) before the kill.
+    master_sim(&url, "fig6", 3000);
+    std::thread::sleep(Duration::from_millis(1500));
+    serve.0.kill().unwrap();
+    let _ = serve.0.wait();
+    let mut masters = 0;
+    let mut error = None;
+    for m in NativeReader::open(&rec).unwrap() {
+        match m {
+            Ok(NativeMessage::Item(Item {
+                event: Event::Master(_),
+                ..
+            })) => masters += 1,
+            Ok(_) => {}
+            Err(e) => {
+                error = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    assert!(masters >= 2000, "only {masters} samples readable");
+    // No summary was written: the reader says where the file ends.
+    let e = error.expect("a cut file ends with an error");
+    assert!(e.contains("killed.mcap"), "{e}");
+    // The CLI replays the prefix, says so, and fails.
+    let out = tmp("killed.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("stopped early"), "{err}");
+    assert_eq!(replayed(&out).len(), masters);
+}
+
+fn synthetic_items() -> Vec<Item> {
+    // fig9-3's motion sampled with jitter, a 250 ms gap (stale) and a clutch, as a real
+    // rosbridge stream would deliver it.
+    let script = script::rotations(Configuration::Three);
+    let mut items = Vec::new();
+    let mut t_ns: i64 = 1_700_000_000_000_000_000;
+    let mut rng = 0x9e3779b97f4a7c15u64;
+    for i in 0..2000 {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        let jitter = (rng % 400_000) as i64 - 200_000;
+        t_ns += 1_000_000 + jitter;
+        if i == 900 {
+            t_ns += 250_000_000;
+        }
+        if i == 1500 {
+            items.push(Item {
+                log_time_ns: t_ns as u64,
+                event: Event::Clutch { stamp_ns: t_ns },
+            });
+        }
+        let s = script.sample(i as f64 * 1e-3);
+        let q = s.r.coords;
+        items.push(Item {
+            log_time_ns: t_ns as u64 + 50_000,
+            event: Event::Master(MasterPose {
+                stamp_ns: t_ns,
+                p: [s.p.x, s.p.y, s.p.z],
+                r_wxyz: [q[3], q[0], q[1], q[2]],
+            }),
+        });
+    }
+    items
+}
+
+#[test]
+fn replay_through_a_file_equals_stepping_the_engine() {
+    let items = synthetic_items();
+    // Directly: the node's session engine, fed as the node feeds it.
+    let settings = ReplaySettings::default();
+    let mut engine = SessionEngine::new(
+        settings.session,
+        Method::Iom,
+        settings.q0,
+        settings.joint_names.clone(),
+    )
+    .unwrap()
+    .with_timing(settings.timing);
+    let mut direct = Vec::new();
+    for it in &items {
+        match &it.event {
+            Event::Master(m) => {
+                let r = iom_viz::geometry::so3::rot_from_wxyz("m", m.r_wxyz).unwrap();
+                let out = engine
+                    .step(&StampedMasterSample {
+                        header: Header {
+                            seq: None,
+                            stamp: Stamp::from_signed_nanos(m.stamp_ns),
+                            frame_id: String::new(),
+                        },
+                        p_m: m.p.into(),
+                        r_m: r,
+                    })
+                    .unwrap();
+                direct.push(*engine.last_record().unwrap());
+                assert_eq!(out.map.r_sd, engine.last_record().unwrap().r_sd);
+            }
+            Event::Clutch { .. } => engine.reclutch(),
+            Event::Joints(_) => unreachable!(),
+        }
+    }
+    // Through our MCAP in memory and back.
+    let mut rec =
+        McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"]).unwrap();
+    for it in &items {
+        rec.item(it).unwrap();
+    }
+    let bytes = rec.finish().unwrap().into_inner();
+    let reader = NativeReader::new(Path::new("memory.mcap"), Cursor::new(bytes));
+    let mut replay = Replay::new(ReplaySettings::default()).unwrap();
+    let mut got = Vec::new();
+    let mut stale = Vec::new();
+    let mut clutches = 0;
+    struct Sink<'a>(
+        &'a mut Vec<iom_viz::session::StepRecord>,
+        &'a mut Vec<u64>,
+        &'a mut u32,
+    );
+    impl iom_viz::recording::replay::ReplaySink for Sink<'_> {
+        fn step(&mut self, s: &ReplayStep<'_>) {
+            self.0.push(*s.record.unwrap());
+        }
+        fn marker(&mut self, m: &iom_viz::recording::replay::Marker) {
+            match m.kind {
+                MarkerKind::StaleGap { .. } => self.1.push(m.sample),
+                MarkerKind::Clutch => *self.2 += 1,
+                _ => {}
+            }
+        }
+    }
+    for m in reader {
+        if let NativeMessage::Item(i) = m.unwrap() {
+            replay.feed(&i, &mut Sink(&mut got, &mut stale, &mut clutches));
+        }
+    }
+    assert_eq!(got.len(), direct.len());
+    for (i, (a, b)) in got.iter().zip(&direct).enumerate() {
+        assert_eq!(a, b, "step {i}");
+    }
+    assert_eq!(stale, vec![900]);
+    assert_eq!(clutches, 1);
+    // The real Δt was integrated: the same samples at a fixed 1 ms step differ.
+    let mut fixed =
+        iom_viz::session::Session::new(settings.session, &[Method::Iom], settings.q0).unwrap();
+    let mut last = None;
+    for it in items.iter().take(600) {
+        if let Event::Master(m) = &it.event {
+            let s = iom_viz::session::MasterSample::from_parts(0.0, m.p, m.r_wxyz).unwrap();
+            fixed
+                .step_with(&s, &mut |_l: usize, r: &iom_viz::session::StepRecord| {
+                    last = Some(*r)
+                })
+                .unwrap();
+        }
+    }
+    assert_ne!(last.unwrap().q, got[599].q);
+}
+
+#[test]
+fn cut_files_give_their_prefix_and_say_where_they_stop() {
+    let items = synthetic_items();
+    let mut rec =
+        McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"]).unwrap();
+    for (i, it) in items.iter().enumerate() {
+        rec.item(it).unwrap();
+        if i % 500 == 499 {
+            rec.flush().unwrap();
+        }
+    }
+    let bytes = rec.finish().unwrap().into_inner();
+    let whole = NativeReader::new(Path::new("x.mcap"), Cursor::new(bytes.clone()))
+        .filter(|m| matches!(m, Ok(NativeMessage::Item(_))))
+        .count();
+    assert_eq!(whole, items.len());
+    let mut prev = 0;
+    for cut in [
+        9,
+        100,
+        bytes.len() / 3,
+        bytes.len() / 2,
+        bytes.len() - 40,
+        bytes.len() - 1,
+    ] {
+        let mut n = 0;
+        let mut err = None;
+        for m in NativeReader::new(Path::new("cut.mcap"), Cursor::new(bytes[..cut].to_vec())) {
+            match m {
+                Ok(NativeMessage::Item(_)) => n += 1,
+                Ok(_) => {}
+                Err(e) => err = Some(e.to_string()),
+            }
+        }
+        let e = err.unwrap_or_else(|| panic!("cut at {cut}: no error"));
+        assert!(e.contains("cut.mcap") && e.contains("bytes"), "{e}");
+        assert!(n >= prev, "a longer prefix reads more");
+        assert!(n <= items.len());
+        prev = n;
+    }
+    // Cut after the last chunk: every sample is still there.
+    assert_eq!(prev, items.len());
+}
