@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
 use crate::geometry::{Degeneracy, Rot, so3};
+use crate::recording::Item;
 use crate::recording::replay::{Marker, MarkerKind, ReplaySink, ReplayStep};
 
 /// The fields of one output line.
@@ -246,7 +247,8 @@ impl<W: Write> ReplaySink for TextSink<W> {
     }
 }
 
-/// A replay written as our MCAP: the input once per sample, each lane's outputs.
+/// A replay written as our MCAP: the input as it came (master samples, joint states,
+/// clutches: replaying the file again gives the same steps), each lane's outputs.
 pub struct McapSink<W: Write + Seek> {
     rec: McapRecorder<W>,
     error: Option<McapFileError>,
@@ -275,18 +277,24 @@ impl<W: Write + Seek> McapSink<W> {
 }
 
 impl<W: Write + Seek> ReplaySink for McapSink<W> {
+    fn input(&mut self, item: &Item) {
+        if self.error.is_none()
+            && let Err(e) = self.rec.item(item)
+        {
+            self.error = Some(e);
+        }
+    }
+
     fn step(&mut self, s: &ReplayStep<'_>) {
         if self.error.is_some() {
             return;
         }
-        let mut r = Ok(());
         if self.last_sample != Some(s.sample) {
             self.last_sample = Some(s.sample);
             self.seq += 1;
-            r = self.rec.master(s.log_time_ns, s.master);
         }
         let o = s.out;
-        let r = r.and_then(|_| {
+        let r = {
             self.rec.output(
                 s.log_time_ns,
                 &LaneOutput {
@@ -308,7 +316,7 @@ impl<W: Write + Seek> ReplaySink for McapSink<W> {
                 },
                 0,
             )
-        });
+        };
         if let Err(e) = r {
             self.error = Some(e);
         }
@@ -318,12 +326,13 @@ impl<W: Write + Seek> ReplaySink for McapSink<W> {
         if self.error.is_some() {
             return;
         }
+        // Clutches are inputs (written by `input`); the rest are notes for the reader.
         let (kind, detail) = match &m.kind {
-            MarkerKind::Clutch => ("clutch", String::new()),
-            MarkerKind::StaleGap { gap_s } => ("stale", format!("gap {gap_s} s")),
+            MarkerKind::StaleGap { gap_s } => ("stale", format!("gap of {gap_s} s")),
+            MarkerKind::Refused { reason } => ("error", reason.clone()),
+            MarkerKind::Degenerate { lane, .. } => ("degenerate", format!("lane {lane}")),
             _ => return,
         };
-        // A clutch is an input event: replaying this file must clutch again.
         if let Err(e) = self
             .rec
             .event(m.log_time_ns, m.log_time_ns as i64, kind, &detail)

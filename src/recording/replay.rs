@@ -95,15 +95,15 @@ pub enum MarkerKind {
         /// Why.
         reason: String,
     },
-    /// An IOM step entered the degenerate set (status not regular).
+    /// An IOM step entered the degenerate set ([`Degeneracy::Degenerate`]).
     Degenerate {
         /// The lane.
         lane: usize,
         /// The status.
         status: Degeneracy,
     },
-    /// An IOM step entered the band within [`ReplaySettings::near_degenerate_rad`] of the
-    /// degenerate set.
+    /// An IOM step entered the band near the degenerate set (status near-degenerate, or a
+    /// margin below [`ReplaySettings::near_degenerate_rad`]).
     NearDegenerate {
         /// The lane.
         lane: usize,
@@ -148,6 +148,8 @@ pub struct ReplayStep<'a> {
 
 /// Where replayed steps and markers go.
 pub trait ReplaySink {
+    /// Every item fed, before the steps it causes (default: ignored).
+    fn input(&mut self, _item: &Item) {}
     /// One lane's step.
     fn step(&mut self, step: &ReplayStep<'_>);
     /// A marker (default: ignored).
@@ -269,6 +271,7 @@ impl Replay {
     /// Feed one item; steps and markers go to `sink`. Bad samples are refused with a
     /// marker, never an error: a replay always runs to the end of its input.
     pub fn feed<S: ReplaySink>(&mut self, item: &Item, sink: &mut S) {
+        sink.input(item);
         match &item.event {
             Event::Master(m) => self.master(item.log_time_ns, m, sink),
             Event::Joints(js) => self.joints(item.log_time_ns, js, sink),
@@ -395,7 +398,7 @@ impl Replay {
             if worst.is_none_or(|(w, _)| err > w) {
                 *worst = Some((err, sample_index));
             }
-            let degenerate = out.map.status != Degeneracy::Regular;
+            let degenerate = out.map.status == Degeneracy::Degenerate;
             if degenerate {
                 self.summary.degenerate[i] += 1;
                 if !l.degenerate {
@@ -409,7 +412,8 @@ impl Replay {
                 }
             }
             l.degenerate = degenerate;
-            let in_band = out.map.degenerate_margin.is_some_and(|g| g < near);
+            let in_band = out.map.status == Degeneracy::NearDegenerate
+                || out.map.degenerate_margin.is_some_and(|g| g < near);
             if in_band && !l.in_band && !degenerate {
                 mark(
                     sink,

@@ -191,12 +191,6 @@ impl<W: Write + Seek> McapRecorder<W> {
     pub fn new(out: W, meta: &RecordingMeta, lanes: &[&str]) -> Result<Self, McapFileError> {
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
-            .compression_level(
-                std::env::var("ZL")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(0),
-            )
             .chunk_size(Some(CHUNK_SIZE))
             .profile("")
             .library(crate::recording::TOOL)

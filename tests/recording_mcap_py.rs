@@ -1,0 +1,143 @@
+//! Our MCAP read by the other side's code: the PyPI `mcap` reader and `jsonschema`
+//! (tests/py/mcap_check.py). `.ci/test.sh` installs both into its venv and sets
+//! IOM_VIZ_PYTHON and IOM_VIZ_REQUIRE_PY_RECORDINGS=1 (the test then fails rather than
+//! skips when they are missing).
+#![cfg(feature = "recordings")]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use iom_viz::formats::mcap_native::McapRecorder;
+use iom_viz::formats::output::McapSink;
+use iom_viz::geometry::Method;
+use iom_viz::recording::replay::{Replay, ReplaySettings};
+use iom_viz::recording::{Event, Item, JointSample, MasterPose, RecordingMeta};
+use iom_viz::robot::Configuration;
+use iom_viz::session::script;
+
+fn python() -> Option<String> {
+    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&py)
+        .args(["-c", "import mcap, jsonschema"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        Some(py)
+    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
+        panic!("{py} cannot import mcap and jsonschema, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
+    } else {
+        eprintln!("SKIPPED: {py} has no mcap/jsonschema (see .ci/test.sh)");
+        None
+    }
+}
+
+#[test]
+fn our_mcap_reads_in_the_pypi_reader_with_valid_schemas() {
+    let Some(py) = python() else { return };
+    let path: PathBuf =
+        std::env::temp_dir().join(format!("iom-viz-py-{}.mcap", std::process::id()));
+    // A replay of fig6's motion through two lanes, with joint states and a clutch: every
+    // topic and message type of ours.
+    let s = script::rotations(Configuration::Two);
+    let mut items = Vec::new();
+    for i in 0..1200u32 {
+        let t_ns = 1_000_000_000 + i64::from(i) * 1_000_000;
+        if i == 600 {
+            items.push(Item {
+                log_time_ns: t_ns as u64,
+                event: Event::Clutch { stamp_ns: t_ns },
+            });
+        }
+        if i % 100 == 0 {
+            items.push(Item {
+                log_time_ns: t_ns as u64,
+                event: Event::Joints(JointSample {
+                    stamp_ns: t_ns,
+                    name: ["q1", "q2", "q3", "q4", "q5"].map(String::from).to_vec(),
+                    position: vec![0.0, 0.6, -1.2, 0.1, 0.2],
+                }),
+            });
+        }
+        let m = s.sample(f64::from(i) * 1e-3);
+        let q = m.r.coords;
+        items.push(Item {
+            log_time_ns: t_ns as u64 + 1000,
+            event: Event::Master(MasterPose {
+                stamp_ns: t_ns,
+                p: [m.p.x, m.p.y, m.p.z],
+                r_wxyz: [q[3], q[0], q[1], q[2]],
+            }),
+        });
+    }
+    let settings = ReplaySettings {
+        methods: vec![Method::Iom, Method::Dmm],
+        ..ReplaySettings::default()
+    };
+    let meta = RecordingMeta {
+        tool: iom_viz::recording::TOOL.into(),
+        methods: vec!["iom".into(), "dmm".into()],
+        ..RecordingMeta::default()
+    };
+    let rec = McapRecorder::create(&path, &meta, &["iom", "dmm"]).unwrap();
+    let mut sink = McapSink::new(rec);
+    let mut replay = Replay::new(settings).unwrap();
+    for it in &items {
+        replay.feed(it, &mut sink);
+    }
+    sink.finish().unwrap();
+
+    let out = Command::new(&py)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/py/mcap_check.py"
+        ))
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["counts"];
+    assert_eq!(c["/iom/master_pose"], 1200);
+    for lane in ["iom", "dmm"] {
+        for t in ["slave_pose_desired", "slave_pose", "mapping"] {
+            assert_eq!(c[format!("/iom/{lane}/{t}")], 1200, "{lane} {t}");
+        }
+    }
+    assert_eq!(c["/tf"], 2400);
+    assert_eq!(c["/iom/poses"], 2400);
+    let events: Vec<&str> = v["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        events.iter().filter(|e| **e == "clutch").count(),
+        1,
+        "{events:?}"
+    );
+    assert_eq!(c["/iom/joint_states"], 12);
+    assert_eq!(v["compression"], serde_json::json!(["zstd"]));
+    assert_eq!(
+        v["metadata"]["iom-viz"]["methods"],
+        serde_json::json!(["iom", "dmm"])
+    );
+    for name in [
+        "foxglove.FrameTransforms",
+        "foxglove.PosesInFrame",
+        "geometry_msgs/msg/PoseStamped",
+        "sensor_msgs/msg/JointState",
+        "iom_viz/msg/Mapping",
+        "iom_viz/msg/Event",
+    ] {
+        assert!(
+            v["schemas"].as_array().unwrap().iter().any(|s| s == name),
+            "{name}"
+        );
+    }
+    let _ = std::fs::remove_file(&path);
+}
