@@ -535,3 +535,102 @@ fn truncated_db3_is_refused() {
         }
     }
 }
+
+/// An MCAP of rosbags' big-endian PoseStamped: two good messages, one cut short, one good;
+/// and a JSON channel on the joints topic.
+fn write_with_bad_message(fix: &Fixture, path: &Path) {
+    let be = &fix.expected["big_endian"].as_array().unwrap()[0];
+    assert_eq!(be["type"], "geometry_msgs/msg/PoseStamped");
+    let hex = be["hex"].as_str().unwrap();
+    let good: Vec<u8> = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+        .collect();
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(file)
+        .unwrap();
+    let none = std::collections::BTreeMap::new();
+    let pose = w
+        .add_schema("geometry_msgs/msg/PoseStamped", "ros2msg", b"")
+        .unwrap();
+    let pose = w.add_channel(pose, "/master/pose", "cdr", &none).unwrap();
+    let joints = w
+        .add_schema("sensor_msgs/msg/JointState", "jsonschema", b"{}")
+        .unwrap();
+    let joints = w.add_channel(joints, JOINTS, "json", &none).unwrap();
+    let msgs: [(u16, &[u8]); 5] = [
+        (pose, &good),
+        (pose, &good),
+        (pose, &good[..good.len() - 3]),
+        (pose, &good),
+        (joints, b"{}"),
+    ];
+    for (i, (channel_id, data)) in msgs.into_iter().enumerate() {
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: i as u32,
+            log_time: 100 + i as u64,
+            publish_time: 100 + i as u64,
+        };
+        w.write_to_known_channel(&header, data).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_bad_message_ends_the_stream_with_its_place() {
+    let Some(fix) = fixture() else { return };
+    let path = fix.dir.join("bad_message.mcap");
+    write_with_bad_message(fix, &path);
+    let bag = Ros2Bag::open(&path).unwrap();
+    let got: Vec<_> = bag.messages("/master/pose", None).unwrap().collect();
+    assert_eq!(got.len(), 3, "{got:?}");
+    assert!(got[0].is_ok() && got[1].is_ok());
+    let e = got[2].as_ref().unwrap_err();
+    assert!(matches!(e, BagError::Decode { record: 3, .. }), "{e}");
+    let msg = e.to_string();
+    for part in [
+        path.display().to_string().as_str(),
+        "message 3",
+        "/master/pose",
+        "log time 102",
+        "pose.orientation.w",
+    ] {
+        assert!(msg.contains(part), "{part:?} not in {msg}");
+    }
+    let e = bag.messages("/nope", Some(JOINTS)).err().unwrap();
+    assert!(matches!(e, BagError::NoSuchTopic { .. }), "{e}");
+}
+
+#[test]
+fn a_non_cdr_channel_is_refused_by_name() {
+    let Some(fix) = fixture() else { return };
+    // An MCAP of ours (JSON messages) read as a ROS 2 bag.
+    let json = fix.dir.join("only_json.mcap");
+    let file = std::io::BufWriter::new(std::fs::File::create(&json).unwrap());
+    let mut w = mcap::WriteOptions::new().create(file).unwrap();
+    let none = std::collections::BTreeMap::new();
+    let s = w
+        .add_schema("geometry_msgs/msg/PoseStamped", "jsonschema", b"{}")
+        .unwrap();
+    let c = w.add_channel(s, "/master/pose", "json", &none).unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: c,
+        sequence: 0,
+        log_time: 5,
+        publish_time: 5,
+    };
+    w.write_to_known_channel(&header, b"{}").unwrap();
+    w.finish().unwrap();
+    assert!(!iom_viz::formats::ros2::is_ros2_mcap(&json).unwrap());
+    let bag = Ros2Bag::open(&json).unwrap();
+    let got: Vec<_> = bag.messages("/master/pose", None).unwrap().collect();
+    assert_eq!(got.len(), 1);
+    let msg = got[0].as_ref().unwrap_err().to_string();
+    assert!(
+        msg.contains("message encoding `json`") && msg.contains("only_json.mcap"),
+        "{msg}"
+    );
+}
