@@ -68,7 +68,10 @@ fn main() {
     let mut minutes = 60.0f64;
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--minutes") {
-        minutes = args.get(i + 1).and_then(|v| v.parse().ok()).expect("--minutes M");
+        minutes = args
+            .get(i + 1)
+            .and_then(|v| v.parse().ok())
+            .expect("--minutes M");
     }
     let n = (minutes * 60_000.0) as usize;
     let dir = std::env::temp_dir().join(format!("iom-viz-replay-bench-{}", std::process::id()));
@@ -98,7 +101,9 @@ fn main() {
     let mut replay = Replay::new(ReplaySettings::default()).unwrap();
     let mut steps = 0u64;
     let t = Instant::now();
-    read_all(&path, |i| replay.feed(i, &mut |_s: &ReplayStep<'_>| steps += 1));
+    read_all(&path, |i| {
+        replay.feed(i, &mut |_s: &ReplayStep<'_>| steps += 1)
+    });
     let lane_s = t.elapsed().as_secs_f64();
     assert_eq!(steps as usize, n);
     let rss1 = rss_kb();
@@ -115,7 +120,10 @@ fn main() {
     let rate = |s: f64| n as f64 / s;
     println!("| what | time | samples/s | × read+decode |");
     println!("|---|---|---|---|");
-    println!("| read + decode (baseline) | {base_s:.2} s | {:.0} | 1.00 |", rate(base_s));
+    println!(
+        "| read + decode (baseline) | {base_s:.2} s | {:.0} | 1.00 |",
+        rate(base_s)
+    );
     println!(
         "| + 1 IOM lane (session engine), null sink | {lane_s:.2} s | {:.0} | {:.2} |",
         rate(lane_s),
@@ -132,8 +140,8 @@ fn main() {
     let s = script::free_motion();
     let steps = (s.duration() / 1e-3) as usize;
     let fig6: Vec<Item> = items(steps).collect();
-    let rec = McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"])
-        .unwrap();
+    let rec =
+        McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"]).unwrap();
     let mut sink = McapSink::new(rec);
     let mut replay = Replay::new(ReplaySettings::default()).unwrap();
     for it in &fig6 {

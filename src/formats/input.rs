@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::mcap_native::{McapFileError, NativeMessage, NativeReader, topics};
-use super::ros2::{BagError, Ros2Bag, TopicInfo};
+use super::ros2::{BagError, JOINT_STATE, POSE_TYPES, Ros2Bag, TopicInfo};
 use crate::recording::{Item, RecordingMeta};
 
 /// Why an input could not be opened or read.
@@ -27,13 +27,6 @@ pub enum InputError {
         listing: String,
     },
 }
-
-/// The master pose types a replay can read.
-pub const POSE_TYPES: [&str; 3] = [
-    "geometry_msgs/msg/PoseStamped",
-    "geometry_msgs/msg/TransformStamped",
-    "geometry_msgs/msg/PoseWithCovarianceStamped",
-];
 
 /// What kind of file it is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,7 +142,7 @@ impl Input {
                 let js: Vec<&TopicInfo> = bag
                     .topics()
                     .iter()
-                    .filter(|i| i.type_name == "sensor_msgs/msg/JointState")
+                    .filter(|i| i.type_name == JOINT_STATE)
                     .collect();
                 match js.as_slice() {
                     [one] => Some(one.name.clone()),
