@@ -300,6 +300,53 @@ fn a_node_killed_mid_recording_leaves_a_readable_prefix() {
     assert_eq!(replayed(&out).len(), masters);
 }
 
+#[test]
+fn record_takes_a_node_stream_that_replays() {
+    let _one = one_at_a_time();
+    let (_serve, url) = spawn_serve(&[]);
+    let file = tmp("recorded.mcap");
+    let mut rec = KillOnDrop(
+        Command::new(BIN)
+            .args(["record", "--connect", &url, "--duration", "6", "--out"])
+            .arg(&file)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("record starts"),
+    );
+    // Give it time to subscribe (the server relays only to subscribers), then publish.
+    std::thread::sleep(Duration::from_millis(1500));
+    master_sim(&url, "smooth", 800);
+    let status = wait_exit(&mut rec.0);
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut rec.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("800 master samples"), "{err}");
+    let mut stamps = Vec::new();
+    for m in NativeReader::open(&file).unwrap() {
+        if let NativeMessage::Item(Item {
+            event: Event::Master(p),
+            ..
+        }) = m.unwrap()
+        {
+            stamps.push(p.stamp_ns);
+        }
+    }
+    assert_eq!(stamps.len(), 800);
+    assert!(stamps.windows(2).all(|w| w[1] > w[0]), "stamps in order");
+    let out = tmp("recorded.jsonl");
+    let r = output_within(
+        Command::new(BIN)
+            .arg("replay")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(replayed(&out).len(), 800);
+}
+
 fn synthetic_items() -> Vec<Item> {
     // fig9-3's motion sampled with jitter, a 250 ms gap (stale) and a clutch, as a real
     // rosbridge stream would deliver it.

@@ -14,6 +14,8 @@ pub mod experiment;
 pub mod jsonl;
 #[cfg(native_net)]
 pub mod master_sim;
+#[cfg(all(feature = "recordings", feature = "ws-client"))]
+pub mod record;
 #[cfg(feature = "recordings")]
 pub mod replay;
 pub mod robot;
@@ -38,6 +40,9 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// A URDF arm's five-joint chain: print it, or stream tip poses and κ for joint vectors.
     Robot(robot::RobotArgs),
+    /// Record master poses (and joint states) from a rosbridge server to an MCAP file.
+    #[cfg(all(feature = "recordings", feature = "ws-client"))]
+    Record(record::RecordArgs),
     /// Replay a recording or ROS 2 bag through one or more methods (to MCAP, JSONL, CSV).
     #[cfg(feature = "recordings")]
     Replay(replay::ReplayArgs),
@@ -136,6 +141,8 @@ pub fn main() -> ExitCode {
         Some(Command::Map(a)) => run_map(&a),
         Some(Command::Experiment(a)) => experiment::run_experiment(&a),
         Some(Command::Robot(a)) => robot::run_robot(&a),
+        #[cfg(all(feature = "recordings", feature = "ws-client"))]
+        Some(Command::Record(a)) => record::run_record(&a),
         #[cfg(feature = "recordings")]
         Some(Command::Replay(a)) => replay::run_replay(&a),
         #[cfg(native_net)]
