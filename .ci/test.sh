@@ -64,7 +64,7 @@ cargo test
 # The fuzz tests ran above; print their case counts (stderr, captured by the harness there).
 step "fuzz case counts"
 cargo test -q --test fuzz_protocol --test fuzz_jsonl --test fuzz_url_query --test fuzz_tuning \
-  --test fuzz_server --test fuzz_urdf -- --nocapture --test-threads=1 2>&1 | grep -oE 'fuzz [^.].*' || { echo "no fuzz counts printed"; exit 1; }
+  --test fuzz_server --test fuzz_urdf --test fuzz_cdr -- --nocapture --test-threads=1 2>&1 | grep -oE 'fuzz [^.].*' || { echo "no fuzz counts printed"; exit 1; }
 
 # The node for 60 s under ten subscribers (one slow, one reconnecting), on the debug build
 # `cargo test` made: RSS growth <= 1 MB after warm-up, no frame lost by a normal subscriber,
