@@ -48,7 +48,7 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Run the headless rosbridge-v2 mapping node (websocket, default 127.0.0.1:9090).
     #[cfg(native_net)]
-    Serve(serve::ServeArgs),
+    Serve(Box<serve::ServeArgs>),
     /// Publish an operator motion as master poses to a rosbridge server.
     #[cfg(native_net)]
     MasterSim(master_sim::MasterSimArgs),

@@ -247,7 +247,7 @@ impl<S: ReplaySink> ReplaySink for Counting<'_, S> {
 
 enum Out {
     Text(TextSink<Box<dyn Write>>),
-    Mcap(McapSink<BufWriter<File>>),
+    Mcap(Box<McapSink<BufWriter<File>>>),
 }
 
 fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Result<Out> {
@@ -272,7 +272,9 @@ fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Re
         "csv" => Out::Text(TextSink::csv(create()?)),
         "mcap" => {
             let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
-            Out::Mcap(McapSink::new(McapRecorder::create(path, meta, &names)?))
+            Out::Mcap(Box::new(McapSink::new(McapRecorder::create(
+                path, meta, &names,
+            )?)))
         }
         _ => anyhow::bail!(
             "{}: the output must end in .mcap, .jsonl or .csv (or be - for JSON Lines)",
@@ -350,7 +352,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             }
             Out::Mcap(m) => {
                 let mut c = Counting {
-                    inner: m,
+                    inner: m.as_mut(),
                     markers: Vec::new(),
                     progress: &progress,
                     steps: 0,
