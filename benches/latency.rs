@@ -7,7 +7,8 @@
 //! `cargo bench --bench latency` (`IOM_BENCH_QUICK=1` for a short run,
 //! `IOM_BENCH_MODES=threads|busy` for one server mode, `IOM_BENCH_RATES=1000,...`;
 //! `IOM_BENCH_SETTLE=5`: only the goal node p99 ≤ relay p99 + 20 µs, busy-poll server and
-//! polling subscriber, over 5 runs).
+//! polling subscriber, over 5 runs; `IOM_BENCH_RECORD=5`: what `serve --record` adds, node
+//! p99 with and without the recorder, over 5 runs).
 //! Publisher and subscriber are tungstenite clients on their own threads; the server runs
 //! on its own runtime, either 2 sleeping worker threads (`iom-viz serve`) or one
 //! busy-polling thread (`iom-viz serve --busy-poll`). The subscriber either blocks in
@@ -460,6 +461,63 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     server.stop();
 }
 
+/// What `serve --record` costs the sample path: node p50/p99 at 1 kHz with the recorder
+/// tap on and off, same server (busy-poll, polling subscriber), alternating which goes
+/// first per run; the goal is ≤ 5 µs added to p99.
+#[cfg(feature = "recordings")]
+fn record_cost(runs: usize, secs: f64) {
+    println!(
+        "recording cost: node at 1 kHz, busy-poll server, polling subscriber, without and with the recorder tap, {runs} runs, {secs} s per row\n"
+    );
+    println!(
+        "| run | without p50 (µs) | without p99 (µs) | with p50 (µs) | with p99 (µs) | with − without p99 (µs) | records dropped |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    let dir = std::env::temp_dir().join(format!("iom-bench-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for run in 1..=runs {
+        let server = RunningServer::spawn_with(
+            bench_config(),
+            Box::new(bench_engine()),
+            RuntimeMode::BusyPoll { cpu: None },
+        )
+        .expect("server");
+        let url = format!("ws://{}", server.handle().local_addr());
+        let n = (1000.0 * secs) as usize;
+        let path = dir.join(format!("run{run}.mcap"));
+        let with = |server: &RunningServer| {
+            let (tap, rec) = iom_viz::formats::recorder::start(
+                &path,
+                &iom_viz::recording::RecordingMeta::default(),
+                "iom",
+            )
+            .expect("recorder");
+            server.handle().set_tap(Some(Box::new(tap)));
+            let r = one_run(&url, NODE, server, 1000.0, n, true, None);
+            drop(server.handle().set_tap(None));
+            (r, rec.finish())
+        };
+        let (without, (with_run, totals)) = if run % 2 == 1 {
+            let a = one_run(&url, NODE, &server, 1000.0, n, true, None);
+            (a, with(&server))
+        } else {
+            let b = with(&server);
+            (one_run(&url, NODE, &server, 1000.0, n, true, None), b)
+        };
+        println!(
+            "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {} |",
+            without.pct(0.5),
+            without.pct(0.99),
+            with_run.pct(0.5),
+            with_run.pct(0.99),
+            with_run.pct(0.99) - without.pct(0.99),
+            totals.dropped,
+        );
+        server.stop();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The latency goal settled as a difference in the same run: node p99 ≤ relay p99 + 20 µs,
 /// for the busy-poll server and a polling subscriber, at each rate, over `runs` runs, each
 /// on a fresh server. Within a run relay and node alternate which goes first, so a drift of
@@ -519,6 +577,14 @@ fn main() {
     let rates_env: Option<Vec<f64>> = std::env::var("IOM_BENCH_RATES")
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect());
+    #[cfg(feature = "recordings")]
+    if let Some(runs) = std::env::var("IOM_BENCH_RECORD")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        record_cost(runs, secs);
+        return;
+    }
     if let Some(runs) = std::env::var("IOM_BENCH_SETTLE")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())

@@ -4,7 +4,8 @@
 //! 1. writes a synthetic recording of M minutes of master samples (fig6's motion, with
 //!    1 kHz stamps and jitter) as our MCAP (input only, as `record` writes it);
 //! 2. times, in the same run: reading + decoding alone (the baseline), and reading +
-//!    decoding + one IOM lane of the session engine with a null sink, and with the JSON
+//!    decoding + one IOM lane of the session engine with a null sink (all on one thread,
+//!    then with reading on a second thread as `iom-viz replay` runs), and with the JSON
 //!    Lines sink; samples/s, the ratio to the baseline, and RSS before and after;
 //! 3. writes fig6's whole run with every topic (as `serve --record` and `replay --out
 //!    X.mcap` do) and prints bytes per master sample.
@@ -13,6 +14,7 @@ use std::io::{Cursor, Write};
 use std::path::Path;
 use std::time::Instant;
 
+use iom_viz::formats::input::Input;
 use iom_viz::formats::mcap_native::{McapRecorder, NativeMessage, NativeReader};
 use iom_viz::formats::output::{McapSink, TextSink};
 use iom_viz::recording::replay::{Replay, ReplaySettings, ReplayStep};
@@ -109,10 +111,23 @@ fn main() {
     let rss1 = rss_kb();
 
     let mut replay = Replay::new(ReplaySettings::default()).unwrap();
+    let mut steps = 0u64;
+    let input = Input::open(&path, None, None).unwrap();
+    let t = Instant::now();
+    input
+        .for_each_pipelined(|i| replay.feed(i, &mut |_s: &ReplayStep<'_>| steps += 1))
+        .unwrap();
+    let piped_s = t.elapsed().as_secs_f64();
+    assert_eq!(steps as usize, n);
+
+    let mut replay = Replay::new(ReplaySettings::default()).unwrap();
     let out = std::fs::File::create(dir.join("out.jsonl")).unwrap();
     let mut sink = TextSink::jsonl(std::io::BufWriter::with_capacity(1 << 16, out));
     let t = Instant::now();
-    read_all(&path, |i| replay.feed(i, &mut sink));
+    Input::open(&path, None, None)
+        .unwrap()
+        .for_each_pipelined(|i| replay.feed(i, &mut sink))
+        .unwrap();
     sink.finish().unwrap().flush().unwrap();
     let jsonl_s = t.elapsed().as_secs_f64();
     let rss2 = rss_kb();
@@ -130,7 +145,12 @@ fn main() {
         lane_s / base_s
     );
     println!(
-        "| + 1 IOM lane, JSON Lines out | {jsonl_s:.2} s | {:.0} | {:.2} |",
+        "| + 1 IOM lane, reading on a second thread (as `replay` runs) | {piped_s:.2} s | {:.0} | {:.2} |",
+        rate(piped_s),
+        piped_s / base_s
+    );
+    println!(
+        "| + 1 IOM lane, reading on a second thread, JSON Lines out | {jsonl_s:.2} s | {:.0} | {:.2} |",
         rate(jsonl_s),
         jsonl_s / base_s
     );

@@ -124,11 +124,13 @@ async fn garbage_on_one_client_leaves_another_clients_outputs_unchanged() {
         let expect: Rot = e.map.r_sd;
         let r = rot_from_wxyz("r_sd", wxyz(out)).expect("unit output");
         let (a, b) = (rot_to_wxyz(&r), rot_to_wxyz(&expect));
+        // The node parsed the poses from JSON text (serde_json's parser can be an ulp off
+        // for 17-digit numbers), this test takes them from the JSON values it built, and
+        // the ideal slave feeds every R_sd back as the next R_s: ulp-level differences
+        // carry over 200 samples. Garbage would show as an error of the order of the
+        // poses' motion, many orders above this bound.
         for i in 0..4 {
-            assert!(
-                (a[i] - b[i]).abs() <= 4.0 * f64::EPSILON,
-                "sample {k}: {a:?} vs {b:?}"
-            );
+            assert!((a[i] - b[i]).abs() <= 1e-12, "sample {k}: {a:?} vs {b:?}");
         }
     }
     eprintln!("fuzz server: {sent} garbage frames beside {POSES} poses; outputs unchanged");

@@ -324,45 +324,34 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         indicatif::ProgressBar::hidden()
     };
     let started = Instant::now();
-    let mut read_error = None;
-    let (markers, summary) = {
-        let mut run = |sink: &mut dyn FnMut(&mut Replay, &crate::recording::Item)| {
-            for item in input.items()? {
-                match item {
-                    Ok(i) => sink(&mut replay, &i),
-                    Err(e) => {
-                        read_error = Some(e);
-                        break;
-                    }
-                }
-            }
-            anyhow::Ok(())
-        };
-        let mut markers = Vec::new();
-        match &mut out {
-            Out::Text(t) => {
-                let mut c = Counting {
-                    inner: t,
-                    markers: Vec::new(),
-                    progress: &progress,
-                    steps: 0,
-                };
-                run(&mut |r, i| r.feed(i, &mut c))?;
-                markers.append(&mut c.markers);
-            }
-            Out::Mcap(m) => {
-                let mut c = Counting {
-                    inner: m.as_mut(),
-                    markers: Vec::new(),
-                    progress: &progress,
-                    steps: 0,
-                };
-                run(&mut |r, i| r.feed(i, &mut c))?;
-                markers.append(&mut c.markers);
-            }
+    let mut markers = Vec::new();
+    // Reading and decoding run on a second thread, the replay on this one.
+    let read_result = match &mut out {
+        Out::Text(t) => {
+            let mut c = Counting {
+                inner: t,
+                markers: Vec::new(),
+                progress: &progress,
+                steps: 0,
+            };
+            let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
+            markers.append(&mut c.markers);
+            r
         }
-        (markers, replay.summary().clone())
+        Out::Mcap(m) => {
+            let mut c = Counting {
+                inner: m.as_mut(),
+                markers: Vec::new(),
+                progress: &progress,
+                steps: 0,
+            };
+            let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
+            markers.append(&mut c.markers);
+            r
+        }
     };
+    let read_error = read_result.err();
+    let summary = replay.summary().clone();
     progress.finish_and_clear();
     match out {
         Out::Text(t) => {

@@ -186,3 +186,69 @@ impl Input {
         }
     }
 }
+
+/// Items per hand-over between the reading thread and the replay.
+const BATCH: usize = 1024;
+
+impl Input {
+    /// [`Input::items`] read and decoded on a second thread while `f` (the replay) runs on
+    /// this one: reading and decoding cost more than a session step, and a replay is
+    /// otherwise single-threaded. Items reach `f` in order, in batches of [`BATCH`]
+    /// (bounded: at most four batches in flight, so memory stays constant). A read error
+    /// is returned after every item before it has been given to `f`.
+    pub fn for_each_pipelined(self, mut f: impl FnMut(&Item)) -> Result<(), InputError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Vec<Item>, InputError>>(4);
+        // Emptied batches go back to the reader so that steady state does not allocate.
+        let (back_tx, back_rx) = std::sync::mpsc::channel::<Vec<Item>>();
+        std::thread::scope(|s| {
+            s.spawn(move || {
+                let input = self;
+                let items = match input.items() {
+                    Ok(i) => i,
+                    Err(e) => {
+                        let _ = tx.send(Err(e));
+                        return;
+                    }
+                };
+                let fresh = |back_rx: &std::sync::mpsc::Receiver<Vec<Item>>| {
+                    back_rx
+                        .try_recv()
+                        .unwrap_or_else(|_| Vec::with_capacity(BATCH))
+                };
+                let mut batch = fresh(&back_rx);
+                for r in items {
+                    match r {
+                        Ok(i) => {
+                            batch.push(i);
+                            if batch.len() == BATCH {
+                                let full = std::mem::replace(&mut batch, fresh(&back_rx));
+                                if tx.send(Ok(full)).is_err() {
+                                    return;
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            if !batch.is_empty() {
+                                let _ = tx.send(Ok(std::mem::take(&mut batch)));
+                            }
+                            let _ = tx.send(Err(e));
+                            return;
+                        }
+                    }
+                }
+                if !batch.is_empty() {
+                    let _ = tx.send(Ok(batch));
+                }
+            });
+            for msg in rx {
+                let mut batch = msg?;
+                for i in &batch {
+                    f(i);
+                }
+                batch.clear();
+                let _ = back_tx.send(batch);
+            }
+            Ok(())
+        })
+    }
+}
