@@ -37,9 +37,12 @@ async fn slow_subscriber_loses_its_oldest_frames_only() {
         ..loopback_config()
     };
     let srv = start(cfg, default_engine()).await;
-    // A subscriber with a tiny receive window that does not read at all.
+    // A subscriber with a small receive window that does not read at all. Not smaller:
+    // with a 2 kB window, once the client reads again Linux reopened the window a few
+    // hundred bytes at a time, paced by its persist timer, and reading the backlog could
+    // take minutes (the test hung in about one run of six).
     let sock = TcpSocket::new_v4().unwrap();
-    sock.set_recv_buffer_size(2048).unwrap();
+    sock.set_recv_buffer_size(16 * 1024).unwrap();
     let tcp = sock.connect(srv.addr).await.unwrap();
     let (ws, _) =
         tokio_tungstenite::client_async(srv.url(), tokio_tungstenite::MaybeTlsStream::Plain(tcp))
