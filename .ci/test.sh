@@ -22,8 +22,8 @@ step "Python venv: roslibpy, rosbags, mcap, mcap-ros2-support (the other sides o
 VENV="${IOM_VIZ_VENV:-$PWD/target/ci-venv}"
 # The recordings tests read bags written by rosbags and mcap-ros2-support and check our
 # MCAP with the PyPI mcap reader (and jsonschema for its schemas): the other side's code.
-PY_PINS="roslibpy==2.1.0 rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 jsonschema==4.25.1"
-if ! "$VENV/bin/python" -c "import roslibpy, rosbags, mcap, mcap_ros2, jsonschema" >/dev/null 2>&1; then
+PY_PINS="roslibpy==2.1.0 rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support==0.6.0 jsonschema==4.25.1 rerun-sdk==0.36.3"
+if ! "$VENV/bin/python" -c "import roslibpy, rosbags, mcap, mcap_ros2, jsonschema, rerun" >/dev/null 2>&1; then
   if ! python3 -m venv --help >/dev/null 2>&1 || ! python3 -c "import ensurepip" >/dev/null 2>&1; then
     apt-get update -qq && apt-get install -y -qq python3 python3-venv >/dev/null
   fi

@@ -18,6 +18,8 @@ pub mod formats;
 pub mod geometry;
 pub mod net;
 pub mod recording;
+#[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+pub mod rerun_log;
 pub mod robot;
 pub mod session;
 pub mod url_query;
