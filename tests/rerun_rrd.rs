@@ -317,7 +317,9 @@ fn live_stream_reaches_a_headless_receiver() {
     let opts = SinkOptions {
         stamp: StampKind::Duration,
         spatial_hz: None,
-        flush_timeout: Duration::from_secs(20),
+        // A bound, not a timing: the unoptimised SDK of a debug build on a loaded machine
+        // has taken over 20 s to push these 900 steps through gRPC.
+        flush_timeout: Duration::from_secs(180),
         ..SinkOptions::live()
     };
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
@@ -338,13 +340,13 @@ fn live_stream_reaches_a_headless_receiver() {
     sink.finish().unwrap();
     // The receiver writes what arrives as it arrives; once the file stops growing (bounded
     // wait) it holds everything, and the receiver is stopped.
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + Duration::from_secs(60);
     let mut last = (0, Instant::now());
     loop {
         let len = std::fs::metadata(&live).map(|m| m.len()).unwrap_or(0);
         if len != last.0 {
             last = (len, Instant::now());
-        } else if len > 0 && last.1.elapsed() > Duration::from_millis(700) {
+        } else if len > 0 && last.1.elapsed() > Duration::from_secs(2) {
             break;
         }
         assert!(
