@@ -299,7 +299,7 @@ fn live_stream_reaches_a_headless_receiver() {
     let live = dir.join("live.rrd");
     let port = free_port();
     let child = Command::new(rerun_cli(&py))
-        .args(["--port", &port.to_string(), "--save"])
+        .args(["--bind", "127.0.0.1", "--port", &port.to_string(), "--save"])
         .arg(&live)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
