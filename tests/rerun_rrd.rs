@@ -417,3 +417,80 @@ fn bad_lanes_and_options_are_refused() {
     assert!(String::from_utf8_lossy(&st.stderr).contains("--rrd-hz"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `iom-viz replay REC --rrd FILE` through two lanes, read back by Rerun's verifier and
+/// reader against the same replay run in-process (deterministic: the same records).
+#[cfg(feature = "recordings")]
+#[test]
+fn replay_rrd_reads_back_with_rerun() {
+    use iom_viz::formats::mcap_native::McapRecorder;
+    use iom_viz::geometry::Method;
+    use iom_viz::recording::replay::{Replay, ReplaySettings, ReplayStep};
+    use iom_viz::recording::{Event, Item, MasterPose, RecordingMeta};
+    const STEPS: usize = 1000;
+    let dir = out_dir("replay");
+    let rec_path = dir.join("in.mcap");
+    let s = script::rotations(iom_viz::robot::Configuration::Two);
+    let mut items = Vec::new();
+    for i in 0..STEPS {
+        let t_ns = i as i64 * 1_000_000;
+        if i == 500 {
+            items.push(Item {
+                log_time_ns: t_ns as u64,
+                event: Event::Clutch { stamp_ns: t_ns },
+            });
+        }
+        let m = s.sample(i as f64 * 1e-3);
+        let q = m.r.coords;
+        items.push(Item {
+            log_time_ns: t_ns as u64,
+            event: Event::Master(MasterPose {
+                stamp_ns: t_ns,
+                p: [m.p.x, m.p.y, m.p.z],
+                r_wxyz: [q[3], q[0], q[1], q[2]],
+            }),
+        });
+    }
+    let mut w = McapRecorder::create(&rec_path, &RecordingMeta::default(), &[]).unwrap();
+    for it in &items {
+        w.item(it).unwrap();
+    }
+    w.finish().unwrap();
+    let rrd = dir.join("replay.rrd");
+    let st = Command::new(env!("CARGO_BIN_EXE_iom-viz"))
+        .arg("replay")
+        .arg(&rec_path)
+        .args(["--method", "iom", "--method", "dmm", "--out"])
+        .arg(dir.join("replay.jsonl"))
+        .arg("--rrd")
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let methods = [Method::Iom, Method::Dmm];
+    let mut replay = Replay::new(ReplaySettings {
+        methods: methods.to_vec(),
+        ..ReplaySettings::default()
+    })
+    .unwrap();
+    let mut lanes: Vec<(String, Vec<iom_viz::session::StepRecord>)> = methods
+        .iter()
+        .map(|m| (m.name().to_string(), Vec::new()))
+        .collect();
+    for it in &items {
+        replay.feed(it, &mut |s: &ReplayStep<'_>| {
+            lanes[s.lane].1.push(*s.record.unwrap());
+        });
+    }
+    assert_eq!(lanes[0].1.len(), STEPS);
+    let Some(py) = python() else { return };
+    verify(&py, &rrd, true);
+    let spatial = rerun_log::spatial_rows(STEPS, 1_000_000, Some(rerun_log::DEFAULT_SPATIAL_HZ));
+    // The clutch is an event entry.
+    check_with_python(&py, &rrd, &expected(&lanes, spatial, 1), &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+}

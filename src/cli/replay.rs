@@ -217,19 +217,69 @@ pub struct ReplayArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// Also log the replay to this Rerun recording (.rrd): one lane per method, entity
+    /// paths as in docs/rerun.md (session engine).
+    #[cfg(feature = "rerun")]
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
 }
 
-/// Counts markers for the closing summary and forwards steps.
+/// Counts markers for the closing summary and forwards steps (also to Rerun).
 struct Counting<'a, S> {
     inner: &'a mut S,
     markers: Vec<Marker>,
     progress: &'a indicatif::ProgressBar,
     steps: u64,
+    methods: Vec<Method>,
+    #[cfg(feature = "rerun")]
+    rerun: Option<&'a mut RerunOut>,
+}
+
+/// The Rerun side of a replay; its first error is kept and reported at the end.
+#[cfg(feature = "rerun")]
+struct RerunOut {
+    sink: crate::rerun_log::RerunSink,
+    error: Option<crate::rerun_log::RerunLogError>,
+}
+
+#[cfg(feature = "rerun")]
+impl RerunOut {
+    fn step(&mut self, s: &ReplayStep<'_>) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Some(rec) = s.record
+            && let Err(e) = self.sink.log_step(s.lane, s.master.stamp_ns, rec)
+        {
+            self.error = Some(e);
+        }
+    }
+
+    fn marker(&mut self, m: &Marker, methods: &[Method]) {
+        use crate::rerun_log::EventLevel;
+        if self.error.is_some() {
+            return;
+        }
+        let level = match &m.kind {
+            MarkerKind::Clutch => EventLevel::Info,
+            MarkerKind::Refused { .. } | MarkerKind::JointsRefused { .. } => EventLevel::Error,
+            _ => EventLevel::Warn,
+        };
+        if let Some(text) = describe(m, methods)
+            && let Err(e) = self.sink.log_event(m.log_time_ns as i64, &text, level)
+        {
+            self.error = Some(e);
+        }
+    }
 }
 
 impl<S: ReplaySink> ReplaySink for Counting<'_, S> {
     fn step(&mut self, step: &ReplayStep<'_>) {
         self.inner.step(step);
+        #[cfg(feature = "rerun")]
+        if let Some(r) = self.rerun.as_deref_mut() {
+            r.step(step);
+        }
         self.steps += 1;
         if self.steps.is_multiple_of(65_536) {
             self.progress.set_position(step.sample);
@@ -238,6 +288,10 @@ impl<S: ReplaySink> ReplaySink for Counting<'_, S> {
 
     fn marker(&mut self, m: &Marker) {
         self.inner.marker(m);
+        #[cfg(feature = "rerun")]
+        if let Some(r) = self.rerun.as_deref_mut() {
+            r.marker(m, &self.methods);
+        }
         // Bounded: a pathological file cannot make the summary grow without limit.
         if self.markers.len() < 10_000 {
             self.markers.push(m.clone());
@@ -302,6 +356,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let input = Input::open(&args.input, args.topic.as_deref(), args.joints.as_deref())?;
     let settings = args.engine.settings(input.meta.as_ref())?;
     let methods = settings.methods.clone();
+    let settings_engine = settings.engine;
     let mut meta = input.meta.clone().unwrap_or_default();
     meta.tool = TOOL.into();
     meta.methods = methods.iter().map(|m| m.name().to_string()).collect();
@@ -324,6 +379,27 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         indicatif::ProgressBar::hidden()
     };
     let started = Instant::now();
+    #[cfg(feature = "rerun")]
+    let mut rerun_out = match &args.rrd {
+        Some(path) => {
+            if settings_engine == EngineKind::Ideal {
+                anyhow::bail!("--rrd logs the session engine's records; it needs --engine session");
+            }
+            let opts = crate::rerun_log::SinkOptions {
+                stamp: crate::rerun_log::StampKind::Timestamp,
+                ..crate::rerun_log::SinkOptions::buffered()
+            };
+            Some(RerunOut {
+                sink: crate::rerun_log::RerunSink::save(
+                    path,
+                    crate::rerun_log::LaneSpec::of_methods(&methods),
+                    opts,
+                )?,
+                error: None,
+            })
+        }
+        None => None,
+    };
     let mut markers = Vec::new();
     // Reading and decoding run on a second thread, the replay on this one.
     let read_result = match &mut out {
@@ -333,6 +409,9 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
                 markers: Vec::new(),
                 progress: &progress,
                 steps: 0,
+                methods: methods.clone(),
+                #[cfg(feature = "rerun")]
+                rerun: rerun_out.as_mut(),
             };
             let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
             markers.append(&mut c.markers);
@@ -344,6 +423,9 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
                 markers: Vec::new(),
                 progress: &progress,
                 steps: 0,
+                methods: methods.clone(),
+                #[cfg(feature = "rerun")]
+                rerun: rerun_out.as_mut(),
             };
             let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
             markers.append(&mut c.markers);
@@ -361,6 +443,13 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         Out::Mcap(m) => {
             m.finish()?;
         }
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(r) = rerun_out {
+        if let Some(e) = r.error {
+            anyhow::bail!("logging to Rerun: {e}");
+        }
+        r.sink.finish()?;
     }
     let secs = started.elapsed().as_secs_f64();
     let mut err = std::io::stderr().lock();
