@@ -304,6 +304,29 @@ enum Out {
     Mcap(Box<McapSink<BufWriter<File>>>),
 }
 
+impl ReplaySink for Out {
+    fn input(&mut self, item: &crate::recording::Item) {
+        match self {
+            Out::Text(t) => t.input(item),
+            Out::Mcap(m) => m.input(item),
+        }
+    }
+
+    fn step(&mut self, step: &ReplayStep<'_>) {
+        match self {
+            Out::Text(t) => t.step(step),
+            Out::Mcap(m) => m.step(step),
+        }
+    }
+
+    fn marker(&mut self, marker: &Marker) {
+        match self {
+            Out::Text(t) => t.marker(marker),
+            Out::Mcap(m) => m.marker(marker),
+        }
+    }
+}
+
 fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Result<Out> {
     if path.as_os_str() == "-" {
         let w: Box<dyn Write> = Box::new(BufWriter::new(std::io::stdout().lock()));
@@ -400,38 +423,18 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
-    let mut markers = Vec::new();
     // Reading and decoding run on a second thread, the replay on this one.
-    let read_result = match &mut out {
-        Out::Text(t) => {
-            let mut c = Counting {
-                inner: t,
-                markers: Vec::new(),
-                progress: &progress,
-                steps: 0,
-                methods: methods.clone(),
-                #[cfg(feature = "rerun")]
-                rerun: rerun_out.as_mut(),
-            };
-            let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
-            markers.append(&mut c.markers);
-            r
-        }
-        Out::Mcap(m) => {
-            let mut c = Counting {
-                inner: m.as_mut(),
-                markers: Vec::new(),
-                progress: &progress,
-                steps: 0,
-                methods: methods.clone(),
-                #[cfg(feature = "rerun")]
-                rerun: rerun_out.as_mut(),
-            };
-            let r = input.for_each_pipelined(|i| replay.feed(i, &mut c));
-            markers.append(&mut c.markers);
-            r
-        }
+    let mut c = Counting {
+        inner: &mut out,
+        markers: Vec::new(),
+        progress: &progress,
+        steps: 0,
+        methods: methods.clone(),
+        #[cfg(feature = "rerun")]
+        rerun: rerun_out.as_mut(),
     };
+    let read_result = input.for_each_pipelined(|i| replay.feed(i, &mut c));
+    let markers = c.markers;
     let read_error = read_result.err();
     let summary = replay.summary().clone();
     progress.finish_and_clear();
