@@ -239,6 +239,24 @@ fn a_recorded_live_session_replays_bit_for_bit() {
             .zip(&last[3..])
             .any(|(a, b)| (a - b).abs() > 1e-3)
     );
+    // The replay written as MCAP carries its input: replayed again, the same lines.
+    let again = tmp("again.mcap");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out2 = tmp("again.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        again.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(replayed(&out2), mine);
     // Another method reads the same recording (lanes), in the same run.
     let two = tmp("two.csv");
     let r = output_within(Command::new(BIN).args([

@@ -274,6 +274,10 @@ impl RerunOut {
 }
 
 impl<S: ReplaySink> ReplaySink for Counting<'_, S> {
+    fn input(&mut self, item: &crate::recording::Item) {
+        self.inner.input(item);
+    }
+
     fn step(&mut self, step: &ReplayStep<'_>) {
         self.inner.step(step);
         #[cfg(feature = "rerun")]
