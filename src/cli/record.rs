@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use crate::formats::mcap_native::McapRecorder;
+use crate::formats::{wall_clock_ns as now_ns, wxyz};
 use crate::net::client::{ClientConfig, ClientEvent, ReconnectPolicy, RosbridgeClient};
 use crate::net::protocol::{Stamp, decode_joint_state};
 use crate::recording::{JointSample, MasterPose, RecordingMeta, TOOL};
@@ -53,12 +54,6 @@ fn catch_signals() {
 
 #[cfg(not(all(unix, native_net)))]
 fn catch_signals() {}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
-}
 
 /// Run `iom-viz record`.
 pub fn run_record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
@@ -119,13 +114,12 @@ pub fn run_record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
             let t = now_ns();
             match ev {
                 ClientEvent::Master(p) => {
-                    let c = p.orientation.coords;
                     rec.master(
                         t,
                         &MasterPose {
                             stamp_ns: p.header.stamp.as_signed_nanos(),
                             p: [p.position.x, p.position.y, p.position.z],
-                            r_wxyz: [c[3], c[0], c[1], c[2]],
+                            r_wxyz: wxyz(&p.orientation),
                         },
                     )?;
                     masters += 1;

@@ -16,3 +16,17 @@ pub mod output;
 #[cfg(native_net)]
 pub mod recorder;
 pub mod ros2;
+
+/// Hamilton [w, x, y, z] of a rotation as it is stored (no sign chosen: written out and read
+/// back it is the same quaternion to the bit).
+pub(crate) fn wxyz(r: &crate::geometry::Rot) -> [f64; 4] {
+    let c = r.coords;
+    [c[3], c[0], c[1], c[2]]
+}
+
+/// Wall-clock time, ns since the Unix epoch: the log time of what is recorded.
+pub(crate) fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
+}

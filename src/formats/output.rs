@@ -14,7 +14,8 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
-use crate::geometry::{Degeneracy, Rot, so3};
+use super::wxyz;
+use crate::geometry::{Degeneracy, so3};
 use crate::recording::Item;
 use crate::recording::replay::{Marker, MarkerKind, ReplaySink, ReplayStep};
 
@@ -57,11 +58,6 @@ pub struct Row<'a> {
     pub degenerate_margin: Option<f64>,
     /// ‖log(R_sᵀR_sd)‖ after the step, rad.
     pub tracking_error: f64,
-}
-
-fn wxyz(r: &Rot) -> [f64; 4] {
-    let c = r.coords;
-    [c[3], c[0], c[1], c[2]]
 }
 
 fn xyz(v: &Vector3<f64>) -> [f64; 3] {
@@ -297,9 +293,9 @@ impl<W: Write + Seek> ReplaySink for McapSink<W> {
         let r = {
             self.rec.output(
                 s.log_time_ns,
+                s.method.name(),
                 &LaneOutput {
                     stamp_ns: s.master.stamp_ns,
-                    method: s.method.name(),
                     seq: self.seq,
                     p_m: o.p_m,
                     r_m: o.r_m,

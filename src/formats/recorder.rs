@@ -10,12 +10,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
-
-use nalgebra::Vector3;
+use std::time::Duration;
 
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
-use crate::geometry::{Degeneracy, Rot};
+use super::{wall_clock_ns as now_ns, wxyz};
 use crate::net::engine::StampedMasterSample;
 use crate::net::node::{NodeTap, OutputSet};
 use crate::net::protocol::JointState;
@@ -29,29 +27,11 @@ pub const QUEUE: usize = 1 << 16;
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 #[derive(Debug)]
-struct Out {
-    stamp_ns: i64,
-    seq: u64,
-    p_m: Vector3<f64>,
-    r_m: Rot,
-    p_sd: Vector3<f64>,
-    r_sd: Rot,
-    p_s: Vector3<f64>,
-    r_s: Rot,
-    theta_min: Option<f64>,
-    kappa: [f64; 3],
-    distance: f64,
-    degenerate_margin: Option<f64>,
-    status: Degeneracy,
-    stale: bool,
-}
-
-#[derive(Debug)]
 enum Msg {
     Master(u64, MasterPose),
     Joints(u64, JointSample),
     Clutch(u64),
-    Output(u64, Box<Out>),
+    Output(u64, Box<LaneOutput>),
 }
 
 /// What a finished recording wrote and lost.
@@ -83,17 +63,6 @@ pub struct RecorderTap {
 pub struct RecorderHandle {
     thread: Option<JoinHandle<RecorderTotals>>,
     shared: Arc<Shared>,
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
-}
-
-fn wxyz(r: &Rot) -> [f64; 4] {
-    let c = r.coords;
-    [c[3], c[0], c[1], c[2]]
 }
 
 /// Start recording one lane (`method`) to `path`: the file is created now (an error here
@@ -156,27 +125,7 @@ fn writer(
                 Msg::Master(t, m) => rec.master(t, &m),
                 Msg::Joints(t, j) => rec.joints(t, &j),
                 Msg::Clutch(t) => rec.event(t, t as i64, "clutch", "re-clutch request"),
-                Msg::Output(t, o) => rec.output(
-                    t,
-                    &LaneOutput {
-                        stamp_ns: o.stamp_ns,
-                        method,
-                        seq: o.seq,
-                        p_m: o.p_m,
-                        r_m: o.r_m,
-                        p_sd: o.p_sd,
-                        r_sd: o.r_sd,
-                        p_s: o.p_s,
-                        r_s: o.r_s,
-                        theta_min: o.theta_min,
-                        kappa: o.kappa,
-                        distance: o.distance,
-                        degenerate_margin: o.degenerate_margin,
-                        status: o.status,
-                        stale: o.stale,
-                    },
-                    dropped,
-                ),
+                Msg::Output(t, o) => rec.output(t, method, &o, dropped),
             };
             if let Err(e) = r {
                 failed += 1;
@@ -248,7 +197,7 @@ impl NodeTap for RecorderTap {
         let k = m.kappa.into_inner();
         self.send(Msg::Output(
             now_ns(),
-            Box::new(Out {
+            Box::new(LaneOutput {
                 stamp_ns: o.header.stamp.as_signed_nanos(),
                 seq: m.seq,
                 p_m: o.p_m,

@@ -10,6 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::value::RawValue;
 
 use crate::geometry::{Degeneracy, Rot};
+use crate::net::protocol::Stamp;
 
 /// A JSON number read to the bit from its text. serde_json's own float parsing (without
 /// its `float_roundtrip` feature, which would change `iom-viz map`'s reading) may be one
@@ -54,19 +55,22 @@ pub struct TimeMsg {
 }
 
 impl TimeMsg {
-    /// From signed nanoseconds.
+    /// From signed nanoseconds (the rosbridge [`Stamp`]'s rule: `nanosec` in `[0, 10⁹)`).
     pub fn from_ns(ns: i64) -> Self {
+        let s = Stamp::from_signed_nanos(ns);
         Self {
-            sec: ns.div_euclid(1_000_000_000),
-            nanosec: ns.rem_euclid(1_000_000_000) as u32,
+            sec: s.sec,
+            nanosec: s.nanosec,
         }
     }
 
     /// Signed nanoseconds, saturating.
     pub fn as_ns(&self) -> i64 {
-        self.sec
-            .saturating_mul(1_000_000_000)
-            .saturating_add(i64::from(self.nanosec))
+        Stamp {
+            sec: self.sec,
+            nanosec: self.nanosec,
+        }
+        .as_signed_nanos()
     }
 }
 

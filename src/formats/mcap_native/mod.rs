@@ -94,11 +94,9 @@ pub enum McapFileError {
 
 /// One lane's outputs for one sample, as the writer takes them.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LaneOutput<'a> {
+pub struct LaneOutput {
     /// The master sample's stamp, ns.
     pub stamp_ns: i64,
-    /// The method's name (used as the topic prefix when there are several lanes).
-    pub method: &'a str,
     /// Output sequence number.
     pub seq: u64,
     /// The master position after eq 30.
@@ -356,20 +354,22 @@ impl<W: Write + Seek> McapRecorder<W> {
         self.put(ch, log_time_ns, stamp_u64(stamp_ns), &msg)
     }
 
-    /// One lane's outputs: PoseStamped R_sd and R_s, the mapping report, and the Foxglove
+    /// One lane's outputs (the lane named by its method, as given to
+    /// [`McapRecorder::new`]): PoseStamped R_sd and R_s, the mapping report, and the Foxglove
     /// transforms and poses. `recording_dropped` goes into the mapping report.
     pub fn output(
         &mut self,
         log_time_ns: u64,
-        o: &LaneOutput<'_>,
+        method: &str,
+        o: &LaneOutput,
         recording_dropped: u64,
     ) -> Result<(), McapFileError> {
-        let Some(lane) = self.lanes.get(o.method) else {
+        let Some(lane) = self.lanes.get(method) else {
             return Err(McapFileError::Message {
                 path: PathBuf::new(),
                 topic: String::new(),
                 index: self.messages,
-                detail: format!("no output channels for method {:?}", o.method),
+                detail: format!("no output channels for method {method:?}"),
             });
         };
         let (desired, slave, mapping) = (lane.desired, lane.slave, lane.mapping);
@@ -413,7 +413,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             &MappingMsg {
                 header,
                 seq: o.seq,
-                method: o.method.into(),
+                method: method.into(),
                 theta_min: o.theta_min,
                 kappa: o.kappa.into(),
                 distance: o.distance,
