@@ -4,25 +4,19 @@
 //! come through.
 #![cfg(all(feature = "cli", feature = "recordings"))]
 
+#[path = "py_support/mod.rs"]
+mod py_support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 
 fn python() -> Option<String> {
-    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import rosbags, mcap_ros2"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        Some(py)
-    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
-        panic!("{py} cannot import rosbags and mcap_ros2, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
-    } else {
-        eprintln!("SKIPPED: {py} has no rosbags/mcap_ros2 (see .ci/test.sh)");
-        None
-    }
+    py_support::python(
+        "rosbags, mcap_ros2",
+        "pip install rosbags mcap-ros2-support",
+    )
 }
 
 fn bags(py: &str) -> (PathBuf, serde_json::Value) {

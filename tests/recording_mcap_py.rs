@@ -4,6 +4,9 @@
 //! skips when they are missing).
 #![cfg(feature = "recordings")]
 
+#[path = "py_support/mod.rs"]
+mod py_support;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -16,19 +19,7 @@ use iom_viz::robot::Configuration;
 use iom_viz::session::script;
 
 fn python() -> Option<String> {
-    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import mcap, jsonschema"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        Some(py)
-    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
-        panic!("{py} cannot import mcap and jsonschema, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
-    } else {
-        eprintln!("SKIPPED: {py} has no mcap/jsonschema (see .ci/test.sh)");
-        None
-    }
+    py_support::python("mcap, jsonschema", "pip install mcap jsonschema")
 }
 
 #[test]

@@ -11,8 +11,11 @@
 //! the interpreter lacks them.
 #![cfg(feature = "recordings")]
 
+#[path = "py_support/mod.rs"]
+mod py_support;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::sync::OnceLock;
 
 use iom_viz::formats::ros2::{BagError, Ros2Bag, TopicInfo, decode_cdr};
@@ -29,23 +32,10 @@ struct Fixture {
 }
 
 fn python() -> Option<String> {
-    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import rosbags, mcap_ros2, mcap, ruamel.yaml, numpy"])
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        Some(py)
-    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
-        panic!("{py} cannot import rosbags and mcap_ros2, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
-    } else {
-        eprintln!(
-            "SKIPPED: {py} has no rosbags / mcap-ros2-support (pip install rosbags \
-             mcap-ros2-support; see .ci/test.sh)"
-        );
-        None
-    }
+    py_support::python(
+        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
+        "pip install rosbags mcap-ros2-support",
+    )
 }
 
 fn fixture() -> Option<&'static Fixture> {

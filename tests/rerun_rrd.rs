@@ -7,6 +7,9 @@
 //! message) when the interpreter has no `rerun`.
 #![cfg(all(feature = "rerun", feature = "cli"))]
 
+#[path = "py_support/mod.rs"]
+mod py_support;
+
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -30,20 +33,7 @@ fn out_dir(name: &str) -> PathBuf {
 /// The venv's python, when it has rerun-sdk (fails instead when the environment says it
 /// must).
 fn python() -> Option<String> {
-    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import rerun, rerun.experimental"])
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        Some(py)
-    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
-        panic!("{py} cannot import rerun, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
-    } else {
-        eprintln!("SKIPPED: {py} has no rerun (pip install rerun-sdk==0.36.3; see .ci/test.sh)");
-        None
-    }
+    py_support::python("rerun, rerun.experimental", "pip install rerun-sdk==0.36.3")
 }
 
 /// The `rerun` CLI binary of the interpreter's rerun-sdk (the venv's `bin/rerun` is a

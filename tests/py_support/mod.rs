@@ -1,0 +1,25 @@
+//! The Python interpreter of the interop tests (`IOM_VIZ_PYTHON`, default `python3`), if it
+//! can import what a test needs. `.ci/test.sh` installs the packages into its venv and sets
+//! `IOM_VIZ_REQUIRE_PY_RECORDINGS=1`, which turns a missing package into a failure instead of
+//! a skip.
+
+use std::process::{Command, Stdio};
+
+/// The interpreter when `import {imports}` works; `None` (with a SKIPPED line) when not,
+/// unless `IOM_VIZ_REQUIRE_PY_RECORDINGS=1`, which panics. `hint` says what to install.
+pub fn python(imports: &str, hint: &str) -> Option<String> {
+    let py = std::env::var("IOM_VIZ_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&py)
+        .args(["-c", &format!("import {imports}")])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        Some(py)
+    } else if std::env::var("IOM_VIZ_REQUIRE_PY_RECORDINGS").is_ok_and(|v| v == "1") {
+        panic!("{py} cannot import {imports}, and IOM_VIZ_REQUIRE_PY_RECORDINGS=1");
+    } else {
+        eprintln!("SKIPPED: {py} cannot import {imports} ({hint}; see .ci/test.sh)");
+        None
+    }
+}
