@@ -10,8 +10,13 @@ if [ -z "${XDG_RUNTIME_DIR:-}" ] || [ ! -d "$XDG_RUNTIME_DIR" ]; then
   chmod 700 "$XDG_RUNTIME_DIR"
 fi
 step() { printf '\n==== %s (%s)\n' "$1" "$(date +%T)"; }
+# A clean build here is built once: incremental state would only add ~2 GB of disk.
+if [ -n "${CI:-}" ]; then export CARGO_INCREMENTAL=0; fi
 
 step "toolchain"
+# A full debug build of all tests takes ~10 GB; say what there is, so a link that dies for
+# want of disk (ld's "Bus error") reads as that.
+df -h . | tail -1
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 rustup target add wasm32-unknown-unknown >/dev/null
 
