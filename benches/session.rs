@@ -1,12 +1,13 @@
 //! The session step (mapping + controller + record) against the bare IOM mapping, in
-//! the same run. Goal: ≤ 1 µs per step and lane.
+//! the same run. Goal: ≤ 1 µs per step and lane. Both controllers: the pseudo-inverse
+//! default and the hierarchical QP.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use iom_viz::geometry::mapping::kappa_from_q5;
 use iom_viz::geometry::{EpdmAxis, MapInput, Mapper, Method};
-use iom_viz::robot::{Configuration, Controller, TeleopMan};
+use iom_viz::robot::{Configuration, Controller, ControllerConfig, ControllerKind, TeleopMan};
 use iom_viz::session::script::rotations;
 use iom_viz::session::{Session, SessionConfig};
 
@@ -38,18 +39,27 @@ fn bench(c: &mut Criterion) {
             black_box(m.map(black_box(&inputs[i])))
         })
     });
-    // The controller alone (FK, Jacobian, two damped pseudo-inverses, limits).
-    g.bench_function("controller_step_only", |b| {
-        let ctl = Controller::default();
-        let mut qq = q;
-        let mut i = 0;
-        b.iter(|| {
-            i = (i + 1) % inputs.len();
-            let mut qn = qq;
-            black_box(ctl.step(&model, &mut qn, &inputs[i].p_m, &inputs[i].r_m));
-            qq = if i == 0 { q } else { qn };
-        })
-    });
+    // The controller alone (FK, Jacobian, two damped pseudo-inverses or two QPs, limits).
+    for kind in ControllerKind::ALL {
+        let name = match kind {
+            ControllerKind::PseudoInverse => "controller_step_only".to_string(),
+            k => format!("controller_step_only_{}", k.name()),
+        };
+        g.bench_function(name.as_str(), |b| {
+            let ctl = Controller::new(ControllerConfig {
+                kind,
+                ..ControllerConfig::default()
+            });
+            let mut qq = q;
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % inputs.len();
+                let mut qn = qq;
+                black_box(ctl.step(&model, &mut qn, &inputs[i].p_m, &inputs[i].r_m));
+                qq = if i == 0 { q } else { qn };
+            })
+        });
+    }
     // One loop for every lane set: 1 lane per method, then the three methods side by side.
     let lane_sets: [(String, Vec<Method>); 4] = [
         (
@@ -69,9 +79,24 @@ fn bench(c: &mut Criterion) {
             vec![Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom],
         ),
     ];
-    for (name, methods) in &lane_sets {
+    let qp = SessionConfig {
+        controller: ControllerConfig {
+            kind: ControllerKind::HierarchicalQp,
+            ..ControllerConfig::default()
+        },
+        ..SessionConfig::default()
+    };
+    let runs = lane_sets
+        .iter()
+        .map(|(n, m)| (n.clone(), m, SessionConfig::default()))
+        .chain(std::iter::once((
+            format!("session_step_1_lane_{}_hierarchical_qp", Method::Iom),
+            &lane_sets[0].1,
+            qp,
+        )));
+    for (name, methods, config) in runs {
         g.bench_function(name.as_str(), |b| {
-            let mut s = Session::new(SessionConfig::default(), methods, q).unwrap();
+            let mut s = Session::new(config, methods, q).unwrap();
             let mut i = 0;
             b.iter(|| {
                 i = (i + 1) % samples.len();

@@ -187,7 +187,17 @@ fn embedded_server_takes_one_master() {
     frames_until(&mut h, |a| {
         so3::distance(&a.geometry.inputs.r_m, &r_owner) < 1e-12
     });
-    rt.block_on(stray.send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q_stray))));
+    // Ownership lapses one stale timeout (100 ms) after the owner's last sample, and the
+    // frames above can take longer than that on a loaded machine: the owner sends again
+    // right before the stray, so the refusal does not depend on how fast frames render.
+    rt.block_on(async {
+        owner
+            .send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q_owner)))
+            .await;
+        stray
+            .send_json(publish("/iom/master_pose", pose_msg(3, [0.0; 3], q_stray)))
+            .await;
+    });
     let st = rt.block_on(stray.next_status());
     assert!(
         st["msg"].as_str().unwrap().contains("master owned by"),

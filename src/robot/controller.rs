@@ -23,6 +23,11 @@
 //! Limits: the joint speed vector is scaled down uniformly (keeping its direction) so no
 //! joint exceeds its speed limit, then integrated (explicit Euler) and clamped into the
 //! position limits. All matrices are fixed-size: a step does not allocate.
+//!
+//! That keeps the fast default simple but gives up the position task when a wrist joint
+//! saturates (the common scale slows every joint, the clamp moves the wrist off its
+//! solution). [`ControllerKind::HierarchicalQp`] selects the bounded controller of
+//! [`super::qp`] instead: the same two layers with the limits as inequalities.
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -44,6 +49,53 @@ pub struct ControllerConfig {
     pub damping_max: f64,
     /// Constant damping λ of layer 2 (dimensionless: its columns are unit axes).
     pub damping_orientation: f64,
+    /// Which controller runs the two layers (left out of the JSON when it is the default,
+    /// so saved tunings read the same).
+    #[serde(default, skip_serializing_if = "ControllerKind::is_default")]
+    pub kind: ControllerKind,
+}
+
+/// The slave controller's algorithm.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// Task-priority damped pseudo-inverses, uniform speed scaling, position clamp: fixed
+    /// size, allocation-free, the default.
+    #[default]
+    PseudoInverse,
+    /// The two layers as a hierarchy of QPs with the joint bounds as inequalities
+    /// ([`super::qp`]): priorities kept at the limits, tens of µs per step.
+    HierarchicalQp,
+}
+
+impl ControllerKind {
+    /// Both kinds, default first.
+    pub const ALL: [ControllerKind; 2] = [
+        ControllerKind::PseudoInverse,
+        ControllerKind::HierarchicalQp,
+    ];
+
+    /// Its name in JSON and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::PseudoInverse => "pseudo_inverse",
+            ControllerKind::HierarchicalQp => "hierarchical_qp",
+        }
+    }
+
+    /// Its name in the app.
+    pub fn label(self) -> &'static str {
+        match self {
+            ControllerKind::PseudoInverse => "pseudo-inverse (fast)",
+            ControllerKind::HierarchicalQp => "hierarchical QP (bounded)",
+        }
+    }
+
+    fn is_default(&self) -> bool {
+        *self == ControllerKind::default()
+    }
 }
 
 impl Default for ControllerConfig {
@@ -58,6 +110,7 @@ impl Default for ControllerConfig {
             manipulability_threshold: 0.01,
             damping_max: 0.05,
             damping_orientation: 1e-3,
+            kind: ControllerKind::PseudoInverse,
         }
     }
 }
@@ -92,8 +145,13 @@ pub struct ControllerStatus {
     pub manipulability: f64,
     /// Factor (≤ 1) the joint speeds were scaled by to respect the speed limits.
     pub speed_scale: f64,
-    /// Bit i set: joint i was clamped at a position limit this step.
+    /// Bit i set: joint i was clamped at a position limit this step (the bounded
+    /// controller: it ends the step on its position limit).
     pub at_limit: u8,
+    /// The bounded controller's solver failed this step and the pseudo-inverse step ran
+    /// instead (never set by the default controller).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub qp_fallback: bool,
 }
 
 /// The controller (stateless apart from its configuration; the state is the joint
@@ -124,6 +182,53 @@ fn damped_pinv_with(a: &Mat35, aat: &Matrix3<f64>, lambda: f64) -> Mat53 {
     }
 }
 
+/// What both controllers aim at in one period: the task velocities and layer 1's damping.
+pub(super) struct Task {
+    /// Linear velocity v = v_ff + K_p (p_sd − p), m/s.
+    pub v: Vector3<f64>,
+    /// Angular velocity ω = ω_ff + K_o log(R_sd R_sᵀ), rad/s.
+    pub w: Vector3<f64>,
+    /// J_p J_pᵀ.
+    pub jjt: Matrix3<f64>,
+    /// Layer 1's damping λ₁.
+    pub lambda: f64,
+    /// √det(J_p J_pᵀ), m³.
+    pub manipulability: f64,
+}
+
+impl Task {
+    pub(super) fn new(
+        c: &ControllerConfig,
+        kin: &Kinematics,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+        ff: &Feedforward,
+    ) -> Self {
+        let pose = &kin.pose;
+        let jp: Mat35 = kin.jacobian.fixed_rows::<3>(0).into_owned();
+        let v = ff.v + (p_sd - pose.p) * c.k_position;
+        // Base-frame orientation error: R_sd = exp(e) R_s.
+        let e = so3::log(&(r_sd * pose.r.inverse()));
+        let w = ff.w + e * c.k_orientation;
+        let jjt: Matrix3<f64> = jp * jp.transpose();
+        let det = jjt.determinant().max(0.0);
+        let manipulability = det.sqrt();
+        let lambda = if manipulability < c.manipulability_threshold {
+            let r = manipulability / c.manipulability_threshold;
+            c.damping_max * (1.0 - r * r).sqrt()
+        } else {
+            0.0
+        };
+        Self {
+            v,
+            w,
+            jjt,
+            lambda,
+            manipulability,
+        }
+    }
+}
+
 impl Controller {
     /// A controller with the given parameters.
     pub fn new(config: ControllerConfig) -> Self {
@@ -140,25 +245,16 @@ impl Controller {
         ff: &Feedforward,
     ) -> (Joints, ControllerStatus) {
         let c = &self.config;
-        let pose = &kin.pose;
         let j: &Jacobian = &kin.jacobian;
         let jp: Mat35 = j.fixed_rows::<3>(0).into_owned();
         let jw: Mat35 = j.fixed_rows::<3>(3).into_owned();
-
-        let v = ff.v + (p_sd - pose.p) * c.k_position;
-        // Base-frame orientation error: R_sd = exp(e) R_s.
-        let e = so3::log(&(r_sd * pose.r.inverse()));
-        let w = ff.w + e * c.k_orientation;
-
-        let jjt: Matrix3<f64> = jp * jp.transpose();
-        let det = jjt.determinant().max(0.0);
-        let manip = det.sqrt();
-        let lambda = if manip < c.manipulability_threshold {
-            let r = manip / c.manipulability_threshold;
-            c.damping_max * (1.0 - r * r).sqrt()
-        } else {
-            0.0
-        };
+        let Task {
+            v,
+            w,
+            jjt,
+            lambda,
+            manipulability: manip,
+        } = Task::new(c, kin, p_sd, r_sd, ff);
         let jp_pinv = damped_pinv_with(&jp, &jjt, lambda);
         let qd1: Joints = jp_pinv * v;
         let n: Mat55 = Mat55::identity() - jp_pinv * jp;
@@ -171,6 +267,7 @@ impl Controller {
                 manipulability: manip,
                 speed_scale: 1.0,
                 at_limit: 0,
+                qp_fallback: false,
             },
         )
     }
@@ -192,6 +289,21 @@ impl Controller {
     /// [`Controller::step`] with a feed-forward velocity of the target, from a known
     /// `kin = model.kinematics(q)`.
     pub fn step_ff(
+        &self,
+        model: &TeleopMan,
+        q: &mut Joints,
+        kin: &Kinematics,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+        ff: &Feedforward,
+    ) -> ControllerStatus {
+        if self.config.kind == ControllerKind::HierarchicalQp {
+            return self.step_qp(model, q, kin, p_sd, r_sd, ff);
+        }
+        self.step_pinv(model, q, kin, p_sd, r_sd, ff)
+    }
+
+    fn step_pinv(
         &self,
         model: &TeleopMan,
         q: &mut Joints,
@@ -223,6 +335,68 @@ impl Controller {
                 status.at_limit |= 1 << i;
             } else if next[i] > model.q_max[i] {
                 next[i] = model.q_max[i];
+                status.at_limit |= 1 << i;
+            }
+        }
+        *q = next;
+        status
+    }
+
+    /// The bounded step ([`super::qp`]): the box keeps q inside its limits, so the clamp
+    /// only absorbs rounding. A solver failure runs the pseudo-inverse step instead, so
+    /// the arm never stops for it; non-finite input leaves q as it is, as there.
+    fn step_qp(
+        &self,
+        model: &TeleopMan,
+        q: &mut Joints,
+        kin: &Kinematics,
+        p_sd: &Vector3<f64>,
+        r_sd: &Rot,
+        ff: &Feedforward,
+    ) -> ControllerStatus {
+        let c = &self.config;
+        let t = Task::new(c, kin, p_sd, r_sd, ff);
+        let (lb, ub) = super::qp::speed_box(model, q, c.dt);
+        let qd = match super::qp::joint_velocity(
+            &kin.jacobian,
+            &t.v,
+            &t.w,
+            t.lambda,
+            c.damping_orientation,
+            &lb,
+            &ub,
+        ) {
+            Ok((qd, _)) => qd,
+            Err(super::qp::QpError::NonFinite) => {
+                return ControllerStatus {
+                    damping: t.lambda,
+                    manipulability: t.manipulability,
+                    speed_scale: 0.0,
+                    at_limit: 0,
+                    qp_fallback: false,
+                };
+            }
+            Err(_) => {
+                let mut s = self.step_pinv(model, q, kin, p_sd, r_sd, ff);
+                s.qp_fallback = true;
+                return s;
+            }
+        };
+        let mut status = ControllerStatus {
+            damping: t.lambda,
+            manipulability: t.manipulability,
+            speed_scale: 1.0,
+            at_limit: 0,
+            qp_fallback: false,
+        };
+        let mut next = *q + qd * c.dt;
+        for i in 0..N_JOINTS {
+            let tol = 1e-12 * (1.0 + model.q_max[i].abs().max(model.q_min[i].abs()));
+            if next[i] <= model.q_min[i] + tol {
+                next[i] = next[i].max(model.q_min[i]);
+                status.at_limit |= 1 << i;
+            } else if next[i] >= model.q_max[i] - tol {
+                next[i] = next[i].min(model.q_max[i]);
                 status.at_limit |= 1 << i;
             }
         }

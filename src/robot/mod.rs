@@ -48,6 +48,7 @@
 
 pub mod chain;
 pub mod controller;
+pub mod qp;
 pub mod urdf;
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -55,7 +56,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use crate::geometry::mapping::kappa_from_q5;
 use crate::geometry::{Axis, Rot};
 
-pub use controller::{Controller, ControllerConfig, ControllerStatus, Feedforward};
+pub use controller::{Controller, ControllerConfig, ControllerKind, ControllerStatus, Feedforward};
 
 /// Number of joints.
 pub const N_JOINTS: usize = 5;

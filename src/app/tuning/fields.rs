@@ -6,6 +6,7 @@ use std::f64::consts::PI;
 use eframe::egui;
 
 use crate::geometry::EpdmAxis;
+use crate::robot::ControllerKind;
 use crate::session::tuning::{KappaChoice, Tuning};
 
 fn slider<'a>(
@@ -23,6 +24,19 @@ fn slider<'a>(
 pub fn edit_ui(ui: &mut egui::Ui, t: &mut Tuning) {
     ui.strong("Controller");
     let c = &mut t.controller;
+    egui::ComboBox::from_label("controller")
+        .id_salt("tuning_controller_kind")
+        .selected_text(c.kind.label())
+        .show_ui(ui, |ui| {
+            for k in ControllerKind::ALL {
+                ui.selectable_value(&mut c.kind, k, k.label());
+            }
+        })
+        .response
+        .on_hover_text(
+            "pseudo-inverse: one speed scale and a clamp at the limits; hierarchical QP: \
+             the limits as bounds, position kept first when the wrist saturates",
+        );
     ui.add(slider(&mut c.dt, 1e-4..=1e-2, "dt [s]").logarithmic(true))
         .on_hover_text("control period (1 kHz = 0.001 s)");
     ui.add(slider(&mut c.k_position, 0.0..=500.0, "K_p [1/s]"))

@@ -265,6 +265,7 @@ mod tests {
                 manipulability_threshold: 0.02,
                 damping_max: 0.1,
                 damping_orientation: 1e-4,
+                kind: crate::robot::ControllerKind::HierarchicalQp,
             },
             speed_limits: [1.0, 1.5, 2.0, 2.5, 3.5],
             lanes: Lanes {

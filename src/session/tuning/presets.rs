@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::{KappaChoice, Lanes, Tuning, TuningError};
-use crate::robot::ControllerConfig;
+use crate::robot::{ControllerConfig, ControllerKind};
 
 /// The built-in presets, by name.
 pub fn builtin_presets() -> Vec<(&'static str, Tuning)> {
@@ -36,6 +36,16 @@ pub fn builtin_presets() -> Vec<(&'static str, Tuning)> {
                     epdm: true,
                     iom: true,
                     iom_paper: false,
+                },
+                ..d.clone()
+            },
+        ),
+        (
+            "bounded controller (hierarchical QP)",
+            Tuning {
+                controller: ControllerConfig {
+                    kind: ControllerKind::HierarchicalQp,
+                    ..d.controller
                 },
                 ..d.clone()
             },
