@@ -34,8 +34,10 @@
 //! otherwise Clarabel's answer, clipped into the box, is used. OSQP (a C library behind a
 //! binding, first-order, accurate to ~1e-4 unless polished) was the other candidate.
 //!
-//! Unlike the pseudo-inverse controller this allocates (two small sparse problems per
-//! period) and costs tens of microseconds; see `docs/benchmarks.md`.
+//! Most periods have no bound active: each level first tries that face in closed form and
+//! keeps it when the KKT conditions hold, so Clarabel runs only at the limits. Unlike the
+//! pseudo-inverse controller this allocates (an SVD per level, and the solver's problems
+//! at the limits); see `docs/benchmarks.md` for its cost.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -188,7 +190,7 @@ impl Level<'_> {
     fn polish(&self, guess: &Joints) -> Option<Joints> {
         // Bound i is active when the interior point sits within `tol` of it: the solver's
         // tolerances (1e-11) leave it ~1e-6 away at most for these well-scaled problems.
-        let mut state = [0i8; N_JOINTS]; // −1 lower, +1 upper, 0 free
+        let mut state = [0i8; N_JOINTS];
         for i in 0..N_JOINTS {
             let tol = 1e-6 * (1.0 + self.ub[i] - self.lb[i]);
             if self.ub[i] - self.lb[i] <= 0.0 || guess[i] - self.lb[i] <= tol {
@@ -197,6 +199,21 @@ impl Level<'_> {
                 state[i] = 1;
             }
         }
+        self.on_active_set(&state)
+    }
+
+    /// The exact minimiser with joint i fixed at its lower bound (`state[i] = −1`), its
+    /// upper bound (+1) or free (0), if it satisfies the KKT conditions: then, the
+    /// problem being convex, it is the solution.
+    fn on_active_set(&self, state: &[i8; N_JOINTS]) -> Option<Joints> {
+        let (x, mu) = self.face(state)?;
+        self.kkt_holds(state, &x, &mu)
+            .then(|| x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)))
+    }
+
+    /// The minimiser on the face `state` (see [`Level::on_active_set`]) and the equality's
+    /// multipliers, bounds unchecked; `None` if the reduced system has no solution.
+    fn face(&self, state: &[i8; N_JOINTS]) -> Option<(Joints, Vector3<f64>)> {
         let free: Vec<usize> = (0..N_JOINTS).filter(|&i| state[i] == 0).collect();
         let mut x = Joints::zeros();
         for i in 0..N_JOINTS {
@@ -242,17 +259,21 @@ impl Level<'_> {
                 mu = Vector3::new(sol[nf], sol[nf + 1], sol[nf + 2]);
             }
         }
-        // Feasibility (bounds, equality) and the multipliers' signs.
+        Some((x, mu))
+    }
+
+    /// Feasibility (bounds, equality) and the multipliers' signs of a face's minimiser.
+    fn kkt_holds(&self, state: &[i8; N_JOINTS], x: &Joints, mu: &Vector3<f64>) -> bool {
         let span = (self.ub - self.lb).amax().max(1.0);
         for i in 0..N_JOINTS {
             if x[i] < self.lb[i] - 1e-12 * span || x[i] > self.ub[i] + 1e-12 * span {
-                return None;
+                return false;
             }
         }
         let mut g = self.p * x + self.c;
         if let Some((e, y)) = self.eq {
             if (e * x - y).amax() > 1e-10 * (1.0 + y.amax()) {
-                return None;
+                return false;
             }
             g += e.transpose() * mu;
         }
@@ -265,13 +286,47 @@ impl Level<'_> {
                 _ => g[i].abs() <= gtol,
             };
             if !ok {
-                return None;
+                return false;
             }
         }
-        Some(x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)))
+        true
     }
 
     fn solve(&self, level: u8) -> Result<(Joints, Solution), QpError> {
+        // Most periods have no bound active: the unconstrained face first, which the KKT
+        // check either proves optimal or rejects, so the solver runs only at the limits.
+        let mut none_active = [0i8; N_JOINTS];
+        for (i, s) in none_active.iter_mut().enumerate() {
+            if self.ub[i] - self.lb[i] <= 0.0 {
+                *s = -1;
+            }
+        }
+        // At a limit the joints that the unconstrained face pushes out of their box are
+        // usually the active ones: fix them and try again, a few times, before the solver.
+        let mut state = none_active;
+        for _ in 0..3 {
+            let Some((x, mu)) = self.face(&state) else {
+                break;
+            };
+            if self.kkt_holds(&state, &x, &mu) {
+                return Ok((
+                    x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)),
+                    Solution::Polished,
+                ));
+            }
+            let mut next = state;
+            for i in 0..N_JOINTS {
+                if x[i] < self.lb[i] {
+                    next[i] = -1;
+                } else if x[i] > self.ub[i] {
+                    next[i] = 1;
+                }
+            }
+            if next == state {
+                break;
+            }
+            state = next;
+        }
         let guess = self.interior(level)?;
         Ok(match self.polish(&guess) {
             Some(x) => (x, Solution::Polished),
@@ -467,9 +522,21 @@ mod tests {
             );
             polished +=
                 usize::from(how == Solution::Polished) + usize::from(how2 == Solution::Polished);
-            // The interior point alone is off by up to ~1e-9 here: the polish is what
-            // brings these to rounding.
-            worst_interior = worst_interior.max((l1.interior(1).unwrap() - b).amax());
+            // The solver's path on its own (solve() may settle a case by its closed-form
+            // guesses first): the interior point polished on the active set it found.
+            for (l, b, lvl) in [(&l1, b, 1), (&l2, b2, 2)] {
+                let raw = l.interior(lvl).unwrap();
+                let x = l
+                    .polish(&raw)
+                    .expect("the polish accepts the solver's active set");
+                assert!(
+                    (x - b).amax() < 1e-12,
+                    "seed {seed} level {lvl}: polish {x} vs {b}"
+                );
+                // The interior point alone is off by up to ~1e-9 here: the polish is what
+                // brings these to rounding.
+                worst_interior = worst_interior.max((raw - b).amax());
+            }
         }
         assert!(
             worst_interior > 1e-12,
