@@ -10,10 +10,14 @@ use clap::{Parser, Subcommand};
 
 use crate::geometry::{FopOptions, Method};
 
+#[cfg(native_net)]
+pub mod bridge;
 pub mod experiment;
 pub mod jsonl;
 #[cfg(native_net)]
 pub mod master_sim;
+#[cfg(native_net)]
+pub mod node_args;
 #[cfg(all(feature = "recordings", feature = "ws-client"))]
 pub mod record;
 #[cfg(feature = "recordings")]
@@ -52,6 +56,9 @@ pub enum Command {
     /// Publish an operator motion as master poses to a rosbridge server.
     #[cfg(native_net)]
     MasterSim(master_sim::MasterSimArgs),
+    /// Run the mapping node as a client of an existing rosbridge server (the robot's).
+    #[cfg(native_net)]
+    Bridge(Box<bridge::BridgeArgs>),
 }
 
 /// Arguments of `iom-viz map`.
@@ -149,6 +156,8 @@ pub fn main() -> ExitCode {
         Some(Command::Serve(a)) => serve::run_serve(&a),
         #[cfg(native_net)]
         Some(Command::MasterSim(a)) => master_sim::run_master_sim(&a),
+        #[cfg(native_net)]
+        Some(Command::Bridge(a)) => bridge::run_bridge(&a),
         // No subcommand opens the visualiser.
         #[cfg(feature = "app")]
         None => crate::app::run_native()

@@ -16,6 +16,8 @@ use super::protocol::{
 };
 use crate::geometry::Rot;
 
+pub use super::reconnect::ReconnectPolicy;
+
 /// What to connect to and subscribe.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClientConfig {
@@ -34,34 +36,6 @@ pub struct ClientConfig {
     /// Reconnect after the connection closes or fails (a rosbridge server that restarts),
     /// driven by [`RosbridgeClient::poll_at`]; `None`: stay closed.
     pub reconnect: Option<ReconnectPolicy>,
-}
-
-/// When to try again after a connection is lost: after `first_delay_s`, doubling per
-/// failed attempt up to `max_delay_s` (so a server that is down costs a try every few
-/// seconds, not a busy loop), back to `first_delay_s` once a connection opens.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReconnectPolicy {
-    /// Delay before the first attempt, seconds.
-    pub first_delay_s: f64,
-    /// Longest delay between attempts, seconds.
-    pub max_delay_s: f64,
-}
-
-impl Default for ReconnectPolicy {
-    fn default() -> Self {
-        Self {
-            first_delay_s: 0.5,
-            max_delay_s: 5.0,
-        }
-    }
-}
-
-impl ReconnectPolicy {
-    /// The delay before attempt `attempt` (1-based), seconds.
-    pub fn delay_s(&self, attempt: u32) -> f64 {
-        let d = self.first_delay_s * 2f64.powi(attempt.saturating_sub(1).min(30) as i32);
-        d.min(self.max_delay_s).max(0.0)
-    }
 }
 
 impl Default for ClientConfig {

@@ -10,6 +10,9 @@
 //! - `auth` (feature `net`, native only): token and rosauth-MAC checks of the `auth` op.
 //! - `server` (feature `net`, native only): the tokio + tokio-tungstenite server.
 //! - `client` (feature `ws-client`): a poll-based rosbridge client (ewebsock), native and web.
+//! - [`reconnect`]: the back-off schedule of the clients that reconnect (pure).
+//! - `bridge` (feature `net`, native only): the node as a client of another rosbridge
+//!   server (a robot's `rosbridge_server`), for `iom-viz bridge`.
 //! - `pace` (feature `net`, native only): a precise sample clock for `master-sim` and the
 //!   latency bench.
 //!
@@ -18,6 +21,8 @@
 
 #[cfg(native_net)]
 pub mod auth;
+#[cfg(native_net)]
+pub mod bridge;
 #[cfg(feature = "ws-client")]
 pub mod client;
 pub mod engine;
@@ -27,6 +32,7 @@ pub mod node;
 #[cfg(native_net)]
 pub mod pace;
 pub mod protocol;
+pub mod reconnect;
 #[cfg(native_net)]
 pub mod server;
 pub mod stats;
