@@ -256,8 +256,15 @@ async fn roslibpy_run(py: &str, srv: &Running, n: usize, stale_ms: f64) -> PyRun
         )
     };
     let v: Value = serde_json::from_str(line).expect("summary JSON");
-    assert_eq!(v["ok"], true, "the held output came: {line}");
     let list = |k: &str| v[k].as_array().unwrap().clone();
+    assert_eq!(
+        v["ok"],
+        true,
+        "no held output after {} samples ({} desired poses, {} reports)",
+        list("sent").len(),
+        list("desired").len(),
+        list("mapping").len()
+    );
     PyRun {
         sent: list("sent"),
         desired: list("desired"),
@@ -463,11 +470,22 @@ fn bridge_record_replays_to_the_desired_poses_roslibpy_received() {
     });
 }
 
-/// Start `iom-viz serve` on `bind` and read the URL it prints.
+/// The reconnect test's server token: the bridge must authenticate on every connection.
+const TOKEN: &str = "br1dge-s3cret";
+
+/// Start `iom-viz serve --token TOKEN` on `bind` and read the URL it prints.
 fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
     let mut serve = KillOnDrop(
         Command::new(BIN)
-            .args(["serve", "--bind", bind, "--stats-every", "0"])
+            .args([
+                "serve",
+                "--bind",
+                bind,
+                "--stats-every",
+                "0",
+                "--token",
+                TOKEN,
+            ])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -489,7 +507,7 @@ fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
 /// A robot-side client of `url` publishes master samples (20 ms apart, from `seq`) until
 /// the first desired pose comes back through the bridge (bounded); its seq.
 async fn maps_again(url: &str, seq: &mut u32) -> u64 {
-    let mut robot = TestClient::connect(url).await;
+    let mut robot = TestClient::connect(&format!("{url}/?token={TOKEN}")).await;
     robot.subscribe(DESIRED, None).await;
     robot
         .send_json(json!({"op": "advertise", "topic": MASTER, "type": "geometry_msgs/PoseStamped"}))
@@ -514,9 +532,9 @@ async fn maps_again(url: &str, seq: &mut u32) -> u64 {
     }
 }
 
-/// The robot's server dies (SIGKILL: no close frame) and comes back on the same port: the
-/// bridge notices, retries by its back-off, advertises and subscribes again and maps the
-/// new server's samples. A malformed pose relayed to it is refused and counted.
+/// The robot's server (with a token) dies (SIGKILL: no close frame) and comes back on the
+/// same port: the bridge notices, retries by its back-off, authenticates, advertises and
+/// subscribes again and maps the new server's samples. A malformed pose relayed to it is refused and counted.
 #[test]
 fn bridge_reconnects_to_a_restarted_server() {
     let _one = one_at_a_time();
@@ -528,6 +546,8 @@ fn bridge_reconnects_to_a_restarted_server() {
             &[
                 "--engine",
                 "ideal",
+                "--token",
+                TOKEN,
                 "--reconnect-first-s",
                 "0.1",
                 "--reconnect-max-s",
@@ -538,7 +558,7 @@ fn bridge_reconnects_to_a_restarted_server() {
         let mut seq = 0;
         let first = maps_again(&url, &mut seq).await;
         // A pose that is no pose, relayed as-is by the server (not one of its own topics).
-        let mut bad = TestClient::connect(&url).await;
+        let mut bad = TestClient::connect(&format!("{url}/?token={TOKEN}")).await;
         bad.send_json(
             json!({"op": "advertise", "topic": MASTER, "type": "geometry_msgs/PoseStamped"}),
         )

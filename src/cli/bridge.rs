@@ -74,7 +74,10 @@ impl BridgeArgs {
         {
             anyhow::bail!("--duration must be > 0");
         }
-        if !positive(self.reconnect_first_s) || self.reconnect_max_s < self.reconnect_first_s {
+        if !positive(self.reconnect_first_s)
+            || !positive(self.reconnect_max_s)
+            || self.reconnect_max_s < self.reconnect_first_s
+        {
             anyhow::bail!("--reconnect-first-s must be > 0 and at most --reconnect-max-s");
         }
         if !(self.connect.starts_with("ws://") || self.connect.starts_with("wss://")) {

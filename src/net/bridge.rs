@@ -50,6 +50,14 @@ use super::reconnect::ReconnectPolicy;
 /// counts as failed: a host that drops packets must not stall the back-off.
 pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// Longest the frames of one reply may take to be written: a server that stops reading
+/// counts as lost (and is reconnected to) instead of stalling the sample path for good.
+pub const SEND_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Longest wait between attempts whatever the policy says (a policy with an infinite
+/// delay would otherwise never retry, or overflow the timer).
+const MAX_RETRY_DELAY_S: f64 = 3600.0;
+
 /// What the bridge connects to and which topics it uses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BridgeConfig {
@@ -452,7 +460,10 @@ impl Bridge {
         clock: &impl Fn() -> u64,
         ev: &mut dyn FnMut(BridgeEvent),
     ) -> bool {
-        let until = tokio::time::Instant::now() + Duration::from_secs_f64(delay_s.max(0.0));
+        // NaN.min(x) is x; a negative delay is none.
+        let delay =
+            Duration::try_from_secs_f64(delay_s.min(MAX_RETRY_DELAY_S)).unwrap_or(Duration::ZERO);
+        let until = tokio::time::Instant::now() + delay;
         loop {
             tokio::select! {
                 _ = stop.as_mut() => return true,
@@ -506,15 +517,21 @@ impl Bridge {
     }
 }
 
-/// Send and empty `frames` (one flush for all of them).
+/// Send and empty `frames` (one flush for all of them), within [`SEND_TIMEOUT`].
 async fn send_all(ws: &mut Ws, frames: &mut Vec<String>) -> Result<(), String> {
     if frames.is_empty() {
         return Ok(());
     }
-    for f in frames.drain(..) {
-        ws.feed(Message::text(f)).await.map_err(|e| e.to_string())?;
+    let send = async {
+        for f in frames.drain(..) {
+            ws.feed(Message::text(f)).await?;
+        }
+        ws.flush().await
+    };
+    match tokio::time::timeout(SEND_TIMEOUT, send).await {
+        Ok(r) => r.map_err(|e| e.to_string()),
+        Err(_) => Err(format!("the server took no frames for {SEND_TIMEOUT:?}")),
     }
-    ws.flush().await.map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
