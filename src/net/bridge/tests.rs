@@ -279,3 +279,30 @@ fn unwanted_outputs_are_not_published() {
     assert_eq!(out.len(), 1);
     assert_eq!(out[0]["topic"], "/teleop/desired");
 }
+
+#[test]
+fn joint_states_reach_the_engine() {
+    let cfg = config(Flavour::Ros1);
+    let node = Node::new(
+        Box::new(SimEngine::new(SimEngineConfig {
+            bias_compensation: false,
+            ..Default::default()
+        })),
+        NodeConfig::default(),
+    );
+    let mut b = Bridge::new(cfg, node);
+    let js = |q5: f64| {
+        json!({"op": "publish", "topic": "/robot/joints", "msg": {
+            "header": {"seq": 0, "stamp": {"secs": 1, "nsecs": 0}, "frame_id": ""},
+            "name": ["q4", "q5"], "position": [0.0, q5]}})
+        .to_string()
+    };
+    let (out, evs) = on_text(&mut b, &js(0.4), 0);
+    assert!(out.is_empty() && evs.is_empty(), "{evs:?}");
+    assert_eq!(b.stats().joints_in, 1);
+    // κ of eq 27 from the joint: [cos q5, 0, −sin q5].
+    let (out, _) = on_text(&mut b, &master_frame(0, 0.3), 0);
+    let k = &out[1]["msg"]["kappa"];
+    assert!((k["x"].as_f64().unwrap() - 0.4f64.cos()).abs() < 1e-12, "{k}");
+    assert!((k["z"].as_f64().unwrap() + 0.4f64.sin()).abs() < 1e-12, "{k}");
+}
