@@ -303,6 +303,12 @@ fn joint_states_reach_the_engine() {
     // κ of eq 27 from the joint: [cos q5, 0, −sin q5].
     let (out, _) = on_text(&mut b, &master_frame(0, 0.3), 0);
     let k = &out[1]["msg"]["kappa"];
-    assert!((k["x"].as_f64().unwrap() - 0.4f64.cos()).abs() < 1e-12, "{k}");
-    assert!((k["z"].as_f64().unwrap() + 0.4f64.sin()).abs() < 1e-12, "{k}");
+    assert!(
+        (k["x"].as_f64().unwrap() - 0.4f64.cos()).abs() < 1e-12,
+        "{k}"
+    );
+    assert!(
+        (k["z"].as_f64().unwrap() + 0.4f64.sin()).abs() < 1e-12,
+        "{k}"
+    );
 }
