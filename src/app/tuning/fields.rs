@@ -24,8 +24,7 @@ fn slider<'a>(
 pub fn edit_ui(ui: &mut egui::Ui, t: &mut Tuning) {
     ui.strong("Controller");
     let c = &mut t.controller;
-    egui::ComboBox::from_label("controller")
-        .id_salt("tuning_controller_kind")
+    egui::ComboBox::new("tuning_controller_kind", "controller")
         .selected_text(c.kind.label())
         .show_ui(ui, |ui| {
             for k in ControllerKind::ALL {
