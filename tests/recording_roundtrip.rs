@@ -257,6 +257,60 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     ]));
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(replayed(&out2), mine);
+    // The bounded controller: its replay written as MCAP says so in its metadata, so
+    // replaying that file again runs it too (bit for bit); no bound is active on this
+    // smooth run, so it agrees with the pseudo-inverse controller to 1e-9.
+    let qp = tmp("qp.mcap");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--controller",
+        "hierarchical_qp",
+        "--out",
+        qp.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (qp_direct, qp_again) = (tmp("qp.jsonl"), tmp("qp_again.jsonl"));
+    for (input, extra, out) in [
+        (&rec, &["--controller", "hierarchical_qp"][..], &qp_direct),
+        (&qp, &[][..], &qp_again),
+    ] {
+        let r = output_within(
+            Command::new(BIN)
+                .args(["replay", input.to_str().unwrap()])
+                .args(extra)
+                .args(["--out", out.to_str().unwrap()]),
+        );
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let qp_lines = replayed(&qp_direct);
+    assert_eq!(replayed(&qp_again), qp_lines);
+    assert_eq!(qp_lines.len(), mine.len());
+    for (i, (a, b)) in qp_lines.iter().zip(&mine).enumerate() {
+        let d =
+            a.1.iter()
+                .zip(&b.1)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+        assert!(
+            d < 1e-9,
+            "sample {i}: QP and pseudo-inverse differ by {d:e}"
+        );
+    }
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--engine",
+        "ideal",
+        "--controller",
+        "hierarchical_qp",
+        "--out",
+        "-",
+    ]));
+    assert!(!r.status.success());
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("--controller is only for --engine session")
+    );
     // Another method reads the same recording (lanes), in the same run.
     let two = tmp("two.csv");
     let r = output_within(Command::new(BIN).args([

@@ -97,6 +97,18 @@ pub fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
     Ok(crate::geometry::so3::axis_from("kappa", a)?)
 }
 
+/// A slave controller by its name (`pseudo_inverse`, `hierarchical_qp`).
+pub fn parse_controller(name: &str) -> anyhow::Result<crate::robot::ControllerKind> {
+    crate::robot::ControllerKind::from_name(name).ok_or_else(|| {
+        anyhow::anyhow!(
+            "unknown controller {name:?} (one of: {})",
+            crate::robot::ControllerKind::ALL
+                .map(|k| k.name())
+                .join(", ")
+        )
+    })
+}
+
 fn is_dash(path: &Path) -> bool {
     path.as_os_str() == "-"
 }

@@ -5,7 +5,7 @@
 use crate::geometry::Method;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::node::{Node, NodeConfig};
-use crate::robot::{Configuration, TeleopMan};
+use crate::robot::{Configuration, ControllerKind, TeleopMan};
 use crate::session::{KappaMode, SessionConfig};
 
 /// What maps the samples, and the stale rule.
@@ -37,6 +37,10 @@ pub struct NodeArgs {
     /// No master sample for this long (ms): hold the last R_sd and report stale.
     #[arg(long, default_value_t = 100.0)]
     pub stale_ms: f64,
+    /// The slave controller (session engine): `pseudo_inverse` (fast, the default) or
+    /// `hierarchical_qp` (joint limits as bounds, position kept first at the limits).
+    #[arg(long, default_value = "pseudo_inverse", value_parser = ["pseudo_inverse", "hierarchical_qp"])]
+    pub controller: String,
 }
 
 impl NodeArgs {
@@ -45,6 +49,11 @@ impl NodeArgs {
         self.check()?;
         let fixed = self.kappa.as_deref().map(super::parse_kappa).transpose()?;
         if self.engine == "ideal" {
+            if self.controller != ControllerKind::default().name() {
+                anyhow::bail!(
+                    "--controller is only for --engine session (the ideal slave has none)"
+                );
+            }
             return Ok(Box::new(SimEngine::new(SimEngineConfig {
                 method: self.method,
                 kappa: match fixed {
@@ -74,10 +83,11 @@ impl NodeArgs {
             "config3" => Configuration::Three.joints(),
             _ => TeleopMan::HOME,
         };
-        let cfg = SessionConfig {
+        let mut cfg = SessionConfig {
             kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
             ..Default::default()
         };
+        cfg.controller.kind = super::parse_controller(&self.controller)?;
         let timing = crate::session::clock::StepTiming {
             nominal_dt_s: cfg.controller.dt,
             stale_timeout_s: self.stale_ms * 1e-3,
@@ -123,6 +133,7 @@ impl NodeArgs {
             q5_joint: Some(self.q5_joint.clone()),
             no_bias: self.no_bias,
             stale_ms: Some(self.stale_ms),
+            controller: Some(self.controller.clone()),
         }
         .meta();
         m.master_topic = master_topic.to_string();

@@ -19,7 +19,7 @@ use crate::recording::replay::{
     EngineKind, Marker, MarkerKind, Replay, ReplaySettings, ReplaySink, ReplayStep,
 };
 use crate::recording::{RecordingMeta, TOOL};
-use crate::robot::{Configuration, TeleopMan};
+use crate::robot::{Configuration, ControllerKind, TeleopMan};
 use crate::session::KappaMode;
 use crate::session::clock::StepTiming;
 
@@ -52,6 +52,10 @@ pub struct EngineArgs {
     /// Stale timeout, ms (a longer gap between master stamps is a stale gap).
     #[arg(long)]
     pub stale_ms: Option<f64>,
+    /// The slave controller (session engine): pseudo_inverse or hierarchical_qp.
+    /// Default: the recording's, else pseudo_inverse.
+    #[arg(long, value_parser = ["pseudo_inverse", "hierarchical_qp"])]
+    pub controller: Option<String>,
 }
 
 /// Keys of [`RecordingMeta::extra`] that carry the engine settings.
@@ -62,6 +66,7 @@ mod keys {
     pub const NO_BIAS: &str = "no_bias";
     pub const STALE_MS: &str = "stale_ms";
     pub const KAPPA_FIXED: &str = "kappa_fixed";
+    pub const CONTROLLER: &str = "controller";
 }
 
 impl EngineArgs {
@@ -106,7 +111,38 @@ impl EngineArgs {
         if let Some(k) = &self.kappa {
             put(keys::KAPPA_FIXED, k.clone());
         }
+        if m.engine == "session" {
+            put(
+                keys::CONTROLLER,
+                self.controller
+                    .clone()
+                    .unwrap_or_else(|| ControllerKind::default().name().into()),
+            );
+        }
         m
+    }
+
+    /// Write the flags that were given over a recording's metadata (a replay's output
+    /// then says what it ran, so that replaying that file runs the same again).
+    pub fn overlay(&self, meta: &mut RecordingMeta) {
+        let mut put = |k: &str, v: Option<String>| {
+            if let Some(v) = v {
+                meta.extra.insert(k.into(), v);
+            }
+        };
+        put(keys::START, self.start.clone());
+        put(
+            keys::JOINT_NAMES,
+            self.joint_names.as_ref().map(|n| n.join(",")),
+        );
+        put(keys::Q5_JOINT, self.q5_joint.clone());
+        put(keys::NO_BIAS, self.no_bias.then(|| "true".into()));
+        put(keys::STALE_MS, self.stale_ms.map(|ms| ms.to_string()));
+        put(keys::KAPPA_FIXED, self.kappa.clone());
+        put(keys::CONTROLLER, self.controller.clone());
+        if let Some(k) = &self.kappa {
+            meta.kappa = format!("fixed {k}");
+        }
     }
 
     /// The replay settings: flags, else the recording's metadata, else the defaults.
@@ -173,6 +209,17 @@ impl EngineArgs {
             ..ReplaySettings::default()
         };
         s.session.kappa = fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed);
+        if self.controller.is_some() && s.engine == EngineKind::Ideal {
+            anyhow::bail!("--controller is only for --engine session (the ideal slave has none)");
+        }
+        // A recording by an ideal engine says nothing of a controller: the default.
+        if let Some(name) = self
+            .controller
+            .clone()
+            .or_else(|| extra(keys::CONTROLLER).filter(|_| s.engine == EngineKind::Session))
+        {
+            s.session.controller.kind = super::parse_controller(&name)?;
+        }
         s.ideal.bias_compensation = !no_bias;
         s.ideal.kappa = match fixed {
             Some(k) => crate::net::engine::SimKappaSource::Fixed(k),
@@ -391,6 +438,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         EngineKind::Session => "session".into(),
         EngineKind::Ideal => "ideal".into(),
     };
+    args.engine.overlay(&mut meta);
     meta.extra
         .insert("replayed_from".into(), args.input.display().to_string());
     let mut out = open_out(&args.out, &methods, &meta)?;

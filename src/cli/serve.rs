@@ -133,6 +133,7 @@ impl ServeArgs {
             q5_joint: Some(self.q5_joint.clone()),
             no_bias: self.no_bias,
             stale_ms: Some(self.stale_ms),
+            controller: None,
         }
         .meta();
         m.master_topic = self.master_topic.clone();

@@ -85,6 +85,11 @@ impl ControllerKind {
         }
     }
 
+    /// The kind of a [`ControllerKind::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// Its name in the app.
     pub fn label(self) -> &'static str {
         match self {
