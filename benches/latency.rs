@@ -8,7 +8,8 @@
 //! `IOM_BENCH_MODES=threads|busy` for one server mode, `IOM_BENCH_RATES=1000,...`;
 //! `IOM_BENCH_SETTLE=5`: only the goal node p99 ≤ relay p99 + 20 µs, busy-poll server and
 //! polling subscriber, over 5 runs; `IOM_BENCH_RECORD=5`: what `serve --record` adds, node
-//! p99 with and without the recorder, over 5 runs).
+//! p99 with and without the recorder, over 5 runs; `IOM_BENCH_RERUN=5`: the same for
+//! `serve --rerun save=FILE.rrd`, needs the `rerun` feature).
 //! Publisher and subscriber are tungstenite clients on their own threads; the server runs
 //! on its own runtime, either 2 sleeping worker threads (`iom-viz serve`) or one
 //! busy-polling thread (`iom-viz serve --busy-poll`). The subscriber either blocks in
@@ -518,6 +519,71 @@ fn record_cost(runs: usize, secs: f64) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// What `serve --rerun save=FILE.rrd` costs the sample path: node p50/p99 at 1 kHz with the
+/// Rerun tap on and off, same server (busy-poll, polling subscriber), alternating which
+/// goes first per run, as [`record_cost`] does for the recorder.
+#[cfg(feature = "rerun")]
+fn rerun_cost(runs: usize, secs: f64) {
+    use iom_viz::rerun_log::SinkOptions;
+    use iom_viz::rerun_log::live::{self, LiveTarget};
+    println!(
+        "rerun cost: node at 1 kHz, busy-poll server, polling subscriber, without and with the Rerun tap (save=FILE.rrd), {runs} runs, {secs} s per row\n"
+    );
+    println!(
+        "| run | without p50 (µs) | without p99 (µs) | with p50 (µs) | with p99 (µs) | with − without p99 (µs) | with / without p99 | steps logged | records dropped |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let dir = std::env::temp_dir().join(format!("iom-bench-rerun-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for run in 1..=runs {
+        let server = RunningServer::spawn_with(
+            bench_config(),
+            Box::new(bench_engine()),
+            RuntimeMode::BusyPoll { cpu: None },
+        )
+        .expect("server");
+        let url = format!("ws://{}", server.handle().local_addr());
+        let n = (1000.0 * secs) as usize;
+        let target = LiveTarget::Save(dir.join(format!("run{run}.rrd")));
+        let with = |server: &RunningServer| {
+            let (tap, h) = live::start(
+                &target,
+                Method::Iom,
+                SinkOptions::live(),
+                Box::new(|m: &str| eprintln!("{m}")),
+            )
+            .expect("rerun tap");
+            server.handle().set_tap(Some(Box::new(tap)));
+            let r = one_run(&url, NODE, server, 1000.0, n, true, None);
+            drop(server.handle().set_tap(None));
+            (r, h.finish(Duration::from_secs(60)))
+        };
+        let (without, (with_run, totals)) = if run % 2 == 1 {
+            let a = one_run(&url, NODE, &server, 1000.0, n, true, None);
+            (a, with(&server))
+        } else {
+            let b = with(&server);
+            (one_run(&url, NODE, &server, 1000.0, n, true, None), b)
+        };
+        if let Some(e) = &totals.error {
+            eprintln!("run {run}: {e}");
+        }
+        println!(
+            "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {:.2} | {} | {} |",
+            without.pct(0.5),
+            without.pct(0.99),
+            with_run.pct(0.5),
+            with_run.pct(0.99),
+            with_run.pct(0.99) - without.pct(0.99),
+            with_run.pct(0.99) / without.pct(0.99),
+            totals.logged,
+            totals.dropped,
+        );
+        server.stop();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The latency goal settled as a difference in the same run: node p99 ≤ relay p99 + 20 µs,
 /// for the busy-poll server and a polling subscriber, at each rate, over `runs` runs, each
 /// on a fresh server. Within a run relay and node alternate which goes first, so a drift of
@@ -583,6 +649,14 @@ fn main() {
         .and_then(|v| v.parse::<usize>().ok())
     {
         record_cost(runs, secs);
+        return;
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(runs) = std::env::var("IOM_BENCH_RERUN")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        rerun_cost(runs, secs);
         return;
     }
     if let Some(runs) = std::env::var("IOM_BENCH_SETTLE")

@@ -118,6 +118,13 @@ pub struct ServeArgs {
     #[cfg(feature = "recordings")]
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
+    /// Stream the node's steps to Rerun while it maps: `spawn` (start a viewer), `connect`
+    /// (rerun+http://127.0.0.1:9876/proxy), `connect=URL` or `save=FILE.rrd`. Off the sample
+    /// path: when the queue is full its oldest record is dropped (`rerun_dropped` in
+    /// /iom/mapping); a viewer that is not there does not stop the node. Session engine.
+    #[cfg(feature = "rerun")]
+    #[arg(long, value_name = "spawn|connect[=URL]|save=FILE")]
+    pub rerun: Option<crate::rerun_log::live::LiveTarget>,
 }
 
 impl ServeArgs {
@@ -152,6 +159,12 @@ impl ServeArgs {
                 .ok()
                 .filter(|t| !t.is_empty())
         });
+        #[cfg(feature = "rerun")]
+        if self.rerun.is_some() && self.engine == "ideal" {
+            anyhow::bail!(
+                "--rerun logs the session engine's step records; it needs --engine session"
+            );
+        }
         let fixed = self.kappa.as_deref().map(super::parse_kappa).transpose()?;
         let engine: Box<dyn NodeEngine> = if self.engine == "ideal" {
             Box::new(SimEngine::new(SimEngineConfig {
@@ -271,16 +284,37 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         }
         let server = Server::bind(cfg, engine).await?;
         let handle = server.handle();
+        // The recorder and the Rerun stream each hang a tap; both at once share the node
+        // through a fan-out.
+        #[cfg_attr(not(any(feature = "recordings", feature = "rerun")), allow(unused_mut))]
+        let mut taps: Vec<Box<dyn crate::net::node::NodeTap>> = Vec::new();
         #[cfg(feature = "recordings")]
         let recorder = match &args.record {
             Some(path) => {
                 let (tap, rec) = crate::formats::recorder::start(path, &args.meta(), args.method.name())?;
-                handle.set_tap(Some(Box::new(tap)));
+                taps.push(Box::new(tap));
                 eprintln!("iom-viz serve: recording to {}", path.display());
                 Some(rec)
             }
             None => None,
         };
+        #[cfg(feature = "rerun")]
+        let live = match &args.rerun {
+            Some(target) => {
+                let (tap, live) = crate::rerun_log::live::start(
+                    target,
+                    args.method,
+                    crate::rerun_log::SinkOptions::live(),
+                    Box::new(|m: &str| eprintln!("iom-viz serve: {m}")),
+                )
+                .map_err(|e| anyhow::anyhow!("--rerun {target}: {e}"))?;
+                taps.push(Box::new(tap));
+                eprintln!("iom-viz serve: streaming to Rerun ({target})");
+                Some(live)
+            }
+            None => None,
+        };
+        handle.set_tap(crate::net::node::FanOut::of(taps));
         // The address line goes to stdout (flushed) so scripts and tests can read the port.
         println!("iom-viz serve: listening on ws://{}", server.local_addr());
         use std::io::Write;
@@ -323,16 +357,31 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                 eprintln!("iom-viz serve: {name}, closing every client");
             })
             .await;
+        // Dropping the taps closes the recorder's channel (its writer drains it and writes
+        // the summary) and leaves the Rerun ring with nothing more to come.
+        drop(handle.set_tap(None));
         #[cfg(feature = "recordings")]
         if let Some(rec) = recorder {
-            // Dropping the tap closes the channel: the writer drains it and writes the summary.
-            drop(handle.set_tap(None));
             let t = rec.finish();
             eprintln!(
                 "iom-viz serve: recording {}: {} messages written, {} dropped, {} not written{}",
                 t.path.display(),
                 t.written,
                 t.dropped,
+                t.failed,
+                t.error.map_or(String::new(), |e| format!(" ({e})"))
+            );
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(live) = live {
+            // The ring holds at most a few seconds of steps; a debug build's SDK is slow.
+            let t = live.finish(Duration::from_secs(30));
+            eprintln!(
+                "iom-viz serve: rerun {}: {} steps logged, {} dropped (queue full), {} not sent (no viewer), {} refused{}",
+                t.target,
+                t.logged,
+                t.dropped,
+                t.unsent,
                 t.failed,
                 t.error.map_or(String::new(), |e| format!(" ({e})"))
             );
@@ -378,5 +427,41 @@ mod tests {
         ]);
         assert!(many.allow_multiple_masters);
         assert_eq!(many.topics.take_master, "/x/take");
+    }
+
+    #[cfg(feature = "rerun")]
+    #[test]
+    fn rerun_takes_the_three_forms_and_needs_the_session_engine() {
+        use crate::rerun_log::live::LiveTarget;
+        let parse = |args: &[&str]| {
+            Cli::try_parse_from(std::iter::once("serve").chain(args.iter().copied()))
+                .map(|c| c.serve)
+        };
+        assert_eq!(parse(&[]).unwrap().rerun, None);
+        assert_eq!(
+            parse(&["--rerun", "spawn"]).unwrap().rerun,
+            Some(LiveTarget::Spawn)
+        );
+        assert_eq!(
+            parse(&["--rerun", "connect"]).unwrap().rerun,
+            Some(LiveTarget::Connect(
+                "rerun+http://127.0.0.1:9876/proxy".into()
+            ))
+        );
+        assert_eq!(
+            parse(&["--rerun=save=a/b.rrd"]).unwrap().rerun,
+            Some(LiveTarget::Save("a/b.rrd".into()))
+        );
+        let e = parse(&["--rerun", "save=b.mcap"])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("must end in .rrd"), "{e}");
+        let e = parse(&["--rerun", "viewer"]).err().unwrap().to_string();
+        assert!(e.contains("expected spawn, connect"), "{e}");
+        let ideal = parse(&["--engine", "ideal", "--rerun", "save=x.rrd"]).unwrap();
+        let e = ideal.config().err().unwrap().to_string();
+        assert!(e.contains("--engine session"), "{e}");
+        assert!(parse(&["--rerun", "save=x.rrd"]).unwrap().config().is_ok());
     }
 }

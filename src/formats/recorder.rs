@@ -15,7 +15,7 @@ use std::time::Duration;
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
 use super::{wall_clock_ns as now_ns, wxyz};
 use crate::net::engine::StampedMasterSample;
-use crate::net::node::{NodeTap, OutputSet};
+use crate::net::node::{NodeTap, OutputSet, TapDrops};
 use crate::net::protocol::JointState;
 use crate::recording::{JointSample, MasterPose, RecordingMeta};
 
@@ -216,8 +216,11 @@ impl NodeTap for RecorderTap {
         ));
     }
 
-    fn dropped(&self) -> u64 {
-        self.shared.dropped.load(Ordering::Relaxed)
+    fn drops(&self) -> TapDrops {
+        TapDrops {
+            recording: Some(self.shared.dropped.load(Ordering::Relaxed)),
+            ..TapDrops::default()
+        }
     }
 }
 

@@ -23,6 +23,7 @@
 
 pub mod blueprint;
 pub mod experiment;
+pub mod live;
 pub mod shapes;
 pub mod style;
 

@@ -23,6 +23,7 @@ use super::protocol::{
     Flavour, Header, JointState, Mapping, MsgKind, mapping_frame, pose_stamped_frame,
 };
 use crate::geometry::{Axis, Method, Rot};
+use crate::session::StepRecord;
 
 mod owner;
 
@@ -188,9 +189,92 @@ pub trait NodeTap: Send {
     fn reclutch(&mut self);
     /// An output set (held ones flagged stale).
     fn output(&mut self, out: &OutputSet);
-    /// Records lost so far (slow or full disk), reported in `/iom/mapping`.
-    fn dropped(&self) -> u64 {
-        0
+    /// The engine's full record of the step that produced `out` (engines that run a
+    /// session; see [`NodeEngine::last_record`]), right after [`NodeTap::output`].
+    fn record(&mut self, out: &OutputSet, rec: &StepRecord) {
+        let _ = (out, rec);
+    }
+    /// Records lost so far, by what they were for, reported in `/iom/mapping`.
+    fn drops(&self) -> TapDrops {
+        TapDrops::default()
+    }
+}
+
+/// What a tap has lost so far (full queues), by destination: `None` where the tap feeds no
+/// such destination, so `/iom/mapping` names only what is running.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TapDrops {
+    /// Records a recorder lost (`recording_dropped`).
+    pub recording: Option<u64>,
+    /// Records a Rerun stream lost (`rerun_dropped`).
+    pub rerun: Option<u64>,
+}
+
+impl TapDrops {
+    /// Both taps' losses: a destination fed by either counts the sum of what was lost.
+    pub fn merge(self, other: TapDrops) -> TapDrops {
+        let add = |a: Option<u64>, b: Option<u64>| match (a, b) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(0) + b.unwrap_or(0)),
+        };
+        TapDrops {
+            recording: add(self.recording, other.recording),
+            rerun: add(self.rerun, other.rerun),
+        }
+    }
+}
+
+/// Several taps on one node (`serve --record` and `--rerun` at once): every call goes to
+/// each, in order, and the losses are merged.
+#[derive(Default)]
+pub struct FanOut(Vec<Box<dyn NodeTap>>);
+
+impl FanOut {
+    /// One tap as it is, several behind a fan-out, none as `None`.
+    pub fn of(mut taps: Vec<Box<dyn NodeTap>>) -> Option<Box<dyn NodeTap>> {
+        match taps.len() {
+            0 => None,
+            1 => taps.pop(),
+            _ => Some(Box::new(FanOut(taps))),
+        }
+    }
+}
+
+impl NodeTap for FanOut {
+    fn input(&mut self, sample: &StampedMasterSample) {
+        for t in &mut self.0 {
+            t.input(sample);
+        }
+    }
+
+    fn joints(&mut self, js: &JointState) {
+        for t in &mut self.0 {
+            t.joints(js);
+        }
+    }
+
+    fn reclutch(&mut self) {
+        for t in &mut self.0 {
+            t.reclutch();
+        }
+    }
+
+    fn output(&mut self, out: &OutputSet) {
+        for t in &mut self.0 {
+            t.output(out);
+        }
+    }
+
+    fn record(&mut self, out: &OutputSet, rec: &StepRecord) {
+        for t in &mut self.0 {
+            t.record(out, rec);
+        }
+    }
+
+    fn drops(&self) -> TapDrops {
+        self.0
+            .iter()
+            .fold(TapDrops::default(), |d, t| d.merge(t.drops()))
     }
 }
 
@@ -274,6 +358,7 @@ impl Node {
         stale: bool,
     ) -> OutputSet {
         self.seq += 1;
+        let drops = self.tap.as_ref().map(|t| t.drops()).unwrap_or_default();
         let header = Header {
             seq: sample_header.seq,
             stamp: sample_header.stamp,
@@ -298,7 +383,8 @@ impl Node {
                 stale,
                 master_owner: self.ownership.owner_id(),
                 master_contention: self.ownership.contention,
-                recording_dropped: self.tap.as_ref().map(|t| t.dropped()),
+                recording_dropped: drops.recording,
+                rerun_dropped: drops.rerun,
             },
             header,
         }
@@ -312,6 +398,9 @@ impl Node {
         let out = self.output(&sample.header, &engine_out, false);
         if let Some(t) = &mut self.tap {
             t.output(&out);
+            if let Some(rec) = self.engine.last_record() {
+                t.record(&out, rec);
+            }
         }
         self.last = Some(out.clone());
         Ok(out)

@@ -227,3 +227,125 @@ fn allow_multiple_maps_every_client_interleaved() {
     }
     assert_eq!(n.master_contention(), 0);
 }
+
+/// A tap that counts what it sees and reports fixed losses.
+struct Counting {
+    seen: std::sync::Arc<std::sync::Mutex<[u32; 5]>>,
+    drops: TapDrops,
+}
+
+impl NodeTap for Counting {
+    fn input(&mut self, _: &StampedMasterSample) {
+        self.seen.lock().unwrap()[0] += 1;
+    }
+    fn joints(&mut self, _: &JointState) {
+        self.seen.lock().unwrap()[1] += 1;
+    }
+    fn reclutch(&mut self) {
+        self.seen.lock().unwrap()[2] += 1;
+    }
+    fn output(&mut self, _: &OutputSet) {
+        self.seen.lock().unwrap()[3] += 1;
+    }
+    fn record(&mut self, _: &OutputSet, _: &StepRecord) {
+        self.seen.lock().unwrap()[4] += 1;
+    }
+    fn drops(&self) -> TapDrops {
+        self.drops
+    }
+}
+
+fn counting(drops: TapDrops) -> (Box<dyn NodeTap>, std::sync::Arc<std::sync::Mutex<[u32; 5]>>) {
+    let seen = std::sync::Arc::new(std::sync::Mutex::new([0; 5]));
+    (
+        Box::new(Counting {
+            seen: seen.clone(),
+            drops,
+        }),
+        seen,
+    )
+}
+
+#[test]
+fn a_fan_out_feeds_every_tap_and_reports_each_kind_of_loss() {
+    let (rec, rec_seen) = counting(TapDrops {
+        recording: Some(3),
+        rerun: None,
+    });
+    let (live, live_seen) = counting(TapDrops {
+        recording: None,
+        rerun: Some(7),
+    });
+    let mut n = node();
+    n.set_tap(FanOut::of(vec![rec, live]).unwrap());
+    let o = n.on_master(&sample(1), 0).unwrap();
+    assert_eq!(o.mapping.recording_dropped, Some(3));
+    assert_eq!(o.mapping.rerun_dropped, Some(7));
+    n.reclutch();
+    let held = n.check_stale(10 * n.config().stale_timeout_ns).unwrap();
+    assert!(held.mapping.stale);
+    for seen in [rec_seen, live_seen] {
+        // The ideal engine keeps no session record: `record` is never called.
+        assert_eq!(*seen.lock().unwrap(), [1, 0, 1, 2, 0]);
+    }
+    let f = o
+        .frame(&Topics::default(), "/iom/mapping", Flavour::Ros1)
+        .unwrap();
+    assert!(
+        f.contains("\"recording_dropped\":3") && f.contains("\"rerun_dropped\":7"),
+        "{f}"
+    );
+}
+
+#[test]
+fn loss_fields_name_only_the_taps_that_run() {
+    let mut n = node();
+    let o = n.on_master(&sample(1), 0).unwrap();
+    assert_eq!(
+        (o.mapping.recording_dropped, o.mapping.rerun_dropped),
+        (None, None)
+    );
+    let f = o
+        .frame(&Topics::default(), "/iom/mapping", Flavour::Ros1)
+        .unwrap();
+    assert!(!f.contains("dropped"), "{f}");
+    let (live, _) = counting(TapDrops {
+        recording: None,
+        rerun: Some(0),
+    });
+    assert!(FanOut::of(Vec::new()).is_none());
+    n.set_tap(FanOut::of(vec![live]).unwrap());
+    let o = n.on_master(&sample(2), MS).unwrap();
+    assert_eq!(
+        (o.mapping.recording_dropped, o.mapping.rerun_dropped),
+        (None, Some(0))
+    );
+    let f = o
+        .frame(&Topics::default(), "/iom/mapping", Flavour::Ros1)
+        .unwrap();
+    assert!(
+        f.contains("\"rerun_dropped\":0") && !f.contains("recording_dropped"),
+        "{f}"
+    );
+}
+
+#[test]
+fn the_session_engine_hands_its_record_to_the_tap() {
+    use crate::net::engine::SessionEngine;
+    let engine = SessionEngine::new(
+        crate::session::SessionConfig::default(),
+        Method::Iom,
+        crate::robot::TeleopMan::HOME,
+        ["q1", "q2", "q3", "q4", "q5"].map(String::from),
+    )
+    .unwrap();
+    let mut n = Node::new(Box::new(engine), NodeConfig::default());
+    let (tap, seen) = counting(TapDrops::default());
+    n.set_tap(tap);
+    let o = n.on_master(&sample(1), 0).unwrap();
+    assert_eq!(*seen.lock().unwrap(), [1, 0, 0, 1, 1]);
+    assert_eq!(
+        (o.mapping.recording_dropped, o.mapping.rerun_dropped),
+        (None, None)
+    );
+}

@@ -204,6 +204,8 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
         master_contention: u64,
         #[serde(skip_serializing_if = "Option::is_none")]
         recording_dropped: Option<u64>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        rerun_dropped: Option<u64>,
     }
     frame(
         topic,
@@ -221,6 +223,7 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
             master_owner: mapping.master_owner,
             master_contention: mapping.master_contention,
             recording_dropped: mapping.recording_dropped,
+            rerun_dropped: mapping.rerun_dropped,
         },
     )
 }

@@ -155,4 +155,7 @@ pub struct Mapping {
     pub master_contention: u64,
     /// Records a recorder lost so far (slow or full disk); `None` when not recording.
     pub recording_dropped: Option<u64>,
+    /// Records the live Rerun stream lost so far (its queue full: a slow viewer or file);
+    /// `None` when not streaming.
+    pub rerun_dropped: Option<u64>,
 }
