@@ -196,8 +196,7 @@ struct Dump {
     #[serde(rename = "static")]
     static_paths: Vec<String>,
     rows: HashMap<String, u64>,
-    slave_desired: HashMap<String, Vec<[f64; 5]>>,
-    events: Vec<String>,
+    slave_desired: HashMap<String, Vec<(i64, [f64; 4])>>,
 }
 
 fn dump(py: &str, rrd: &Path) -> Dump {
@@ -262,9 +261,7 @@ fn check_against_recording(d: &Dump, published: &HashMap<i64, [f64; 4]>) -> usiz
     assert!(d.static_paths.iter().any(|e| e == "/ball/boundary"));
     let rows = &d.slave_desired["iom"];
     assert!(!rows.is_empty());
-    for row in rows {
-        let stamp = row[0] as i64;
-        let (x, y, z, w) = (row[1], row[2], row[3], row[4]);
+    for &(stamp, [x, y, z, w]) in rows {
         let q = published.get(&stamp).unwrap_or_else(|| {
             panic!("slave_desired at {stamp} ns, which the node did not publish")
         });

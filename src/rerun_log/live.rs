@@ -162,6 +162,9 @@ impl Event {
 }
 
 /// What goes through the ring: plain data, so a push copies and never allocates.
+// Every slot is as large as a step, but the slots are allocated once with the ring;
+// boxing the step would allocate on the node's thread at every push.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 enum Item {
     Step(i64, StepRecord),

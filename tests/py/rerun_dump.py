@@ -4,7 +4,7 @@ rerun.experimental.RrdReader), as JSON on stdout for tests/rerun_live.rs to chec
 usage: rerun_dump.py FILE.rrd
 
 Prints {"recordings": [application ids], "static": [entity paths], "rows": {entity: rows
-on the stamp timeline}, "slave_desired": {lane: [[stamp_ns, x, y, z, w], ...]},
+on the stamp timeline}, "slave_desired": {lane: [[stamp_ns, [x, y, z, w]], ...]},
 "events": [texts on /events]}.
 """
 
@@ -46,7 +46,7 @@ def main():
             ):
                 for s, q in zip(stamps, b.column("Transform3D:quaternion").to_pylist()):
                     if s is not None and q:
-                        out["slave_desired"][parts[1]].append([s] + list(q[0]))
+                        out["slave_desired"][parts[1]].append([s, list(q[0])])
             if ch.entity_path == "/events" and "TextLog:text" in b.schema.names:
                 out["events"] += [t[0] if isinstance(t, list) else t for t in b.column("TextLog:text").to_pylist() if t]
     out["static"] = sorted(static)
