@@ -12,7 +12,7 @@
 //! either: the thread says so once (through the caller's `notify`), stops logging while
 //! nothing listens (counting the steps it skipped), and resumes if a viewer answers later.
 //! The SDK's own gRPC sink would block once its queue of 100 messages is full while it
-//! retries a refused connection; the sink here is wrapped ([`WatchedGrpc`]) so that it
+//! retries a refused connection; the sink here is wrapped (`WatchedGrpc`) so that it
 //! never blocks on a connection that does not exist, which keeps the shutdown bounded.
 
 use std::fmt;
