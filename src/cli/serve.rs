@@ -4,15 +4,12 @@ use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use crate::geometry::Method;
-use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
+use crate::net::engine::NodeEngine;
 use crate::net::names::{DEFAULT_BIND, topics};
 use crate::net::node::{NodeConfig, Topics};
 use crate::net::protocol::Flavour;
 use crate::net::server::{RuntimeMode, Server, ServerConfig};
 use crate::net::stats::Rates;
-use crate::robot::{Configuration, TeleopMan};
-use crate::session::{KappaMode, SessionConfig};
 
 /// Arguments of `iom-viz serve`.
 #[derive(Debug, clap::Args)]
@@ -20,19 +17,9 @@ pub struct ServeArgs {
     /// Address to listen on. Anything but loopback needs --token or --insecure.
     #[arg(long, default_value = DEFAULT_BIND)]
     pub bind: SocketAddr,
-    /// What maps the samples: `session` (the session engine: Teleop-Man with its two-layer
-    /// controller) or `ideal` (a slave that reaches R_sd at once).
-    #[arg(long, default_value = "session", value_parser = ["session", "ideal"])]
-    pub engine: String,
-    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8).
-    #[arg(long, default_value = "home", value_parser = ["home", "config1", "config2", "config3"])]
-    pub start: String,
-    /// Names of the slave's five joints in /iom/slave_joint_states (session engine).
-    #[arg(long, value_delimiter = ',', default_value = "q1,q2,q3,q4,q5")]
-    pub joint_names: Vec<String>,
-    /// Mapping method: iom, iom-paper, dmm, epdm-x, epdm-y, epdm-z.
-    #[arg(long, value_parser = super::parse_method, default_value = "iom")]
-    pub method: Method,
+    /// The mapping node: engine, method, slave, κ, eq 30, stale timeout, controller.
+    #[command(flatten)]
+    pub node: super::node_args::NodeArgs,
     /// Map the latest master sample at this fixed rate (Hz) instead of on arrival.
     #[arg(long)]
     pub rate: Option<f64>,
@@ -49,9 +36,6 @@ pub struct ServeArgs {
     /// A browser Origin to accept besides loopback ones (repeatable; "*" for any).
     #[arg(long = "allow-origin")]
     pub allow_origin: Vec<String>,
-    /// No master sample for this long (ms): hold the last R_sd and report stale.
-    #[arg(long, default_value_t = 100.0)]
-    pub stale_ms: f64,
     /// Largest accepted incoming frame, bytes.
     #[arg(long, default_value_t = 1 << 20)]
     pub max_frame_bytes: usize,
@@ -61,16 +45,6 @@ pub struct ServeArgs {
     /// Most clients at once.
     #[arg(long, default_value_t = 256)]
     pub max_clients: usize,
-    /// A fixed missing DoF κ "x,y,z" (default: eq 27 from the slave's q5, 0 until a joint
-    /// state arrives, i.e. κ = x).
-    #[arg(long)]
-    pub kappa: Option<String>,
-    /// Name of the 5th joint in /iom/slave_joint_states (κ of eq 27; ideal engine).
-    #[arg(long, default_value = "q5")]
-    pub q5_joint: String,
-    /// Do not apply the initial bias compensation of eq 30 (ideal engine only).
-    #[arg(long)]
-    pub no_bias: bool,
     /// Answer subscriptions that name no type in ROS 2 shapes (sec/nanosec).
     #[arg(long)]
     pub ros2: bool,
@@ -131,27 +105,11 @@ impl ServeArgs {
     /// What a recording of this node says about it (so that a replay runs the same engine).
     #[cfg(feature = "recordings")]
     pub fn meta(&self) -> crate::recording::RecordingMeta {
-        let mut m = super::replay::EngineArgs {
-            engine: Some(self.engine.clone()),
-            methods: vec![self.method],
-            start: Some(self.start.clone()),
-            joint_names: Some(self.joint_names.clone()),
-            kappa: self.kappa.clone(),
-            q5_joint: Some(self.q5_joint.clone()),
-            no_bias: self.no_bias,
-            stale_ms: Some(self.stale_ms),
-            controller: None,
-        }
-        .meta();
-        m.master_topic = self.master_topic.clone();
-        m
+        self.node.meta(&self.master_topic)
     }
 
     /// The server configuration and engine these arguments describe.
     pub fn config(&self) -> anyhow::Result<(ServerConfig, Box<dyn NodeEngine>)> {
-        if !(self.stale_ms.is_finite() && self.stale_ms > 0.0) {
-            anyhow::bail!("--stale-ms must be > 0");
-        }
         if !(self.auth_timeout_s.is_finite() && self.auth_timeout_s > 0.0) {
             anyhow::bail!("--auth-timeout-s must be > 0");
         }
@@ -161,53 +119,12 @@ impl ServeArgs {
                 .filter(|t| !t.is_empty())
         });
         #[cfg(feature = "rerun")]
-        if self.rerun.is_some() && self.engine == "ideal" {
+        if self.rerun.is_some() && self.node.engine == "ideal" {
             anyhow::bail!(
                 "--rerun logs the session engine's step records; it needs --engine session"
             );
         }
-        let fixed = self.kappa.as_deref().map(super::parse_kappa).transpose()?;
-        let engine: Box<dyn NodeEngine> = if self.engine == "ideal" {
-            Box::new(SimEngine::new(SimEngineConfig {
-                method: self.method,
-                kappa: match fixed {
-                    Some(k) => SimKappaSource::Fixed(k),
-                    None => SimKappaSource::FromQ5 {
-                        joint: self.q5_joint.clone(),
-                        q5: 0.0,
-                    },
-                },
-                bias_compensation: !self.no_bias,
-                ..Default::default()
-            }))
-        } else {
-            if self.no_bias {
-                anyhow::bail!("--no-bias is only for --engine ideal (the session applies eq 30)");
-            }
-            let names: [String; 5] =
-                self.joint_names
-                    .clone()
-                    .try_into()
-                    .map_err(|v: Vec<String>| {
-                        anyhow::anyhow!("--joint-names needs five names, got {}", v.len())
-                    })?;
-            let q0 = match self.start.as_str() {
-                "config1" => Configuration::One.joints(),
-                "config2" => Configuration::Two.joints(),
-                "config3" => Configuration::Three.joints(),
-                _ => TeleopMan::HOME,
-            };
-            let cfg = SessionConfig {
-                kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
-                ..Default::default()
-            };
-            let timing = crate::session::clock::StepTiming {
-                nominal_dt_s: cfg.controller.dt,
-                stale_timeout_s: self.stale_ms * 1e-3,
-                ..Default::default()
-            };
-            Box::new(SessionEngine::new(cfg, self.method, q0, names)?.with_timing(timing))
-        };
+        let engine = self.node.engine()?;
         let cfg = ServerConfig {
             bind: self.bind,
             token,
@@ -232,7 +149,7 @@ impl ServeArgs {
                     mapping: self.mapping_topic.clone(),
                     take_master: self.take_master_topic.clone(),
                 },
-                stale_timeout_ns: (self.stale_ms * 1e6) as u64,
+                stale_timeout_ns: self.node.stale_timeout_ns(),
                 allow_multiple_masters: self.allow_multiple_masters,
                 ..Default::default()
             },
@@ -292,7 +209,7 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         #[cfg(feature = "recordings")]
         let recorder = match &args.record {
             Some(path) => {
-                let (tap, rec) = crate::formats::recorder::start(path, &args.meta(), args.method.name())?;
+                let (tap, rec) = crate::formats::recorder::start(path, &args.meta(), args.node.method.name())?;
                 taps.push(Box::new(tap));
                 eprintln!("iom-viz serve: recording to {}", path.display());
                 Some(rec)
@@ -304,7 +221,7 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
             Some(target) => {
                 let (tap, live) = crate::rerun_log::live::start(
                     target,
-                    args.method,
+                    args.node.method,
                     crate::rerun_log::SinkOptions::live(),
                     Box::new(|m: &str| eprintln!("iom-viz serve: {m}")),
                 )

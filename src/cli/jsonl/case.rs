@@ -80,21 +80,25 @@ pub(super) struct CaseJson {
     pub(super) p_m: Option<Fixed<3>>,
 }
 
-/// Powers of ten, exact in f64, as serde_json's table has them.
+/// Powers of ten, exact in f64.
 const POW10: [f64; 20] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
     1e17, 1e18, 1e19,
 ];
 
 /// Most digits a number may have for [`number`]: with up to 19 the significand never
-/// overflows a u64, which is where serde_json would switch to another algorithm.
+/// overflows a u64.
 const MAX_DIGITS: usize = 19;
 
+/// Significands up to this are exact in an f64 (2^53).
+const EXACT_SIGNIFICAND: u64 = 1 << 53;
+
 /// A number spelt `-?(0|[1-9][0-9]*)(\.[0-9]+)?` with at most [`MAX_DIGITS`] digits, read
-/// to the bit as serde_json reads it without `float_roundtrip`: the digits as a u64
-/// significand, converted to f64 and divided by 10^(fraction digits), then negated
-/// (an integer is the significand converted, also `-0`). `None` for any other spelling,
-/// which then goes to serde_json.
+/// to the bit as serde_json reads it (with `float_roundtrip`, which this crate turns on:
+/// correctly rounded). A significand exact in an f64 divided by an exact power of ten is
+/// one correctly rounded operation (Clinger's fast path); a longer one (most 17-digit
+/// numbers) goes through the standard library's correctly rounded parser. `None` for
+/// any other spelling, which then goes to serde_json.
 fn number(s: &[u8], i: &mut usize) -> Option<f64> {
     let mut j = *i;
     let negative = s.get(j) == Some(&b'-');
@@ -134,12 +138,18 @@ fn number(s: &[u8], i: &mut usize) -> Option<f64> {
     if whole + fraction > MAX_DIGITS || matches!(s.get(j), Some(b'e' | b'E')) {
         return None;
     }
-    let mut x = significand as f64;
-    if fraction > 0 {
-        x /= POW10[fraction];
-    }
+    let x = if significand <= EXACT_SIGNIFICAND {
+        let mut x = significand as f64;
+        if fraction > 0 {
+            x /= POW10[fraction];
+        }
+        if negative { -x } else { x }
+    } else {
+        // The spelling was checked above: ASCII digits, an optional sign and point.
+        std::str::from_utf8(&s[*i..j]).ok()?.parse::<f64>().ok()?
+    };
     *i = j;
-    Some(if negative { -x } else { x })
+    Some(x)
 }
 
 /// Step over `lit` at `s[*i..]`.

@@ -12,10 +12,11 @@ use serde_json::value::RawValue;
 use crate::geometry::{Degeneracy, Rot};
 use crate::net::protocol::Stamp;
 
-/// A JSON number read to the bit from its text. serde_json's own float parsing (without
-/// its `float_roundtrip` feature, which would change `iom-viz map`'s reading) may be one
-/// ulp off for 17-digit numbers; a recording must give back exactly the f64 it was written
-/// from, or a replay would not be bit-identical to the live run.
+/// A JSON number read to the bit from its text by the standard library's correctly rounded
+/// parser. serde_json reads exactly too only with its `float_roundtrip` feature (on in this
+/// crate; without it 17-digit numbers may come back one ulp off); a recording must give
+/// back exactly the f64 it was written from whatever builds the reader, or a replay would
+/// not be bit-identical to the live run.
 fn exact<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let raw: &RawValue = Deserialize::deserialize(d)?;
     raw.get()
@@ -401,7 +402,7 @@ mod tests {
 
     #[test]
     fn numbers_read_back_to_the_bit() {
-        // 17-digit values where serde_json's default parsing is one ulp off.
+        // 17-digit values, where serde_json without `float_roundtrip` is one ulp off.
         let mut x = 0.1f64;
         for i in 0..20_000u32 {
             x = (x * 1.618_033_988_749_895 + f64::from(i) * 1e-7).fract() - 0.5;
