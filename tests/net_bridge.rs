@@ -19,8 +19,11 @@
 //! IOM_VIZ_REQUIRE_PY_RECORDINGS=1), which makes them fail.
 #![cfg(all(native_net, feature = "cli"))]
 
+#[path = "proc_support/mod.rs"]
+mod proc_support;
 #[path = "net_support/mod.rs"]
 mod support;
+use proc_support::{BIN, KillOnDrop};
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::PathBuf;
@@ -33,7 +36,6 @@ use iom_viz::net::stats::StatsSnapshot;
 use serde_json::{Value, json};
 use support::*;
 
-const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 const MASTER: &str = "/haption/pose";
 const DESIRED: &str = "/teleop/desired";
 const MAPPING: &str = "/teleop/mapping";
@@ -72,18 +74,6 @@ fn python() -> Option<String> {
     } else {
         eprintln!("SKIPPED: {py} has no roslibpy (pip install roslibpy; see .ci/test.sh)");
         None
-    }
-}
-
-/// A child process killed when dropped, so that a failing test leaves nothing behind.
-struct KillOnDrop(Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
     }
 }
 
@@ -473,37 +463,6 @@ fn bridge_record_replays_to_the_desired_poses_roslibpy_received() {
 /// The reconnect test's server token: the bridge must authenticate on every connection.
 const TOKEN: &str = "br1dge-s3cret";
 
-/// Start `iom-viz serve --token TOKEN` on `bind` and read the URL it prints.
-fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
-    let mut serve = KillOnDrop(
-        Command::new(BIN)
-            .args([
-                "serve",
-                "--bind",
-                bind,
-                "--stats-every",
-                "0",
-                "--token",
-                TOKEN,
-            ])
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("serve starts"),
-    );
-    let mut line = String::new();
-    BufReader::new(serve.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("iom-viz serve: listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (serve, url)
-}
-
 /// A robot-side client of `url` publishes master samples (20 ms apart, from `seq`) until
 /// the first desired pose comes back through the bridge (bounded); its seq.
 async fn maps_again(url: &str, seq: &mut u32) -> u64 {
@@ -584,30 +543,6 @@ fn bridge_reconnects_to_a_restarted_server() {
     });
 }
 
-/// Run `cmd` to its end, killing it if it still runs after [`WAIT`] (a command that should
-/// refuse to start must not hang the suite by retrying a connection forever).
-fn output_within(cmd: &mut Command) -> Output {
-    let mut child = KillOnDrop(
-        cmd.stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("starts"),
-    );
-    let deadline = Instant::now() + WAIT;
-    while child.0.try_wait().expect("wait").is_none() {
-        assert!(Instant::now() < deadline, "still running after {WAIT:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let mut out = Output {
-        status: child.0.wait().expect("status"),
-        stdout: Vec::new(),
-        stderr: Vec::new(),
-    };
-    let _ = child.0.stderr.take().unwrap().read_to_end(&mut out.stderr);
-    out
-}
-
 /// Arguments the bridge cannot work with are refused before it connects anywhere.
 #[test]
 fn bridge_refuses_bad_arguments() {
@@ -653,4 +588,13 @@ fn bridge_refuses_bad_arguments() {
     ]));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("the master topic"));
+}
+
+/// `iom-viz serve --token TOKEN` on `bind` (the robot's server) and the URL it prints.
+fn spawn_serve(bind: &str) -> (KillOnDrop, String) {
+    proc_support::spawn_serve(bind, &["--token", TOKEN], Stdio::null())
+}
+
+fn output_within(cmd: &mut Command) -> Output {
+    proc_support::output_within(cmd, WAIT)
 }

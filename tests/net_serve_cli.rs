@@ -7,10 +7,13 @@
 //! which order, the exit status and the messages); every wait is bounded.
 #![cfg(all(native_net, feature = "cli"))]
 
+#[path = "proc_support/mod.rs"]
+mod proc_support;
 #[path = "net_support/mod.rs"]
 mod support;
+use proc_support::{BIN, KillOnDrop, spawn_serve};
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::process::{Command, Output, Stdio};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -19,8 +22,6 @@ use futures_util::StreamExt;
 use support::*;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::protocol::frame::coding::CloseCode;
-
-const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 
 /// Held by every test of this file for its whole run (see the module docs).
 fn one_at_a_time() -> MutexGuard<'static, ()> {
@@ -38,30 +39,6 @@ fn block_on<F: std::future::Future>(f: F) -> F::Output {
         .build()
         .expect("test runtime")
         .block_on(f)
-}
-
-/// Run `cmd` to its end, killing it if it is still running after [`WAIT`] (a command that
-/// should refuse to start must not hang the suite if it starts after all).
-fn output_within(cmd: &mut Command) -> Output {
-    let mut child = cmd
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starts");
-    let deadline = Instant::now() + WAIT;
-    while child.try_wait().expect("wait").is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!(
-                "still running after {WAIT:?}; stderr:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().expect("output")
 }
 
 #[test]
@@ -93,19 +70,6 @@ fn pin_cpu_needs_busy_poll() {
         output_within(Command::new(BIN).args(["serve", "--bind", "127.0.0.1:0", "--pin-cpu", "0"]));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--busy-poll"));
-}
-
-/// A child process killed when dropped, so that a failing test leaves no server behind
-/// (least of all one spinning on CPU 0).
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
 }
 
 /// Serve, feed 200 samples with master-sim, check they arrive in order, then stop the node
@@ -186,30 +150,6 @@ async fn serve_and_feed(extra: &[&str], signal: &str) {
         }
     }
     assert_eq!(code, Some(CloseCode::Away));
-}
-
-/// Start `iom-viz serve` on `bind` with `extra` arguments and read the URL it prints.
-fn spawn_serve(bind: &str, extra: &[&str], stderr: Stdio) -> (KillOnDrop, String) {
-    let mut serve = KillOnDrop(
-        Command::new(BIN)
-            .args(["serve", "--bind", bind, "--stats-every", "0"])
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(stderr)
-            .spawn()
-            .expect("serve starts"),
-    );
-    let mut line = String::new();
-    BufReader::new(serve.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("iom-viz serve: listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (serve, url)
 }
 
 /// The next master sample mapped by the node at `url`, as its seq (a fresh subscriber).
@@ -314,4 +254,8 @@ fn master_sim_lists_the_scripts() {
         e.contains("fig6") && e.contains("fig9-3") && e.contains("smooth"),
         "{e}"
     );
+}
+
+fn output_within(cmd: &mut Command) -> Output {
+    proc_support::output_within(cmd, WAIT)
 }

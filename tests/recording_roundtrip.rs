@@ -5,11 +5,11 @@
 //! jitter, a gap and a clutch replays as stepping the engine directly does.
 #![cfg(all(native_net, feature = "cli", feature = "recordings"))]
 
-use std::io::{BufRead, BufReader, Cursor};
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::{Mutex, MutexGuard};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use iom_viz::formats::mcap_native::{McapRecorder, NativeMessage, NativeReader, topics};
 use iom_viz::geometry::Method;
@@ -19,8 +19,10 @@ use iom_viz::recording::replay::{MarkerKind, Replay, ReplaySettings, ReplayStep}
 use iom_viz::recording::{Event, Item, MasterPose, RecordingMeta};
 use iom_viz::robot::Configuration;
 use iom_viz::session::script;
+#[path = "proc_support/mod.rs"]
+mod proc_support;
+use proc_support::{BIN, KillOnDrop};
 
-const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 const WAIT: Duration = Duration::from_secs(20);
 
 /// The process tests share the two cores with the rest of the suite: one at a time.
@@ -29,77 +31,10 @@ fn one_at_a_time() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-struct KillOnDrop(Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("iom-viz-rec-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
-}
-
-fn spawn_serve(extra: &[&str]) -> (KillOnDrop, String) {
-    let mut serve = KillOnDrop(
-        Command::new(BIN)
-            .args(["serve", "--bind", "127.0.0.1:0", "--stats-every", "0"])
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("serve starts"),
-    );
-    let mut line = String::new();
-    BufReader::new(serve.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("iom-viz serve: listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (serve, url)
-}
-
-fn output_within(cmd: &mut Command) -> Output {
-    let mut child = cmd
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("starts");
-    let deadline = Instant::now() + WAIT;
-    while child.try_wait().expect("wait").is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!(
-                "still running after {WAIT:?}; stderr:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().expect("output")
-}
-
-fn wait_exit(child: &mut Child) -> std::process::ExitStatus {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            return s;
-        }
-        assert!(Instant::now() < deadline, "did not stop");
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn master_sim(url: &str, script: &str, count: u32) {
@@ -258,10 +193,9 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(replayed(&out2), mine);
     // The bounded controller: its replay written as MCAP says so in its metadata, so
-    // replaying that file again runs it too (bit for bit). Where no bound is active it
-    // agrees with the pseudo-inverse controller to 1e-9; on this smooth run that is most
-    // samples, but a late sample (a real gap on a busy machine) can push a joint to its
-    // speed limit, where the two differ by design.
+    // replaying that file again runs it too, bit for bit. (Whether it agrees with the
+    // pseudo-inverse controller depends on whether a late sample saturates a joint, which
+    // a live run on a busy machine does not fix; the controller's own tests check that.)
     let qp = tmp("qp.mcap");
     let r = output_within(Command::new(BIN).args([
         "replay",
@@ -288,15 +222,13 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     let qp_lines = replayed(&qp_direct);
     assert_eq!(replayed(&qp_again), qp_lines);
     assert_eq!(qp_lines.len(), mine.len());
-    let agree = qp_lines
-        .iter()
-        .zip(&mine)
-        .filter(|(a, b)| a.1.iter().zip(&b.1).all(|(x, y)| (x - y).abs() < 1e-9))
-        .count();
-    assert!(
-        agree * 10 >= mine.len() * 9,
-        "QP and pseudo-inverse agree on only {agree} of {} samples",
-        mine.len()
+    let meta = iom_viz::formats::input::Input::open(&qp, None, None)
+        .unwrap()
+        .meta
+        .unwrap();
+    assert_eq!(
+        meta.extra.get("controller").map(String::as_str),
+        Some("hierarchical_qp")
     );
     let r = output_within(Command::new(BIN).args([
         "replay",
@@ -591,4 +523,17 @@ fn cut_files_give_their_prefix_and_say_where_they_stop() {
     }
     // Cut after the last chunk: every sample is still there.
     assert_eq!(prev, items.len());
+}
+
+/// [`proc_support::spawn_serve`] on a free loopback port, stderr kept.
+fn spawn_serve(extra: &[&str]) -> (KillOnDrop, String) {
+    proc_support::spawn_serve("127.0.0.1:0", extra, Stdio::piped())
+}
+
+fn output_within(cmd: &mut Command) -> Output {
+    proc_support::output_within(cmd, WAIT)
+}
+
+fn wait_exit(child: &mut Child) -> std::process::ExitStatus {
+    proc_support::wait_exit(child, WAIT)
 }

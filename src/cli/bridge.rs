@@ -116,38 +116,14 @@ impl BridgeArgs {
     }
 }
 
-/// The first of SIGINT (Ctrl-C) and SIGTERM, by name (as `serve` stops).
-async fn stop_signal() -> &'static str {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => tokio::select! {
-                _ = tokio::signal::ctrl_c() => "SIGINT",
-                _ = term.recv() => "SIGTERM",
-            },
-            // No SIGTERM handler could be installed: Ctrl-C still stops the bridge.
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-                "SIGINT"
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-        "Ctrl-C"
-    }
-}
-
 /// What stopped the bridge, for the summary.
 async fn stop(duration: Option<f64>) -> &'static str {
     match duration {
         Some(d) => tokio::select! {
-            name = stop_signal() => name,
+            name = super::node_args::stop_signal() => name,
             _ = tokio::time::sleep(Duration::from_secs_f64(d)) => "--duration",
         },
-        None => stop_signal().await,
+        None => super::node_args::stop_signal().await,
     }
 }
 

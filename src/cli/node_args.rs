@@ -1,6 +1,6 @@
-//! The mapping node's own options (engine, method, slave, κ, eq 30, stale timeout), as a
-//! clap group that a command flattens: `iom-viz bridge` takes them with the same names,
-//! defaults and meanings as `iom-viz serve`.
+//! The mapping node's own options (engine, method, slave, κ, eq 30, stale timeout,
+//! controller), as a clap group that `iom-viz serve` and `iom-viz bridge` flatten, so both
+//! take them with the same names, defaults and meanings; and the signals both stop on.
 
 use crate::geometry::Method;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
@@ -138,5 +138,30 @@ impl NodeArgs {
         .meta();
         m.master_topic = master_topic.to_string();
         m
+    }
+}
+
+/// The first of SIGINT (Ctrl-C) and SIGTERM (what `kill`, systemd and container runtimes
+/// send), by name. `serve` and `bridge` stop the same way on either.
+pub async fn stop_signal() -> &'static str {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => tokio::select! {
+                _ = tokio::signal::ctrl_c() => "SIGINT",
+                _ = term.recv() => "SIGTERM",
+            },
+            // No SIGTERM handler could be installed: Ctrl-C still stops the node.
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+                "SIGINT"
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+        "Ctrl-C"
     }
 }

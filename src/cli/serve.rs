@@ -160,32 +160,6 @@ impl ServeArgs {
     }
 }
 
-/// The first of SIGINT (Ctrl-C) and SIGTERM (what `kill`, systemd and container runtimes
-/// send), by name. Both stop the node the same way: every client gets a close frame and
-/// the totals are printed.
-async fn stop_signal() -> &'static str {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => tokio::select! {
-                _ = tokio::signal::ctrl_c() => "SIGINT",
-                _ = term.recv() => "SIGTERM",
-            },
-            // No SIGTERM handler could be installed: Ctrl-C still stops the node.
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-                "SIGINT"
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-        "Ctrl-C"
-    }
-}
-
 /// Run `iom-viz serve` until SIGINT (Ctrl-C) or SIGTERM.
 pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let (cfg, engine) = args.config()?;
@@ -271,7 +245,7 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         }
         server
             .run(async {
-                let name = stop_signal().await;
+                let name = super::node_args::stop_signal().await;
                 eprintln!("iom-viz serve: {name}, closing every client");
             })
             .await;

@@ -416,47 +416,10 @@ mod tests {
         best.expect("a feasible assignment").1
     }
 
-    /// The equality-constrained minimiser with the joints in `st` fixed, if feasible.
+    /// The face's own minimiser (the reduced KKT solve the polish uses), if feasible:
+    /// judged here by feasibility and the objective only, not by its multipliers.
     fn reduced(level: &Level, st: &[i8; N_JOINTS]) -> Option<Joints> {
-        let free: Vec<usize> = (0..N_JOINTS).filter(|&i| st[i] == 0).collect();
-        let mut x = Joints::zeros();
-        for i in 0..N_JOINTS {
-            x[i] = match st[i] {
-                -1 => level.lb[i],
-                1 => level.ub[i],
-                _ => 0.0,
-            };
-        }
-        let nf = free.len();
-        let m_eq = if level.eq.is_some() { 3 } else { 0 };
-        let n = nf + m_eq;
-        if n > 0 {
-            let fixed = x;
-            let mut k = DMatrix::<f64>::zeros(n, n);
-            let mut rhs = DVector::<f64>::zeros(n);
-            for (a, &i) in free.iter().enumerate() {
-                for (b, &j) in free.iter().enumerate() {
-                    k[(a, b)] = level.p[(i, j)];
-                }
-                rhs[a] = -level.c[i] - (level.p.row(i) * fixed)[0];
-                if let Some((e, _)) = level.eq {
-                    for r in 0..3 {
-                        k[(a, nf + r)] = e[(r, i)];
-                        k[(nf + r, a)] = e[(r, i)];
-                    }
-                }
-            }
-            if let Some((e, y)) = level.eq {
-                let ex = e * fixed;
-                for r in 0..3 {
-                    rhs[nf + r] = y[r] - ex[r];
-                }
-            }
-            let sol = k.pseudo_inverse(1e-12).ok()? * rhs;
-            for (a, &i) in free.iter().enumerate() {
-                x[i] = sol[a];
-            }
-        }
+        let (x, _) = level.face(st)?;
         let ok_bounds =
             (0..N_JOINTS).all(|i| x[i] >= level.lb[i] - 1e-12 && x[i] <= level.ub[i] + 1e-12);
         let ok_eq = level.eq.is_none_or(|(e, y)| (e * x - y).amax() < 1e-9);
