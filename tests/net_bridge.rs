@@ -186,16 +186,6 @@ async fn wait_for(
     }
 }
 
-/// The script's output once it ends, killing it if it runs past 60 s.
-fn finish(mut child: Child) -> Output {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().expect("wait").is_none() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let _ = child.kill();
-    child.wait_with_output().expect("output")
-}
-
 /// What roslibpy sent and received.
 struct PyRun {
     sent: Vec<Value>,
@@ -235,9 +225,11 @@ async fn roslibpy_run(py: &str, srv: &Running, n: usize, stale_ms: f64) -> PyRun
     })
     .await;
     writeln!(child.stdin.as_mut().unwrap(), "go").expect("to python");
-    let out = tokio::task::spawn_blocking(move || finish(child))
-        .await
-        .unwrap();
+    let out = tokio::task::spawn_blocking(move || {
+        proc_support::output_of(child, Duration::from_secs(60))
+    })
+    .await
+    .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let Some(line) = stdout.lines().last() else {
         panic!(

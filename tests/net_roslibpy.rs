@@ -4,11 +4,13 @@
 //! interpreter has no roslibpy.
 #![cfg(native_net)]
 
+#[path = "proc_support/mod.rs"]
+mod proc_support;
 #[path = "net_support/mod.rs"]
 mod support;
 
 use std::io::Write;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iom_viz::geometry::so3::{self, rot_from_wxyz};
@@ -49,7 +51,7 @@ async fn wait_for<T>(
         if !running || Instant::now() > deadline {
             let mut c = child.take().unwrap();
             let _ = c.kill();
-            let out = finish(c);
+            let out = proc_support::output_of(c, Duration::from_secs(60));
             panic!(
                 "no {what} within {WAIT:?} (script {}); stderr:\n{}",
                 if running { "still running" } else { "ended" },
@@ -58,16 +60,6 @@ async fn wait_for<T>(
         }
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
-}
-
-/// The script's output once it ends, killing it if it runs past 60 s.
-fn finish(mut child: Child) -> Output {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().expect("wait").is_none() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let _ = child.kill();
-    child.wait_with_output().expect("output")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -138,9 +130,11 @@ async fn roslibpy_round_trip(secret: Option<&'static str>) {
     })
     .await;
     writeln!(go, "go").expect("to python");
-    let out = tokio::task::spawn_blocking(move || finish(child.take().unwrap()))
-        .await
-        .unwrap();
+    let out = tokio::task::spawn_blocking(move || {
+        proc_support::output_of(child.take().unwrap(), Duration::from_secs(60))
+    })
+    .await
+    .unwrap();
     let mine_got = mine_task.await.unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout.lines().last().unwrap_or_else(|| {
@@ -221,9 +215,10 @@ async fn roslibpy_as_a_second_master_is_refused() {
     .await;
     let mut c = child.take().unwrap();
     writeln!(c.stdin.take().unwrap(), "go").expect("to python");
-    let out = tokio::task::spawn_blocking(move || finish(c))
-        .await
-        .unwrap();
+    let out =
+        tokio::task::spawn_blocking(move || proc_support::output_of(c, Duration::from_secs(60)))
+            .await
+            .unwrap();
     assert!(
         String::from_utf8_lossy(&out.stdout).contains("\"ok\": true"),
         "script: {}",

@@ -50,26 +50,6 @@ fn python() -> Option<String> {
     py_support::python("rerun, rerun.experimental", "pip install rerun-sdk==0.36.3")
 }
 
-/// The `rerun` CLI binary of the interpreter's rerun-sdk (the venv's `bin/rerun` is a
-/// Python wrapper that starts it as a child: started directly, killing it kills it).
-fn rerun_cli(py: &str) -> PathBuf {
-    let out = Command::new(py)
-        .args([
-            "-c",
-            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
-        ])
-        .output()
-        .expect("python");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    assert!(p.exists(), "no rerun binary at {}", p.display());
-    p
-}
-
 /// Kills a child on every path out of a test.
 struct KillOnDrop(Option<Child>);
 
@@ -212,7 +192,7 @@ fn dump(py: &str, rrd: &Path) -> Dump {
 /// receiver's `--save` file is streamed and has none).
 fn verify(py: &str, rrd: &Path, footers: bool) {
     run_ok(
-        Command::new(rerun_cli(py))
+        Command::new(py_support::rerun_cli(py))
             .args(["rrd", "verify", "--check-footers", &footers.to_string()])
             .arg(rrd),
         "rerun rrd verify",
@@ -390,7 +370,7 @@ fn connect_streams_into_a_headless_receiver() {
     let mcap = dir.join("live.mcap");
     let port = free_port();
     let mut recv = KillOnDrop(Some(
-        Command::new(rerun_cli(&py))
+        Command::new(py_support::rerun_cli(&py))
             .args(["--bind", "127.0.0.1", "--port", &port.to_string(), "--save"])
             .arg(&live)
             .stdout(Stdio::null())

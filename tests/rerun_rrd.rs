@@ -36,27 +36,6 @@ fn python() -> Option<String> {
     py_support::python("rerun, rerun.experimental", "pip install rerun-sdk==0.36.3")
 }
 
-/// The `rerun` CLI binary of the interpreter's rerun-sdk (the venv's `bin/rerun` is a
-/// Python wrapper that starts it as a child: the receiver is started directly, so that
-/// killing it kills the server).
-fn rerun_cli(py: &str) -> PathBuf {
-    let out = Command::new(py)
-        .args([
-            "-c",
-            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
-        ])
-        .output()
-        .expect("python");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    assert!(p.exists(), "no rerun binary at {}", p.display());
-    p
-}
-
 /// The child's output once it ends, killing it past `limit`.
 fn wait_bounded(mut child: Child, limit: Duration) -> (Output, bool) {
     let deadline = Instant::now() + limit;
@@ -93,7 +72,7 @@ fn run_ok(cmd: &mut Command, what: &str) -> Output {
 /// writes (a receiver's `--save` file is streamed and has none).
 fn verify(py: &str, rrd: &Path, footers: bool) {
     run_ok(
-        Command::new(rerun_cli(py))
+        Command::new(py_support::rerun_cli(py))
             .args(["rrd", "verify", "--check-footers", &footers.to_string()])
             .arg(rrd),
         "rerun rrd verify",
@@ -288,7 +267,7 @@ fn live_stream_reaches_a_headless_receiver() {
     let dir = out_dir("live");
     let live = dir.join("live.rrd");
     let port = free_port();
-    let child = Command::new(rerun_cli(&py))
+    let child = Command::new(py_support::rerun_cli(&py))
         .args(["--bind", "127.0.0.1", "--port", &port.to_string(), "--save"])
         .arg(&live)
         .stdout(Stdio::null())

@@ -91,3 +91,14 @@ pub fn wait_exit(child: &mut Child, wait: Duration) -> ExitStatus {
         std::thread::sleep(Duration::from_millis(20));
     }
 }
+
+/// The output of a child already started (its output piped) once it ends; one still
+/// running after `wait` is killed and its output so far returned.
+pub fn output_of(mut child: Child, wait: Duration) -> Output {
+    let deadline = Instant::now() + wait;
+    while child.try_wait().expect("wait").is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    child.wait_with_output().expect("output")
+}

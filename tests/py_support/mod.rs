@@ -3,6 +3,9 @@
 //! `IOM_VIZ_REQUIRE_PY_RECORDINGS=1`, which turns a missing package into a failure instead of
 //! a skip.
 
+#![allow(dead_code)]
+
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 /// The interpreter when `import {imports}` works; `None` (with a SKIPPED line) when not,
@@ -22,4 +25,24 @@ pub fn python(imports: &str, hint: &str) -> Option<String> {
         eprintln!("SKIPPED: {py} cannot import {imports} ({hint}; see .ci/test.sh)");
         None
     }
+}
+
+/// The `rerun` CLI binary of the interpreter's rerun-sdk. The venv's `bin/rerun` is a
+/// Python wrapper that starts it as a child; started directly, killing it kills it.
+pub fn rerun_cli(py: &str) -> PathBuf {
+    let out = Command::new(py)
+        .args([
+            "-c",
+            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
+        ])
+        .output()
+        .expect("python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+    assert!(p.exists(), "no rerun binary at {}", p.display());
+    p
 }
