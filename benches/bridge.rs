@@ -172,6 +172,7 @@ fn spawn_bridge(url: &str) -> (tokio::sync::oneshot::Sender<()>, thread::JoinHan
         mapping_topic: None,
         flavour: Flavour::Ros1,
         reconnect: ReconnectPolicy::default(),
+        max_frame_bytes: 1 << 20,
     };
     let node = Node::new(
         engine(),

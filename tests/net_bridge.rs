@@ -503,6 +503,8 @@ fn bridge_reconnects_to_a_restarted_server() {
                 "0.1",
                 "--reconnect-max-s",
                 "0.4",
+                "--max-frame-bytes",
+                "4096",
             ],
         );
         bridge.wait_for_line("connected to", 1);
@@ -518,20 +520,35 @@ fn bridge_reconnects_to_a_restarted_server() {
             .await;
         bad.sync().await;
         bridge.wait_for_line("refused:", 1);
+        // A frame over --max-frame-bytes (the server relays up to 1 MiB) ends the
+        // connection; the bridge comes back and maps again.
+        let mut big = pose_msg(9999, [0.0; 3], [0.0, 0.0, 0.0, 1.0]);
+        big["header"]["frame_id"] = json!("x".repeat(8000));
+        bad.send_json(publish(MASTER, big)).await;
+        bad.sync().await;
+        bridge.wait_for_line("connection lost", 1);
+        let said = bridge.stderr();
+        assert!(
+            said.contains("too long"),
+            "the loss names the size:\n{said}"
+        );
+        bridge.wait_for_line("connected to", 2);
+        let again = maps_again(&url, &mut seq).await;
+        assert!(again > first, "seq {first} then {again}");
 
         serve.0.kill().unwrap();
         serve.0.wait().unwrap();
-        bridge.wait_for_line("connection lost", 1);
+        bridge.wait_for_line("connection lost", 2);
         // At least one attempt fails while nothing listens.
         bridge.wait_for_line("cannot connect", 1);
         let (_serve2, url2) = spawn_serve(&addr);
         assert_eq!(url2, url);
-        bridge.wait_for_line("connected to", 2);
+        bridge.wait_for_line("connected to", 3);
         let after = maps_again(&url, &mut seq).await;
-        assert!(after > first, "seq {first} then {after}");
+        assert!(after > again, "seq {again} then {after}");
         let err = bridge.stop();
         assert!(err.contains("1 refused"), "{err}");
-        assert!(err.contains("1 reconnects"), "{err}");
+        assert!(err.contains("2 reconnects"), "{err}");
     });
 }
 

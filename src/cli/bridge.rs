@@ -55,6 +55,10 @@ pub struct BridgeArgs {
     /// Longest wait between reconnection attempts, seconds.
     #[arg(long, default_value_t = ReconnectPolicy::default().max_delay_s)]
     pub reconnect_max_s: f64,
+    /// Largest frame accepted from the server, bytes (a bigger one ends the connection,
+    /// which is then tried again).
+    #[arg(long, default_value_t = 1 << 20)]
+    pub max_frame_bytes: usize,
     /// Stop after this many seconds (default: at Ctrl-C / SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -79,6 +83,9 @@ impl BridgeArgs {
             || self.reconnect_max_s < self.reconnect_first_s
         {
             anyhow::bail!("--reconnect-first-s must be > 0 and at most --reconnect-max-s");
+        }
+        if self.max_frame_bytes < 1024 {
+            anyhow::bail!("--max-frame-bytes must be at least 1024");
         }
         if !(self.connect.starts_with("ws://") || self.connect.starts_with("wss://")) {
             anyhow::bail!("--connect needs a ws:// URL, got {:?}", self.connect);
@@ -112,6 +119,7 @@ impl BridgeArgs {
                 first_delay_s: self.reconnect_first_s,
                 max_delay_s: self.reconnect_max_s,
             },
+            max_frame_bytes: self.max_frame_bytes,
         })
     }
 }

@@ -36,6 +36,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use futures_util::{SinkExt, StreamExt};
 use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::tungstenite::protocol::WebSocketConfig;
 use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 
 use super::engine::StampedMasterSample;
@@ -80,6 +81,9 @@ pub struct BridgeConfig {
     pub flavour: Flavour,
     /// When to try again after a failed attempt or a lost connection.
     pub reconnect: ReconnectPolicy,
+    /// Largest frame (and message) accepted from the server, bytes: a bigger one ends the
+    /// connection (and is tried again), as `serve` refuses one from its clients.
+    pub max_frame_bytes: usize,
 }
 
 impl BridgeConfig {
@@ -391,7 +395,15 @@ impl Bridge {
             let result = {
                 let mut connect = pin!(tokio::time::timeout(
                     CONNECT_TIMEOUT,
-                    tokio_tungstenite::connect_async_with_config(url.as_str(), None, true),
+                    tokio_tungstenite::connect_async_with_config(
+                        url.as_str(),
+                        Some(
+                            WebSocketConfig::default()
+                                .max_message_size(Some(self.cfg.max_frame_bytes))
+                                .max_frame_size(Some(self.cfg.max_frame_bytes)),
+                        ),
+                        true,
+                    ),
                 ));
                 loop {
                     tokio::select! {

@@ -23,6 +23,7 @@ fn config(flavour: Flavour) -> BridgeConfig {
         mapping_topic: Some("/teleop/mapping".into()),
         flavour,
         reconnect: ReconnectPolicy::default(),
+        max_frame_bytes: 1 << 20,
     }
 }
 
