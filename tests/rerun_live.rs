@@ -359,7 +359,7 @@ fn wait_settled(path: &Path) {
     }
 }
 
-/// The test: a headless receiver from the same package (`rerun --port P --save
+/// Live: a headless receiver from the same package (`rerun --port P --save
 /// live.rrd`), `serve --rerun connect=...` + master-sim for a few seconds, stop, verify.
 #[test]
 fn connect_streams_into_a_headless_receiver() {
