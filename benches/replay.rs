@@ -8,7 +8,8 @@
 //!    then with reading on a second thread as `iom-viz replay` runs), and with the JSON
 //!    Lines sink; samples/s, the ratio to the baseline, and RSS before and after;
 //! 3. writes fig6's whole run with every topic (as `serve --record` and `replay --out
-//!    X.mcap` do) and prints bytes per master sample.
+//!    X.mcap` do) and prints bytes per master sample, with the display channels at their
+//!    rate and at every step.
 
 use std::io::{Cursor, Write};
 use std::path::Path;
@@ -160,17 +161,28 @@ fn main() {
     let s = script::free_motion();
     let steps = (s.duration() / 1e-3) as usize;
     let fig6: Vec<Item> = items(steps).collect();
-    let rec =
-        McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"]).unwrap();
-    let mut sink = McapSink::new(rec);
-    let mut replay = Replay::new(ReplaySettings::default()).unwrap();
-    for it in &fig6 {
-        replay.feed(it, &mut sink);
+    // The display channels at their default rate, and (the previous layout) every step.
+    for (what, hz) in [
+        (
+            "display channels at 60 Hz",
+            Some(iom_viz::formats::mcap_native::DISPLAY_HZ),
+        ),
+        ("display channels every step", None),
+    ] {
+        let mut rec =
+            McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"])
+                .unwrap();
+        rec.display_hz(hz);
+        let mut sink = McapSink::new(rec);
+        let mut replay = Replay::new(ReplaySettings::default()).unwrap();
+        for it in &fig6 {
+            replay.feed(it, &mut sink);
+        }
+        let bytes = sink.finish().unwrap().into_inner().len();
+        println!(
+            "fig6 ({steps} samples, every topic, {what}): {bytes} B, {:.1} B per master sample",
+            bytes as f64 / steps as f64
+        );
     }
-    let bytes = sink.finish().unwrap().into_inner().len();
-    println!(
-        "fig6 ({steps} samples, every topic): {bytes} B, {:.1} B per master sample",
-        bytes as f64 / steps as f64
-    );
     let _ = std::fs::remove_dir_all(&dir);
 }

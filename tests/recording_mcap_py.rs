@@ -98,8 +98,21 @@ fn our_mcap_reads_in_the_pypi_reader_with_valid_schemas() {
             assert_eq!(c[format!("/iom/{lane}/{t}")], 1200, "{lane} {t}");
         }
     }
-    assert_eq!(c["/tf"], 2400);
-    assert_eq!(c["/iom/poses"], 2400);
+    // The display channels at 60 Hz: one message per lane in each 1/60 s of the stamps.
+    let slots: std::collections::BTreeSet<i64> = (0..1200i64)
+        .map(|i| ((1.0 + i as f64 * 1e-3) * 60.0).floor() as i64)
+        .collect();
+    assert!(slots.len() > 60 && slots.len() < 80, "{}", slots.len());
+    // (The recorder's slots are whole nanoseconds of 1/60 s: a boundary may fall one
+    // sample off the exact one, so a lane may have one slot more or less.)
+    for t in ["/tf", "/iom/poses"] {
+        let n = c[t].as_u64().unwrap() as i64;
+        assert!(
+            (n - 2 * slots.len() as i64).abs() <= 2,
+            "{t}: {n} for {} slots",
+            slots.len()
+        );
+    }
     let events: Vec<&str> = v["events"]
         .as_array()
         .unwrap()

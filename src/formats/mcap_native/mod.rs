@@ -10,7 +10,10 @@
 //! stale gaps, drops), and for Foxglove `/tf` (`foxglove.FrameTransforms`: `world` →
 //! `master`, `slave_desired`, `slave`) and `/iom/poses` (`foxglove.PosesInFrame`: master,
 //! slave desired, slave, in `world`). A replay with several lanes writes each lane's
-//! outputs under `/iom/<method>/…` and frames `<method>/slave…`.
+//! outputs under `/iom/<method>/…` and frames `<method>/slave…`. The two Foxglove channels
+//! repeat the three poses for display, so they are written at [`DISPLAY_HZ`] (the first
+//! step of each 1/rate slot of the stamps, per lane): at 1 kHz every step they were more
+//! than half of the file. The node's topics keep every step.
 //!
 //! A file cut short (a crash, SIGKILL, a full disk) is readable up to its last complete
 //! chunk: chunks are closed every [`CHUNK_SIZE`] bytes of messages (about half a second at
@@ -51,6 +54,10 @@ pub mod topics {
 
 /// Uncompressed bytes of messages per chunk.
 pub const CHUNK_SIZE: u64 = 512 * 1024;
+
+/// Rate of the display channels `/tf` and `/iom/poses`, Hz ([`McapRecorder::display_hz`]
+/// changes it): what a 3D panel draws, as the Rerun log's 3D entities.
+pub const DISPLAY_HZ: f64 = 60.0;
 
 /// The metadata record's name.
 pub const META_NAME: &str = "iom-viz";
@@ -130,6 +137,8 @@ struct LaneChannels {
     slave: u16,
     mapping: u16,
     frame_prefix: String,
+    /// The display slot last written (see [`DISPLAY_HZ`]).
+    display_slot: Option<i64>,
 }
 
 /// Writes one recording. Call [`McapRecorder::finish`] to write the summary; a recorder
@@ -144,6 +153,8 @@ pub struct McapRecorder<W: Write + Seek> {
     poses: u16,
     lanes: HashMap<String, LaneChannels>,
     several_lanes: bool,
+    /// `None`: the display channels get every step.
+    display_period_ns: Option<i64>,
     seq: u32,
     buf: Vec<u8>,
     messages: u64,
@@ -172,6 +183,11 @@ impl McapRecorder<BufWriter<File>> {
             other => other,
         })
     }
+}
+
+fn display_period_ns(hz: Option<f64>) -> Option<i64> {
+    hz.filter(|h| h.is_finite() && *h > 0.0)
+        .map(|h| ((1e9 / h).round() as i64).max(1))
 }
 
 fn mcap_err(e: mcap::McapError) -> McapFileError {
@@ -233,6 +249,7 @@ impl<W: Write + Seek> McapRecorder<W> {
                     slave,
                     mapping,
                     frame_prefix,
+                    display_slot: None,
                 },
             );
         }
@@ -255,6 +272,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             poses,
             lanes: lane_map,
             several_lanes,
+            display_period_ns: display_period_ns(Some(DISPLAY_HZ)),
             seq: 0,
             buf: Vec::with_capacity(1024),
             messages: 0,
@@ -423,6 +441,13 @@ impl<W: Write + Seek> McapRecorder<W> {
                 recording_dropped,
             },
         )?;
+        let slot = self.display_period_ns.map(|p| o.stamp_ns.div_euclid(p));
+        if let Some(lane) = self.lanes.get_mut(method) {
+            if slot.is_some() && lane.display_slot == slot {
+                return Ok(());
+            }
+            lane.display_slot = slot;
+        }
         let ts = FoxTime::from_ns(o.stamp_ns);
         let tf = |child: &str, p: &PoseMsg| FrameTransformMsg {
             timestamp: ts,
@@ -451,6 +476,12 @@ impl<W: Write + Seek> McapRecorder<W> {
                 poses: vec![pm, psd, ps],
             },
         )
+    }
+
+    /// Write the display channels at `hz` (`None`: every step). A rate that is not a
+    /// positive finite number means every step.
+    pub fn display_hz(&mut self, hz: Option<f64>) {
+        self.display_period_ns = display_period_ns(hz);
     }
 
     /// Close the last chunk (what a crash after this point keeps).
