@@ -18,7 +18,7 @@ mod csv_export;
 mod lines;
 
 use eframe::egui;
-use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
+use egui_plot::{Corner, GridInput, Legend, Line, Plot, PlotPoints, uniform_grid_spacer};
 
 use crate::app::render::palette::{
     PLOT_AXIS_COLORS, PLOT_KAPPA_COLORS, PLOT_MARGIN, PLOT_THETA, PLOT_THRESHOLD,
@@ -26,6 +26,51 @@ use crate::app::render::palette::{
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
 use crate::session::history::{DEFAULT_MAX_POINTS, History, Series};
 use lines::{Item, lines, series_of, y_range};
+
+/// egui_plot's smallest grid spacing, points: its `base_step_size` is this many points in
+/// plot units.
+const GRID_MIN_PX: f64 = 8.0;
+
+/// Spacing at which the time labels are drawn, points: egui_plot draws no X label closer
+/// than 60 points to the next.
+const TIME_LABEL_PX: f64 = 66.0;
+
+/// The time axis' three grid steps, seconds: the labelled one the smallest 1-2-5 step at
+/// least [`TIME_LABEL_PX`] apart, the two below it as finer lines. egui_plot's own spacer
+/// steps by powers of ten, so a 10 s window on a plot ~400 points wide got lines every
+/// second (too close for labels) and labels only every 10 s: a single "0".
+pub fn time_steps(base_step_size: f64) -> [f64; 3] {
+    if !(base_step_size.is_finite() && base_step_size > 0.0) {
+        return [0.1, 0.5, 1.0];
+    }
+    let per_unit_px = GRID_MIN_PX / base_step_size;
+    let label = nice_125(TIME_LABEL_PX / per_unit_px);
+    let finer = prev_125(label);
+    [prev_125(finer), finer, label]
+}
+
+/// The smallest of 1, 2, 5 × 10^k that is at least `x` (> 0).
+fn nice_125(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|v| *v >= x * (1.0 - 1e-12))
+        .unwrap_or(10.0 * p)
+}
+
+/// The 1-2-5 step below `x` (itself a 1-2-5 step).
+fn prev_125(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    let m = (x / p).round();
+    if m >= 5.0 {
+        2.0 * p
+    } else if m >= 2.0 {
+        p
+    } else {
+        0.5 * p
+    }
+}
 
 /// Which quantity a plot column shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -347,6 +392,9 @@ impl PlotsPanel {
                                 .allow_scroll(paused)
                                 .allow_boxed_zoom(paused)
                                 .allow_double_click_reset(false)
+                                .x_grid_spacer(uniform_grid_spacer(|g: GridInput| {
+                                    time_steps(g.base_step_size)
+                                }))
                                 .x_axis_label("t [s]");
                             if legends {
                                 plot = plot.legend(Legend::default().position(Corner::LeftTop));
@@ -396,5 +444,32 @@ impl PlotsPanel {
             Some((t0, t1))
         };
         self.reset_view = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_labels_are_1_2_5_steps_far_enough_apart() {
+        for k in -60..60 {
+            let base = 10f64.powf(f64::from(k) / 10.0);
+            let [a, b, c] = time_steps(base);
+            let px = |step: f64| step * GRID_MIN_PX / base;
+            // The labelled step is the first 1-2-5 one that leaves room for its labels.
+            assert!(px(c) >= TIME_LABEL_PX * (1.0 - 1e-9), "{base}: {c}");
+            assert!(px(b) < TIME_LABEL_PX, "{base}: {b} would do");
+            assert!(a < b && b < c);
+            for v in [a, b, c] {
+                let m = v / 10f64.powf(v.log10().floor());
+                assert!(
+                    [1.0, 2.0, 5.0].iter().any(|x| (m - x).abs() < 1e-9),
+                    "{v} is no 1-2-5 step"
+                );
+            }
+        }
+        // A 10 s window 400 points wide: labels every 2 s.
+        assert_eq!(time_steps(10.0 / 400.0 * GRID_MIN_PX)[2], 2.0);
     }
 }
