@@ -266,3 +266,65 @@ fn network_panel_starts_and_stops_the_embedded_server() {
     h.get_by_label("Stop").click();
     h.run_steps(2);
 }
+
+/// eframe's storage in memory (a file natively, localStorage on the web).
+#[derive(Default)]
+struct MemStorage(std::collections::HashMap<String, String>);
+
+impl eframe::Storage for MemStorage {
+    fn get_string(&self, key: &str) -> Option<String> {
+        self.0.get(key).cloned()
+    }
+    fn set_string(&mut self, key: &str, value: String) {
+        self.0.insert(key.to_string(), value);
+    }
+    fn flush(&mut self) {}
+}
+
+/// Robot mode comes back as it was left (mode, script, lanes, speed, camera), as the
+/// geometry settings do; a stored value that cannot be used is said, not fatal.
+#[test]
+fn robot_mode_state_persists() {
+    use iom_viz::robot::Configuration;
+    use iom_viz::session::driver::{Drive, ScriptChoice};
+    let mut a = IomApp {
+        mode: iom_viz::app::testing::Mode::Robot,
+        ..IomApp::default()
+    };
+    a.set_robot_lanes(Method::Dmm, true);
+    let drive = Drive::Script(ScriptChoice::Rotations(Configuration::Three));
+    a.robot.sim.set_drive(drive);
+    a.robot.sim.set_speed(2.5);
+    a.robot.cam.yaw = 1.1;
+    a.robot.cam.distance = 3.3;
+    let mut storage = MemStorage::default();
+    a.save_settings(&mut storage);
+
+    let mut b = IomApp::default();
+    b.restore_settings(&storage);
+    assert_eq!(b.mode, iom_viz::app::testing::Mode::Robot);
+    assert_eq!(b.robot.sim.drive(), drive);
+    assert_eq!(b.robot.method, Method::Dmm);
+    assert!(b.robot.side_by_side);
+    assert_eq!(b.robot.sim.methods().len(), 3);
+    assert_eq!(b.robot.sim.speed(), 2.5);
+    assert_eq!((b.robot.cam.yaw, b.robot.cam.distance), (1.1, 3.3));
+    assert!(b.shell.messages.is_empty(), "{:?}", b.shell.messages);
+
+    eframe::Storage::set_string(
+        &mut storage,
+        "iom-viz/robot",
+        r#"{"robot_mode":true}"#.into(),
+    );
+    let mut c = IomApp::default();
+    c.restore_settings(&storage);
+    assert_eq!(c.mode, iom_viz::app::testing::Mode::Geometry);
+    assert!(
+        c.shell
+            .messages
+            .iter()
+            .any(|m| m.contains("stored robot settings")),
+        "{:?}",
+        c.shell.messages
+    );
+}

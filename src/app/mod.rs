@@ -109,20 +109,50 @@ impl IomApp {
             app.shell.has_renderer = true;
         }
         if let Some(storage) = cc.storage {
-            shell::storage::restore(
-                storage,
-                &mut app.geometry,
-                &mut app.tuning,
-                &mut app.shell.messages,
-            );
+            app.restore_settings(storage);
+        } else {
+            app.apply_tuning();
         }
-        app.apply_tuning();
         #[cfg(target_arch = "wasm32")]
         if let Some(q) = shell::web::query() {
             app.apply_query(&q);
         }
         app.geometry.recompute();
         app
+    }
+
+    /// Restore what persists (geometry settings, tuning, robot mode) from `storage` and
+    /// apply it; a stored value that cannot be used is said in the shell's messages and
+    /// its defaults stay.
+    pub fn restore_settings(&mut self, storage: &dyn eframe::Storage) {
+        shell::storage::restore(
+            storage,
+            &mut self.geometry,
+            &mut self.tuning,
+            &mut self.shell.messages,
+        );
+        self.apply_tuning();
+        if let Some(json) = storage.get_string(robot_mode::settings::STORAGE_KEY) {
+            match robot_mode::settings::RobotSettings::from_json(&json) {
+                Ok(st) => {
+                    self.set_robot_lanes(st.method(), st.side_by_side);
+                    self.robot.side_by_side = st.side_by_side;
+                    self.robot.sim.set_drive(st.drive());
+                    st.apply_view(&mut self.robot);
+                    if st.robot_mode {
+                        self.mode = Mode::Robot;
+                    }
+                }
+                Err(e) => self.shell.messages.push(format!("{e} - using defaults")),
+            }
+        }
+    }
+
+    /// Store what persists (see [`IomApp::restore_settings`]).
+    pub fn save_settings(&self, storage: &mut dyn eframe::Storage) {
+        shell::storage::save(storage, &self.geometry, &self.tuning);
+        let robot = robot_mode::settings::RobotSettings::of(&self.robot, self.mode == Mode::Robot);
+        storage.set_string(robot_mode::settings::STORAGE_KEY, robot.to_json());
     }
 
     /// Recompute everything derived from geometry mode's inputs.
@@ -329,7 +359,7 @@ impl eframe::App for IomApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        shell::storage::save(storage, &self.geometry, &self.tuning);
+        self.save_settings(storage);
     }
 }
 

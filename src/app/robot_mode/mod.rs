@@ -8,6 +8,7 @@
 //! side panel is [`panel`], the 3D scene [`view`].
 
 pub mod panel;
+pub mod settings;
 pub mod view;
 
 use eframe::egui;
