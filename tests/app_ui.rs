@@ -328,3 +328,44 @@ fn robot_mode_state_persists() {
         c.shell.messages
     );
 }
+
+/// `?lesson=N` opens step N (its view settings too); arrow keys and Page Up/Down move
+/// between steps like slides; the share link carries the step; a step that does not
+/// exist is said in the banner.
+#[test]
+fn lesson_deep_link_keys_and_share_link() {
+    let mut h = app_harness([1280.0, 800.0]);
+    h.state_mut().apply_query("?lesson=6");
+    h.run_steps(2);
+    assert_eq!(h.state().geometry.lesson, Some(5));
+    assert!(h.state().geometry.lemma, "step 6 is Lemma 1's construction");
+    h.key_press(eframe::egui::Key::ArrowLeft);
+    h.run_steps(2);
+    assert_eq!(h.state().geometry.lesson, Some(4));
+    assert!(!h.state().geometry.lemma);
+    h.key_press(eframe::egui::Key::PageDown);
+    h.run_steps(2);
+    h.key_press(eframe::egui::Key::ArrowRight);
+    h.run_steps(2);
+    assert_eq!(h.state().geometry.lesson, Some(6));
+    // The last step stays the last.
+    h.key_press(eframe::egui::Key::PageDown);
+    h.run_steps(2);
+    assert_eq!(h.state().geometry.lesson, Some(6));
+    let q = h.state().geometry.share_query();
+    assert!(q.ends_with("&lesson=7"), "{q}");
+    let mut b = IomApp::default();
+    b.apply_query(&format!("?{q}"));
+    assert_eq!(b.geometry.lesson, Some(6));
+    assert_eq!(b.geometry.inputs.method, h.state().geometry.inputs.method);
+    for bad in ["0", "8", "two"] {
+        let mut c = IomApp::default();
+        c.apply_query(&format!("?lesson={bad}"));
+        assert_eq!(c.geometry.lesson, None);
+        assert!(
+            c.shell.messages.iter().any(|m| m.contains("lesson=")),
+            "{bad}: {:?}",
+            c.shell.messages
+        );
+    }
+}

@@ -12,7 +12,7 @@
 use super::geometry_mode::model::{self, Inputs, KappaSource};
 use super::net::MasterPose;
 use super::shell::query::PanelParam;
-use super::{IomApp, Mode, history, shell};
+use super::{IomApp, Mode, geometry_mode, history, shell};
 use crate::geometry::Method;
 use crate::session::driver::Drive;
 use crate::session::{self, KappaMode};
@@ -64,6 +64,20 @@ impl IomApp {
                 .shell
                 .messages
                 .push(format!("URL: tuning={value}: expected 1")),
+            PanelParam::Lesson(value) => {
+                let steps = geometry_mode::lesson::STEPS.len();
+                match value.parse::<usize>() {
+                    Ok(n) if (1..=steps).contains(&n) => {
+                        let g = &mut self.geometry;
+                        g.lesson = Some(n - 1);
+                        geometry_mode::lesson::apply_step(&mut g.lesson, &mut g.lemma);
+                    }
+                    _ => self
+                        .shell
+                        .messages
+                        .push(format!("URL: lesson={value}: expected a step 1 to {steps}")),
+                }
+            }
         }
     }
 

@@ -120,7 +120,29 @@ impl LessonPanel<'_> {
     /// Draw the panel.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let Some(i) = *self.step else { return };
-        let i = i.min(STEPS.len() - 1);
+        let mut i = i.min(STEPS.len() - 1);
+        // Arrow keys and Page Up/Down move between steps, as in slides (not while text is
+        // being typed).
+        let (next, prev) = ui.input(|inp| {
+            (
+                inp.key_pressed(egui::Key::ArrowRight) || inp.key_pressed(egui::Key::PageDown),
+                inp.key_pressed(egui::Key::ArrowLeft) || inp.key_pressed(egui::Key::PageUp),
+            )
+        });
+        if !ui.ctx().egui_wants_keyboard_input() {
+            let to = if next && i + 1 < STEPS.len() {
+                Some(i + 1)
+            } else if prev && i > 0 {
+                Some(i - 1)
+            } else {
+                None
+            };
+            if let Some(to) = to {
+                *self.step = Some(to);
+                apply_step(self.step, self.lemma);
+                i = to;
+            }
+        }
         let s = &STEPS[i];
         ui.add_space(4.0);
         ui.horizontal(|ui| {

@@ -130,6 +130,16 @@ impl GeometryMode {
         self.inputs.method
     }
 
+    /// The query of a link that restores this view: the inputs, and the lesson step if
+    /// the lesson is on (`lesson=N`, 1-based).
+    pub fn share_query(&self) -> String {
+        let q = model::to_query(&self.inputs);
+        match self.lesson {
+            Some(i) => format!("{q}&lesson={}", i + 1),
+            None => q,
+        }
+    }
+
     /// The persisted settings.
     pub fn settings(&self) -> Settings {
         Settings::from_inputs(&self.inputs, self.lemma, self.lesson)

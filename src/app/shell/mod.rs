@@ -13,7 +13,6 @@ use eframe::egui;
 
 use crate::app::Mode;
 use crate::app::geometry_mode::GeometryMode;
-use crate::app::geometry_mode::model;
 use crate::app::render::palette;
 
 /// What the shell keeps between frames.
@@ -74,10 +73,12 @@ impl TopBar<'_> {
             );
             if ui
                 .button("Share link")
-                .on_hover_text("copy a URL that restores R_m, R_s, κ and the method")
+                .on_hover_text(
+                    "copy a URL that restores R_m, R_s, κ, the method and the lesson step",
+                )
                 .clicked()
             {
-                let q = model::to_query(&geometry.inputs);
+                let q = geometry.share_query();
                 #[cfg(target_arch = "wasm32")]
                 let url = web::share_url(&q);
                 #[cfg(not(target_arch = "wasm32"))]

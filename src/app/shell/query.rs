@@ -2,7 +2,7 @@
 //!
 //! - `ws=URL`: connect the network client at start (the web's live-pose entry);
 //! - `robot=`, `side=`, `speed=`: robot mode ([`crate::app::robot_mode::RobotMode::apply_params`]);
-//! - `plots=`, `tuning=`: open those panels;
+//! - `plots=`, `tuning=`: open those panels; `lesson=N`: open the lesson at step N;
 //! - everything else: the geometry inputs (`rm`, `rs`, `q5`, `kappa`, `method`,
 //!   [`crate::app::geometry_mode::model::apply_params`]), which report unknown keys.
 //!
@@ -23,6 +23,8 @@ pub enum PanelParam<'a> {
     Plots(&'a str),
     /// `tuning=VALUE`.
     Tuning(&'a str),
+    /// `lesson=N` (1-based step).
+    Lesson(&'a str),
 }
 
 impl<'a> PanelParam<'a> {
@@ -31,6 +33,7 @@ impl<'a> PanelParam<'a> {
         match key {
             "plots" => Some(Self::Plots(value)),
             "tuning" => Some(Self::Tuning(value)),
+            "lesson" => Some(Self::Lesson(value)),
             _ => None,
         }
     }
@@ -40,13 +43,14 @@ impl<'a> PanelParam<'a> {
         match self {
             Self::Plots(_) => "plots",
             Self::Tuning(_) => "tuning",
+            Self::Lesson(_) => "lesson",
         }
     }
 
     /// The value as written in the query.
     pub fn value(self) -> &'a str {
         match self {
-            Self::Plots(value) | Self::Tuning(value) => value,
+            Self::Plots(value) | Self::Tuning(value) | Self::Lesson(value) => value,
         }
     }
 }
