@@ -462,9 +462,48 @@ fn bench_mode(mode: RuntimeMode, secs: f64, tail: bool, rates: &[f64], results: 
     server.stop();
 }
 
-/// What `serve --record` costs the sample path: node p50/p99 at 1 kHz with the recorder
-/// tap on and off, same server (busy-poll, polling subscriber), alternating which goes
-/// first per run; the goal is ≤ 5 µs added to p99.
+/// Node p50/p99 at 1 kHz without and with a tap, one fresh server per run (busy-poll,
+/// polling subscriber), alternating which goes first. `attach(run)` gives the tap and
+/// what finishes it; `finish` takes that after the run; `row` prints the run's row from
+/// the two runs and what `finish` returned.
+#[cfg(any(feature = "recordings", feature = "rerun"))]
+fn tap_cost<H, T>(
+    runs: usize,
+    secs: f64,
+    attach: impl Fn(usize) -> (Box<dyn iom_viz::net::node::NodeTap>, H),
+    finish: impl Fn(H) -> T,
+    mut row: impl FnMut(usize, &Run, &Run, &T),
+) {
+    for run in 1..=runs {
+        let server = RunningServer::spawn_with(
+            bench_config(),
+            Box::new(bench_engine()),
+            RuntimeMode::BusyPoll { cpu: None },
+        )
+        .expect("server");
+        let url = format!("ws://{}", server.handle().local_addr());
+        let n = (1000.0 * secs) as usize;
+        let with = |server: &RunningServer| {
+            let (tap, h) = attach(run);
+            server.handle().set_tap(Some(tap));
+            let r = one_run(&url, NODE, server, 1000.0, n, true, None);
+            drop(server.handle().set_tap(None));
+            (r, finish(h))
+        };
+        let (without, (with_run, totals)) = if run % 2 == 1 {
+            let a = one_run(&url, NODE, &server, 1000.0, n, true, None);
+            (a, with(&server))
+        } else {
+            let b = with(&server);
+            (one_run(&url, NODE, &server, 1000.0, n, true, None), b)
+        };
+        row(run, &without, &with_run, &totals);
+        server.stop();
+    }
+}
+
+/// What `serve --record` costs the sample path ([`tap_cost`] with the recorder tap); the
+/// goal is ≤ 5 µs added to p99.
 #[cfg(feature = "recordings")]
 fn record_cost(runs: usize, secs: f64) {
     println!(
@@ -476,52 +515,36 @@ fn record_cost(runs: usize, secs: f64) {
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     let dir = std::env::temp_dir().join(format!("iom-bench-record-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    for run in 1..=runs {
-        let server = RunningServer::spawn_with(
-            bench_config(),
-            Box::new(bench_engine()),
-            RuntimeMode::BusyPoll { cpu: None },
-        )
-        .expect("server");
-        let url = format!("ws://{}", server.handle().local_addr());
-        let n = (1000.0 * secs) as usize;
-        let path = dir.join(format!("run{run}.mcap"));
-        let with = |server: &RunningServer| {
+    tap_cost(
+        runs,
+        secs,
+        |run| {
             let (tap, rec) = iom_viz::formats::recorder::start(
-                &path,
+                &dir.join(format!("run{run}.mcap")),
                 &iom_viz::recording::RecordingMeta::default(),
                 "iom",
             )
             .expect("recorder");
-            server.handle().set_tap(Some(Box::new(tap)));
-            let r = one_run(&url, NODE, server, 1000.0, n, true, None);
-            drop(server.handle().set_tap(None));
-            (r, rec.finish())
-        };
-        let (without, (with_run, totals)) = if run % 2 == 1 {
-            let a = one_run(&url, NODE, &server, 1000.0, n, true, None);
-            (a, with(&server))
-        } else {
-            let b = with(&server);
-            (one_run(&url, NODE, &server, 1000.0, n, true, None), b)
-        };
-        println!(
-            "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {} |",
-            without.pct(0.5),
-            without.pct(0.99),
-            with_run.pct(0.5),
-            with_run.pct(0.99),
-            with_run.pct(0.99) - without.pct(0.99),
-            totals.dropped,
-        );
-        server.stop();
-    }
+            (Box::new(tap) as Box<dyn iom_viz::net::node::NodeTap>, rec)
+        },
+        |rec| rec.finish(),
+        |run, without, with_run, totals| {
+            println!(
+                "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {} |",
+                without.pct(0.5),
+                without.pct(0.99),
+                with_run.pct(0.5),
+                with_run.pct(0.99),
+                with_run.pct(0.99) - without.pct(0.99),
+                totals.dropped,
+            );
+        },
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// What `serve --rerun save=FILE.rrd` costs the sample path: node p50/p99 at 1 kHz with the
-/// Rerun tap on and off, same server (busy-poll, polling subscriber), alternating which
-/// goes first per run, as [`record_cost`] does for the recorder.
+/// What `serve --rerun save=FILE.rrd` costs the sample path ([`tap_cost`] with the Rerun
+/// tap).
 #[cfg(feature = "rerun")]
 fn rerun_cost(runs: usize, secs: f64) {
     use iom_viz::rerun_log::SinkOptions;
@@ -535,52 +558,37 @@ fn rerun_cost(runs: usize, secs: f64) {
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let dir = std::env::temp_dir().join(format!("iom-bench-rerun-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    for run in 1..=runs {
-        let server = RunningServer::spawn_with(
-            bench_config(),
-            Box::new(bench_engine()),
-            RuntimeMode::BusyPoll { cpu: None },
-        )
-        .expect("server");
-        let url = format!("ws://{}", server.handle().local_addr());
-        let n = (1000.0 * secs) as usize;
-        let target = LiveTarget::Save(dir.join(format!("run{run}.rrd")));
-        let with = |server: &RunningServer| {
+    tap_cost(
+        runs,
+        secs,
+        |run| {
             let (tap, h) = live::start(
-                &target,
+                &LiveTarget::Save(dir.join(format!("run{run}.rrd"))),
                 Method::Iom,
                 SinkOptions::live(),
                 Box::new(|m: &str| eprintln!("{m}")),
             )
             .expect("rerun tap");
-            server.handle().set_tap(Some(Box::new(tap)));
-            let r = one_run(&url, NODE, server, 1000.0, n, true, None);
-            drop(server.handle().set_tap(None));
-            (r, h.finish(Duration::from_secs(60)))
-        };
-        let (without, (with_run, totals)) = if run % 2 == 1 {
-            let a = one_run(&url, NODE, &server, 1000.0, n, true, None);
-            (a, with(&server))
-        } else {
-            let b = with(&server);
-            (one_run(&url, NODE, &server, 1000.0, n, true, None), b)
-        };
-        if let Some(e) = &totals.error {
-            eprintln!("run {run}: {e}");
-        }
-        println!(
-            "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {:.2} | {} | {} |",
-            without.pct(0.5),
-            without.pct(0.99),
-            with_run.pct(0.5),
-            with_run.pct(0.99),
-            with_run.pct(0.99) - without.pct(0.99),
-            with_run.pct(0.99) / without.pct(0.99),
-            totals.logged,
-            totals.dropped,
-        );
-        server.stop();
-    }
+            (Box::new(tap) as Box<dyn iom_viz::net::node::NodeTap>, h)
+        },
+        |h| h.finish(Duration::from_secs(60)),
+        |run, without, with_run, totals| {
+            if let Some(e) = &totals.error {
+                eprintln!("run {run}: {e}");
+            }
+            println!(
+                "| {run} | {:.1} | {:.1} | {:.1} | {:.1} | {:+.1} | {:.2} | {} | {} |",
+                without.pct(0.5),
+                without.pct(0.99),
+                with_run.pct(0.5),
+                with_run.pct(0.99),
+                with_run.pct(0.99) - without.pct(0.99),
+                with_run.pct(0.99) / without.pct(0.99),
+                totals.logged,
+                totals.dropped,
+            );
+        },
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
