@@ -362,6 +362,12 @@ impl Controller {
         let c = &self.config;
         let t = Task::new(c, kin, p_sd, r_sd, ff);
         let (lb, ub) = super::qp::speed_box(model, q, c.dt);
+        let mut status = ControllerStatus {
+            damping: t.lambda,
+            manipulability: t.manipulability,
+            speed_scale: 1.0,
+            ..ControllerStatus::default()
+        };
         let qd = match super::qp::joint_velocity(
             &kin.jacobian,
             &t.v,
@@ -373,26 +379,14 @@ impl Controller {
         ) {
             Ok((qd, _)) => qd,
             Err(super::qp::QpError::NonFinite) => {
-                return ControllerStatus {
-                    damping: t.lambda,
-                    manipulability: t.manipulability,
-                    speed_scale: 0.0,
-                    at_limit: 0,
-                    qp_fallback: false,
-                };
+                status.speed_scale = 0.0;
+                return status;
             }
             Err(_) => {
                 let mut s = self.step_pinv(model, q, kin, p_sd, r_sd, ff);
                 s.qp_fallback = true;
                 return s;
             }
-        };
-        let mut status = ControllerStatus {
-            damping: t.lambda,
-            manipulability: t.manipulability,
-            speed_scale: 1.0,
-            at_limit: 0,
-            qp_fallback: false,
         };
         let mut next = *q + qd * c.dt;
         for i in 0..N_JOINTS {

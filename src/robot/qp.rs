@@ -148,6 +148,17 @@ fn csc_constraints(e: Option<&Mat35>) -> CscMatrix<f64> {
 }
 
 impl Level<'_> {
+    /// `x` clamped into the box (a solution may sit a rounding error outside it).
+    fn clip(&self, x: &Joints) -> Joints {
+        x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u))
+    }
+
+    /// Joint i's box is a single speed (a joint outside its range, see [`speed_box`]): it
+    /// is fixed at its lower bound on every face.
+    fn pinned(&self, i: usize) -> bool {
+        self.ub[i] - self.lb[i] <= 0.0
+    }
+
     fn interior(&self, level: u8) -> Result<Joints, QpError> {
         let mut b = Vec::with_capacity(3 + 2 * N_JOINTS);
         let mut cones = Vec::with_capacity(2);
@@ -181,8 +192,7 @@ impl Level<'_> {
                 });
             }
         }
-        let x = Joints::from_iterator(solver.solution.x.iter().copied());
-        Ok(x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)))
+        Ok(self.clip(&Joints::from_iterator(solver.solution.x.iter().copied())))
     }
 
     /// The exact solution on the active set that `guess` suggests, if it satisfies the
@@ -193,7 +203,7 @@ impl Level<'_> {
         let mut state = [0i8; N_JOINTS];
         for i in 0..N_JOINTS {
             let tol = 1e-6 * (1.0 + self.ub[i] - self.lb[i]);
-            if self.ub[i] - self.lb[i] <= 0.0 || guess[i] - self.lb[i] <= tol {
+            if self.pinned(i) || guess[i] - self.lb[i] <= tol {
                 state[i] = -1;
             } else if self.ub[i] - guess[i] <= tol {
                 state[i] = 1;
@@ -207,8 +217,7 @@ impl Level<'_> {
     /// problem being convex, it is the solution.
     fn on_active_set(&self, state: &[i8; N_JOINTS]) -> Option<Joints> {
         let (x, mu) = self.face(state)?;
-        self.kkt_holds(state, &x, &mu)
-            .then(|| x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)))
+        self.kkt_holds(state, &x, &mu).then(|| self.clip(&x))
     }
 
     /// The minimiser on the face `state` (see [`Level::on_active_set`]) and the equality's
@@ -270,18 +279,19 @@ impl Level<'_> {
                 return false;
             }
         }
-        let mut g = self.p * x + self.c;
+        let px = self.p * x;
+        let mut g = px + self.c;
         if let Some((e, y)) = self.eq {
             if (e * x - y).amax() > 1e-10 * (1.0 + y.amax()) {
                 return false;
             }
             g += e.transpose() * mu;
         }
-        let gtol = 1e-9 * (1.0 + self.c.amax() + (self.p * x).amax());
+        let gtol = 1e-9 * (1.0 + self.c.amax() + px.amax());
         for i in 0..N_JOINTS {
             let ok = match state[i] {
                 // A lower bound holds x back from decreasing: ∂f/∂x_i ≥ 0 there.
-                -1 => self.ub[i] - self.lb[i] <= 0.0 || g[i] >= -gtol,
+                -1 => self.pinned(i) || g[i] >= -gtol,
                 1 => g[i] <= gtol,
                 _ => g[i].abs() <= gtol,
             };
@@ -295,24 +305,15 @@ impl Level<'_> {
     fn solve(&self, level: u8) -> Result<(Joints, Solution), QpError> {
         // Most periods have no bound active: the unconstrained face first, which the KKT
         // check either proves optimal or rejects, so the solver runs only at the limits.
-        let mut none_active = [0i8; N_JOINTS];
-        for (i, s) in none_active.iter_mut().enumerate() {
-            if self.ub[i] - self.lb[i] <= 0.0 {
-                *s = -1;
-            }
-        }
         // At a limit the joints that the unconstrained face pushes out of their box are
         // usually the active ones: fix them and try again, a few times, before the solver.
-        let mut state = none_active;
+        let mut state: [i8; N_JOINTS] = std::array::from_fn(|i| -i8::from(self.pinned(i)));
         for _ in 0..3 {
             let Some((x, mu)) = self.face(&state) else {
                 break;
             };
             if self.kkt_holds(&state, &x, &mu) {
-                return Ok((
-                    x.zip_zip_map(self.lb, self.ub, |x, l, u| x.clamp(l, u)),
-                    Solution::Polished,
-                ));
+                return Ok((self.clip(&x), Solution::Polished));
             }
             let mut next = state;
             for i in 0..N_JOINTS {
