@@ -269,6 +269,22 @@ fn stamp_ns(msg: &Value) -> i64 {
     s["secs"].as_i64().unwrap() * 1_000_000_000 + s["nsecs"].as_i64().unwrap()
 }
 
+/// The desired pose `d` received (PoseStamped) is the `r_sd`/`p_sd` of a JSON line of
+/// `from` (`iom-viz map`, a replay) for sample `k`, to [`TOL`].
+fn assert_desired_is(d: &Value, line: &Value, k: usize, from: &str) {
+    let r_sd: Vec<f64> = line["r_sd"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let e = angle_between(orientation(d), r_sd.try_into().unwrap());
+    assert!(e < TOL, "sample {k}: {e} rad from {from}");
+    for (a, b) in position(d).iter().zip(line["p_sd"].as_array().unwrap()) {
+        assert!((a - b.as_f64().unwrap()).abs() < TOL, "p_sd of sample {k}");
+    }
+}
+
 fn angle_between(a: [f64; 4], b: [f64; 4]) -> f64 {
     so3::distance(
         &rot_from_wxyz("a", a).unwrap(),
@@ -357,17 +373,7 @@ fn bridge_maps_every_roslibpy_master_pose_as_iom_viz_map_does() {
         for (k, (d, w)) in run.desired.iter().zip(&want).enumerate() {
             assert_eq!(d["header"]["seq"], k as u64, "the sample's seq");
             assert_eq!(stamp_ns(d), stamp_ns(&run.sent[k]), "the sample's stamp");
-            let r_sd: Vec<f64> = w["r_sd"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect();
-            let e = angle_between(orientation(d), r_sd.try_into().unwrap());
-            assert!(e < TOL, "sample {k}: {e} rad from iom-viz map");
-            for (a, b) in position(d).iter().zip(w["p_sd"].as_array().unwrap()) {
-                assert!((a - b.as_f64().unwrap()).abs() < TOL, "p_sd of sample {k}");
-            }
+            assert_desired_is(d, w, k, "iom-viz map");
             assert_eq!(w["degenerate"], false);
             assert_eq!(run.mapping[k]["stale"], false);
             assert_eq!(run.mapping[k]["header"]["seq"], k as u64);
@@ -437,17 +443,7 @@ fn bridge_record_replays_to_the_desired_poses_roslibpy_received() {
         assert_eq!(lines.len(), N, "one replayed step per master sample");
         for (k, (l, d)) in lines.iter().zip(&run.desired).enumerate() {
             assert_eq!(l["stamp_ns"].as_i64().unwrap(), stamp_ns(d), "stamp {k}");
-            let r: Vec<f64> = l["r_sd"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect();
-            let e = angle_between(orientation(d), r.try_into().unwrap());
-            assert!(e < TOL, "sample {k}: {e} rad from the replay");
-            for (a, b) in position(d).iter().zip(l["p_sd"].as_array().unwrap()) {
-                assert!((a - b.as_f64().unwrap()).abs() < TOL, "p_sd of sample {k}");
-            }
+            assert_desired_is(d, l, k, "the replay");
         }
     });
 }
