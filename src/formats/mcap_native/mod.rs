@@ -382,7 +382,8 @@ impl<W: Write + Seek> McapRecorder<W> {
         o: &LaneOutput,
         recording_dropped: u64,
     ) -> Result<(), McapFileError> {
-        let Some(lane) = self.lanes.get(method) else {
+        let slot = self.display_period_ns.map(|p| o.stamp_ns.div_euclid(p));
+        let Some(lane) = self.lanes.get_mut(method) else {
             return Err(McapFileError::Message {
                 path: PathBuf::new(),
                 topic: String::new(),
@@ -391,7 +392,10 @@ impl<W: Write + Seek> McapRecorder<W> {
             });
         };
         let (desired, slave, mapping) = (lane.desired, lane.slave, lane.mapping);
-        let prefix = lane.frame_prefix.clone();
+        // The display channels only in a new slot (`None`: every step).
+        let display_prefix =
+            (slot.is_none() || lane.display_slot != slot).then(|| lane.frame_prefix.clone());
+        lane.display_slot = slot;
         let header = HeaderMsg {
             stamp: TimeMsg::from_ns(o.stamp_ns),
             frame_id: "world".into(),
@@ -441,13 +445,9 @@ impl<W: Write + Seek> McapRecorder<W> {
                 recording_dropped,
             },
         )?;
-        let slot = self.display_period_ns.map(|p| o.stamp_ns.div_euclid(p));
-        if let Some(lane) = self.lanes.get_mut(method) {
-            if slot.is_some() && lane.display_slot == slot {
-                return Ok(());
-            }
-            lane.display_slot = slot;
-        }
+        let Some(prefix) = display_prefix else {
+            return Ok(());
+        };
         let ts = FoxTime::from_ns(o.stamp_ns);
         let tf = |child: &str, p: &PoseMsg| FrameTransformMsg {
             timestamp: ts,
