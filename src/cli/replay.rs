@@ -83,41 +83,20 @@ impl EngineArgs {
             robot: "teleop-man".into(),
             methods: methods.iter().map(|m| m.name().to_string()).collect(),
             engine: self.engine.clone().unwrap_or_else(|| "session".into()),
-            kappa: self
-                .kappa
-                .as_deref()
-                .map_or("joints (eq 27)".into(), |k| format!("fixed {k}")),
+            kappa: "joints (eq 27)".into(),
             o_r_m_wxyz: Some([1.0, 0.0, 0.0, 0.0]),
             master_topic: crate::net::names::topics::MASTER_POSE.into(),
             ..RecordingMeta::default()
         };
-        let mut put = |k: &str, v: String| {
-            m.extra.insert(k.into(), v);
+        // The flags given, then the defaults a replay must not guess.
+        self.overlay(&mut m);
+        let mut default = |k: &str, v: &str| {
+            m.extra.entry(k.into()).or_insert_with(|| v.into());
         };
-        put(
-            keys::START,
-            self.start.clone().unwrap_or_else(|| "home".into()),
-        );
-        if let Some(n) = &self.joint_names {
-            put(keys::JOINT_NAMES, n.join(","));
-        }
-        if let Some(q5) = &self.q5_joint {
-            put(keys::Q5_JOINT, q5.clone());
-        }
-        put(keys::NO_BIAS, self.no_bias.to_string());
-        if let Some(ms) = self.stale_ms {
-            put(keys::STALE_MS, ms.to_string());
-        }
-        if let Some(k) = &self.kappa {
-            put(keys::KAPPA_FIXED, k.clone());
-        }
+        default(keys::START, "home");
+        default(keys::NO_BIAS, "false");
         if m.engine == "session" {
-            put(
-                keys::CONTROLLER,
-                self.controller
-                    .clone()
-                    .unwrap_or_else(|| ControllerKind::default().name().into()),
-            );
+            default(keys::CONTROLLER, ControllerKind::default().name());
         }
         m
     }
