@@ -48,6 +48,7 @@
 
 pub mod chain;
 pub mod controller;
+pub mod model;
 pub mod qp;
 pub mod urdf;
 
@@ -57,6 +58,7 @@ use crate::geometry::mapping::kappa_from_q5;
 use crate::geometry::{Axis, Rot};
 
 pub use controller::{Controller, ControllerConfig, ControllerKind, ControllerStatus, Feedforward};
+pub use model::{RobotModel, UrdfArm};
 
 /// Number of joints.
 pub const N_JOINTS: usize = 5;
