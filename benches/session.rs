@@ -16,9 +16,10 @@ fn bench(c: &mut Criterion) {
     let samples: Vec<_> = (0..1000)
         .map(|k| script.sample(k as f64 * 1e-3 + 1.0))
         .collect();
-    let model = TeleopMan::default();
+    let tm = TeleopMan::default();
+    let model = iom_viz::robot::RobotModel::from(tm);
     let q = Configuration::Two.joints();
-    let pose = model.fk(&q);
+    let pose = tm.fk(&q);
     let inputs: Vec<_> = samples
         .iter()
         .map(|s| MapInput {
@@ -96,7 +97,7 @@ fn bench(c: &mut Criterion) {
         )));
     for (name, methods, config) in runs {
         g.bench_function(name.as_str(), |b| {
-            let mut s = Session::new(config, methods, q).unwrap();
+            let mut s = Session::new(config.clone(), methods, q).unwrap();
             let mut i = 0;
             b.iter(|| {
                 i = (i + 1) % samples.len();

@@ -262,6 +262,130 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     assert!(csv.lines().nth(2).unwrap().contains(",dmm,"));
 }
 
+const SO100: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/assets/robots/so100/so100.urdf"
+);
+
+#[test]
+fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
+    let _one = one_at_a_time();
+    let rec = tmp("so100.mcap");
+    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--robot", SO100]);
+    master_sim(&url, "smooth", 600);
+    let kill = Command::new("kill")
+        .args(["-TERM", &serve.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert!(wait_exit(&mut serve.0).success());
+    let recorded = recorded_outputs(&rec);
+    assert_eq!(recorded.len(), 600);
+    let meta = iom_viz::formats::input::Input::open(&rec, None, None)
+        .unwrap()
+        .meta
+        .unwrap();
+    assert_eq!(
+        meta.extra.get("robot_urdf").map(String::as_str),
+        Some(SO100)
+    );
+    // The replay takes the arm from the recording: the node's outputs, bit for bit.
+    let out = tmp("so100.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mine = replayed(&out);
+    assert_eq!(mine.len(), recorded.len());
+    for (i, (a, b)) in mine.iter().zip(&recorded).enumerate() {
+        assert!(
+            same_pose_bits(&a.1, &b.1),
+            "sample {i}: {:?} vs {:?}",
+            a.1,
+            b.1
+        );
+    }
+    // The desired poses start at the SO-100's home tip pose (clutched there), not the
+    // Teleop-Man's wrist.
+    let so100 = {
+        let text = std::fs::read_to_string(SO100).unwrap();
+        let chain = iom_viz::robot::urdf::chain_from_urdf(&text, &Default::default()).unwrap();
+        iom_viz::robot::RobotModel::from(iom_viz::robot::UrdfArm::new(chain, SO100))
+    };
+    let home = so100.fk(&so100.home()).unwrap().p;
+    let first = recorded[0].1;
+    assert!((nalgebra::Vector3::new(first[0], first[1], first[2]) - home).norm() < 0.01);
+    // The same recording on the built-in Teleop-Man is another arm: other outputs.
+    let tm = tmp("so100_as_tm.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--robot",
+        "teleop-man",
+        "--out",
+        tm.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let on_tm = replayed(&tm);
+    assert_eq!(on_tm.len(), mine.len());
+    assert!(
+        (on_tm[0].1[0] - mine[0].1[0]).abs() > 0.1,
+        "{:?} vs {:?}",
+        on_tm[0],
+        mine[0]
+    );
+    // Fig. 8's configurations belong to the Teleop-Man.
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--start",
+        "config3",
+        "--out",
+        "-",
+    ]));
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("Teleop-Man configuration"), "{err}");
+}
+
+#[test]
+fn serve_refuses_a_bad_robot_with_the_reason() {
+    let bad = tmp("six.urdf");
+    let text = std::fs::read_to_string(SO100).unwrap();
+    std::fs::write(&bad, &text[..text.len() / 2]).unwrap();
+    for (args, says) in [
+        (
+            vec!["--robot", bad.to_str().unwrap()],
+            "not a readable URDF",
+        ),
+        (
+            vec!["--robot", "/nonexistent/arm.urdf"],
+            "cannot read the URDF",
+        ),
+        (vec!["--robot", SO100, "--tip", "nowhere"], "nowhere"),
+        (
+            vec!["--robot", SO100, "--start", "config2"],
+            "Teleop-Man configuration",
+        ),
+        (
+            vec!["--robot", SO100, "--engine", "ideal"],
+            "--robot is only for --engine session",
+        ),
+    ] {
+        let r = output_within(
+            Command::new(BIN)
+                .args(["serve", "--bind", "127.0.0.1:0"])
+                .args(&args),
+        );
+        assert!(!r.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn a_node_killed_mid_recording_leaves_a_readable_prefix() {
     let _one = one_at_a_time();
@@ -394,7 +518,7 @@ fn replay_through_a_file_equals_stepping_the_engine() {
     // Directly: the node's session engine, fed as the node feeds it.
     let settings = ReplaySettings::default();
     let mut engine = SessionEngine::new(
-        settings.session,
+        settings.session.clone(),
         Method::Iom,
         settings.q0,
         settings.joint_names.clone(),
@@ -466,7 +590,8 @@ fn replay_through_a_file_equals_stepping_the_engine() {
     assert_eq!(clutches, 1);
     // The real Δt was integrated: the same samples at a fixed 1 ms step differ.
     let mut fixed =
-        iom_viz::session::Session::new(settings.session, &[Method::Iom], settings.q0).unwrap();
+        iom_viz::session::Session::new(settings.session.clone(), &[Method::Iom], settings.q0)
+            .unwrap();
     let mut last = None;
     for it in items.iter().take(600) {
         if let Event::Master(m) = &it.event {

@@ -92,7 +92,8 @@ impl IomApp {
                 self.robot.method = first;
             }
             self.robot.side_by_side = methods.len() > 1;
-            if let Err(e) = self.robot.sim.set_config(t.session_config(), &methods) {
+            let config = t.session_config_for(&self.robot.sim.config().model);
+            if let Err(e) = self.robot.sim.set_config(config, &methods) {
                 self.shell.messages.push(format!("Tuning: {e}"));
             }
             if let Some(i) = methods.iter().position(|m| *m == self.robot.method) {
@@ -101,6 +102,25 @@ impl IomApp {
         }
         self.history.set_methods(self.robot.sim.methods());
         self.plots.warn_below = t.fop.warn_below;
+    }
+
+    /// Make `model` the robot mode's slave: the tuning takes the arm's own speed limits
+    /// and every lane starts over at the arm's home ([`crate::session::driver::Sim::set_config`]).
+    pub fn set_robot_model(&mut self, model: crate::robot::RobotModel) {
+        let t = self.tuning.editor.applied.for_robot(&model);
+        let methods = t.methods();
+        if let Err(e) = self
+            .robot
+            .sim
+            .set_config(t.session_config_for(&model), &methods)
+        {
+            self.shell
+                .messages
+                .push(format!("Robot {}: {e}", model.name()));
+            return;
+        }
+        self.tuning.editor.set_tuning(t);
+        self.follow_tuning_changes();
     }
 
     /// Robot mode's method picker: `method` alone, or with `side_by_side` IOM, DMM and

@@ -5,22 +5,35 @@
 use crate::geometry::Method;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::node::{Node, NodeConfig};
-use crate::robot::{Configuration, ControllerKind, TeleopMan};
+use crate::robot::{Configuration, ControllerKind, Joints, RobotModel};
 use crate::session::{KappaMode, SessionConfig};
 
 /// What maps the samples, and the stale rule.
 #[derive(Debug, Clone, clap::Args)]
 pub struct NodeArgs {
-    /// What maps the samples: `session` (the session engine: Teleop-Man with its two-layer
-    /// controller) or `ideal` (a slave that reaches R_sd at once).
+    /// What maps the samples: `session` (the session engine: the slave arm with its
+    /// two-layer controller) or `ideal` (a slave that reaches R_sd at once).
     #[arg(long, default_value = "session", value_parser = ["session", "ideal"])]
     pub engine: String,
-    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8).
+    /// The slave arm (session engine): a URDF file whose chain has five movable joints
+    /// (default: the built-in Teleop-Man, also named `teleop-man`).
+    #[arg(long)]
+    pub robot: Option<std::path::PathBuf>,
+    /// The URDF chain's base link (default: the root link).
+    #[arg(long, requires = "robot")]
+    pub base: Option<String>,
+    /// The URDF chain's tip link, the controlled frame (default: the deepest link with
+    /// five movable joints above it).
+    #[arg(long, requires = "robot")]
+    pub tip: Option<String>,
+    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8; the
+    /// configurations are the Teleop-Man's, a URDF arm starts at home).
     #[arg(long, default_value = "home", value_parser = ["home", "config1", "config2", "config3"])]
     pub start: String,
-    /// Names of the slave's five joints in the joint states (session engine).
-    #[arg(long, value_delimiter = ',', default_value = "q1,q2,q3,q4,q5")]
-    pub joint_names: Vec<String>,
+    /// Names of the slave's five joints in the joint states (session engine; default: the
+    /// URDF's joint names, q1..q5 for the Teleop-Man).
+    #[arg(long, value_delimiter = ',')]
+    pub joint_names: Option<Vec<String>>,
     /// Mapping method: iom, iom-paper, dmm, epdm-x, epdm-y, epdm-z.
     #[arg(long, value_parser = super::parse_method, default_value = "iom")]
     pub method: Method,
@@ -49,6 +62,9 @@ impl NodeArgs {
         self.check()?;
         let fixed = self.kappa.as_deref().map(super::parse_kappa).transpose()?;
         if self.engine == "ideal" {
+            if self.robot.is_some() {
+                anyhow::bail!("--robot is only for --engine session (the ideal slave has no arm)");
+            }
             if self.controller != ControllerKind::default().name() {
                 anyhow::bail!(
                     "--controller is only for --engine session (the ideal slave has none)"
@@ -70,20 +86,11 @@ impl NodeArgs {
         if self.no_bias {
             anyhow::bail!("--no-bias is only for --engine ideal (the session applies eq 30)");
         }
-        let names: [String; 5] =
-            self.joint_names
-                .clone()
-                .try_into()
-                .map_err(|v: Vec<String>| {
-                    anyhow::anyhow!("--joint-names needs five names, got {}", v.len())
-                })?;
-        let q0 = match self.start.as_str() {
-            "config1" => Configuration::One.joints(),
-            "config2" => Configuration::Two.joints(),
-            "config3" => Configuration::Three.joints(),
-            _ => TeleopMan::HOME,
-        };
+        let model = self.model()?;
+        let names = self.joint_names_for(&model)?;
+        let q0 = start_joints(&self.start, &model)?;
         let mut cfg = SessionConfig {
+            model,
             kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
             ..Default::default()
         };
@@ -96,6 +103,25 @@ impl NodeArgs {
         Ok(Box::new(
             SessionEngine::new(cfg, self.method, q0, names)?.with_timing(timing),
         ))
+    }
+
+    /// The slave arm: `--robot`'s URDF chain, or the Teleop-Man.
+    pub fn model(&self) -> anyhow::Result<RobotModel> {
+        super::robot::load_model(
+            self.robot.as_deref(),
+            self.base.as_deref(),
+            self.tip.as_deref(),
+        )
+    }
+
+    /// `--joint-names`, else the arm's own joint names.
+    fn joint_names_for(&self, model: &RobotModel) -> anyhow::Result<[String; 5]> {
+        match &self.joint_names {
+            None => Ok(model.joint_names()),
+            Some(v) => v.clone().try_into().map_err(|v: Vec<String>| {
+                anyhow::anyhow!("--joint-names needs five names, got {}", v.len())
+            }),
+        }
     }
 
     fn check(&self) -> anyhow::Result<()> {
@@ -127,8 +153,11 @@ impl NodeArgs {
         let mut m = super::replay::EngineArgs {
             engine: Some(self.engine.clone()),
             methods: vec![self.method],
+            robot: self.robot.as_ref().map(|p| p.display().to_string()),
+            base: self.base.clone(),
+            tip: self.tip.clone(),
             start: Some(self.start.clone()),
-            joint_names: Some(self.joint_names.clone()),
+            joint_names: self.joint_names.clone(),
             kappa: self.kappa.clone(),
             q5_joint: Some(self.q5_joint.clone()),
             no_bias: self.no_bias,
@@ -164,4 +193,21 @@ pub async fn stop_signal() -> &'static str {
         let _ = tokio::signal::ctrl_c().await;
         "Ctrl-C"
     }
+}
+
+/// The joints `--start` names on `model`: Fig. 8's configurations are the Teleop-Man's, so
+/// another arm only starts at its home.
+pub fn start_joints(start: &str, model: &RobotModel) -> anyhow::Result<Joints> {
+    let teleop_man = model.teleop_man().is_some();
+    Ok(match start {
+        "home" => model.home(),
+        "config1" | "config2" | "config3" if !teleop_man => anyhow::bail!(
+            "--start {start} is a Teleop-Man configuration (Fig. 8); {} starts at home",
+            model.name()
+        ),
+        "config1" => Configuration::One.joints(),
+        "config2" => Configuration::Two.joints(),
+        "config3" => Configuration::Three.joints(),
+        other => anyhow::bail!("unknown start {other:?}"),
+    })
 }

@@ -19,14 +19,14 @@ use crate::recording::replay::{
     EngineKind, Marker, MarkerKind, Replay, ReplaySettings, ReplaySink, ReplayStep,
 };
 use crate::recording::{RecordingMeta, TOOL};
-use crate::robot::{Configuration, ControllerKind, TeleopMan};
+use crate::robot::ControllerKind;
 use crate::session::KappaMode;
 use crate::session::clock::StepTiming;
 
 /// The engine settings shared by `serve` (recorded in the metadata) and `replay`.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct EngineArgs {
-    /// `session` (Teleop-Man with its two-layer controller) or `ideal` (the slave
+    /// `session` (the slave arm with its two-layer controller) or `ideal` (the slave
     /// reaches R_sd at once). Default: the recording's, else session.
     #[arg(long, value_parser = ["session", "ideal"])]
     pub engine: Option<String>,
@@ -34,7 +34,19 @@ pub struct EngineArgs {
     /// epdm-y, epdm-z. Default: the recording's, else iom.
     #[arg(long = "method", value_parser = super::parse_method)]
     pub methods: Vec<Method>,
-    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8).
+    /// The slave arm (session engine): a URDF file with a five-joint chain. Default: the
+    /// recording's, else the built-in Teleop-Man (`teleop-man`).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// The URDF chain's base link (default: the recording's, else the root link).
+    #[arg(long)]
+    pub base: Option<String>,
+    /// The URDF chain's tip link (default: the recording's, else the deepest link with
+    /// five movable joints above it).
+    #[arg(long)]
+    pub tip: Option<String>,
+    /// Where the simulated slave starts: home, config1, config2, config3 (Fig. 8; a
+    /// URDF arm starts at home).
     #[arg(long, value_parser = ["home", "config1", "config2", "config3"])]
     pub start: Option<String>,
     /// The slave's five joint names in the joint states (session engine).
@@ -67,6 +79,9 @@ mod keys {
     pub const STALE_MS: &str = "stale_ms";
     pub const KAPPA_FIXED: &str = "kappa_fixed";
     pub const CONTROLLER: &str = "controller";
+    pub const ROBOT_URDF: &str = "robot_urdf";
+    pub const ROBOT_BASE: &str = "robot_base";
+    pub const ROBOT_TIP: &str = "robot_tip";
 }
 
 impl EngineArgs {
@@ -119,6 +134,17 @@ impl EngineArgs {
         put(keys::STALE_MS, self.stale_ms.map(|ms| ms.to_string()));
         put(keys::KAPPA_FIXED, self.kappa.clone());
         put(keys::CONTROLLER, self.controller.clone());
+        put(keys::ROBOT_URDF, self.robot.clone());
+        put(keys::ROBOT_BASE, self.base.clone());
+        put(keys::ROBOT_TIP, self.tip.clone());
+        if let Some(r) = &self.robot {
+            // The robot's name is in the URDF; the path says which file it was.
+            meta.robot = if r == super::robot::BUILT_IN {
+                "teleop-man".into()
+            } else {
+                "urdf".into()
+            };
+        }
         if let Some(k) = &self.kappa {
             meta.kappa = format!("fixed {k}");
         }
@@ -149,17 +175,29 @@ impl EngineArgs {
             .clone()
             .or_else(|| extra(keys::START))
             .unwrap_or_else(|| "home".into());
-        let q0 = match start.as_str() {
-            "config1" => Configuration::One.joints(),
-            "config2" => Configuration::Two.joints(),
-            "config3" => Configuration::Three.joints(),
-            "home" => TeleopMan::HOME,
-            other => anyhow::bail!("unknown start {other:?}"),
+        let urdf = self.robot.clone().or_else(|| extra(keys::ROBOT_URDF));
+        let (base, tip) = match (&self.robot, urdf.is_some()) {
+            // Another URDF than the recording's: its own chain unless told.
+            (Some(_), _) => (self.base.clone(), self.tip.clone()),
+            (None, true) => (
+                self.base.clone().or_else(|| extra(keys::ROBOT_BASE)),
+                self.tip.clone().or_else(|| extra(keys::ROBOT_TIP)),
+            ),
+            (None, false) => (self.base.clone(), self.tip.clone()),
         };
+        let model = super::robot::load_model(
+            urdf.as_deref().map(Path::new),
+            base.as_deref(),
+            tip.as_deref(),
+        )?;
+        if urdf.is_some() && engine == "ideal" {
+            anyhow::bail!("--robot is only for --engine session (the ideal slave has no arm)");
+        }
+        let q0 = super::node_args::start_joints(&start, &model)?;
         let names: Vec<String> = self.joint_names.clone().unwrap_or_else(|| {
             extra(keys::JOINT_NAMES)
                 .map(|s| s.split(',').map(String::from).collect())
-                .unwrap_or_else(|| ["q1", "q2", "q3", "q4", "q5"].map(String::from).to_vec())
+                .unwrap_or_else(|| model.joint_names().to_vec())
         });
         let joint_names: [String; 5] = names.try_into().map_err(|v: Vec<String>| {
             anyhow::anyhow!("five joint names needed, got {}", v.len())
@@ -188,6 +226,7 @@ impl EngineArgs {
             ..ReplaySettings::default()
         };
         s.session.kappa = fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed);
+        s.session.model = model;
         if self.controller.is_some() && s.engine == EngineKind::Ideal {
             anyhow::bail!("--controller is only for --engine session (the ideal slave has none)");
         }

@@ -10,9 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use super::jsonl::{Line, read_line_bounded};
 use crate::geometry::so3::rot_to_wxyz;
-use crate::robot::Joints;
 use crate::robot::chain::SerialChain;
 use crate::robot::urdf::{ChainSpec, chain_from_urdf};
+use crate::robot::{Joints, RobotModel, UrdfArm};
 
 /// Longest accepted input line, bytes; a longer one gets an error line and is skipped
 /// without being held in memory.
@@ -199,4 +199,42 @@ pub fn run_robot(args: &RobotArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What `--robot` names the built-in Teleop-Man by (a replay of a URDF arm's recording
+/// can run it on the built-in arm instead).
+pub const BUILT_IN: &str = "teleop-man";
+
+/// The slave of `serve`, `bridge` and `replay`: the chain `base` → `tip` of the URDF at
+/// `urdf` ([`UrdfArm::new`]: its speed limits and home), or the built-in Teleop-Man
+/// (no path, or [`BUILT_IN`]).
+pub fn load_model(
+    urdf: Option<&std::path::Path>,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> anyhow::Result<RobotModel> {
+    let urdf = urdf.filter(|p| *p != std::path::Path::new(BUILT_IN));
+    let Some(path) = urdf else {
+        if base.is_some() || tip.is_some() {
+            anyhow::bail!("--base and --tip choose a chain of a --robot URDF");
+        }
+        return Ok(RobotModel::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("cannot read the URDF {}: {e}", path.display()))?;
+    let spec = ChainSpec {
+        base: base.map(String::from),
+        tip: tip.map(String::from),
+    };
+    let chain =
+        chain_from_urdf(&text, &spec).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let arm = UrdfArm::new(chain, path.display().to_string());
+    if arm.chain.kappa(&arm.home).is_err() {
+        anyhow::bail!(
+            "{}: κ is not defined at the arm's home (the middle of its joint ranges, \
+             or q = 0): the arm is singular there",
+            path.display()
+        );
+    }
+    Ok(arm.into())
 }

@@ -113,7 +113,8 @@ pub fn run_script(
 ) -> Result<Vec<Vec<StepRecord>>, SessionError> {
     let dt = config.controller.dt;
     let n = script.steps(dt).min(max_steps.unwrap_or(usize::MAX));
-    let mut session = Session::new(config, methods, script.q0)?;
+    let q0 = script.q0_for(&config.model);
+    let mut session = Session::new(config, methods, q0)?;
     let mut rec = RecordBuffer::new(methods.len(), n);
     for k in 0..n {
         session.step_with(&script.sample(k as f64 * dt), &mut rec)?;

@@ -213,7 +213,7 @@ impl Replay {
             let (engine, p_s, r_s): (Box<dyn NodeEngine>, _, _) = match settings.engine {
                 EngineKind::Session => {
                     let e = SessionEngine::new(
-                        settings.session,
+                        settings.session.clone(),
                         m,
                         settings.q0,
                         settings.joint_names.clone(),

@@ -31,7 +31,7 @@
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
-use super::{Jacobian, Joints, Kinematics, N_JOINTS, TeleopMan};
+use super::{Jacobian, Joints, Kinematics, N_JOINTS, RobotModel};
 use crate::geometry::{Rot, so3};
 
 /// Controller parameters.
@@ -187,6 +187,28 @@ fn damped_pinv_with(a: &Mat35, aat: &Matrix3<f64>, lambda: f64) -> Mat53 {
     }
 }
 
+/// The projector onto the null space of J_p, I − V_r V_rᵀ over the singular directions
+/// above rounding. Used where layer 1 is damped: I − J_p⁺_λ J_p is then not a projector,
+/// and its leftover on the directions the wrist cannot turn about (κ) is a small singular
+/// value of J_ω N that the second layer's pseudo-inverse would invert into joint speeds
+/// without bound (an arm whose position joints also turn the tip, such as the SO-100,
+/// runs away at its speed limits).
+fn null_space_projector(jp: &Mat35) -> Mat55 {
+    let svd = jp.transpose().svd(true, false);
+    let mut n = Mat55::identity();
+    let (Some(u), s) = (svd.u, svd.singular_values) else {
+        return n;
+    };
+    let tol = 1e-12 * s.max().max(f64::MIN_POSITIVE);
+    for k in 0..3 {
+        if s[k] > tol {
+            let col = u.column(k);
+            n -= col * col.transpose();
+        }
+    }
+    n
+}
+
 /// What both controllers aim at in one period: the task velocities and layer 1's damping.
 pub(super) struct Task {
     /// Linear velocity v = v_ff + K_p (p_sd − p), m/s.
@@ -262,7 +284,11 @@ impl Controller {
         } = Task::new(c, kin, p_sd, r_sd, ff);
         let jp_pinv = damped_pinv_with(&jp, &jjt, lambda);
         let qd1: Joints = jp_pinv * v;
-        let n: Mat55 = Mat55::identity() - jp_pinv * jp;
+        let n: Mat55 = if lambda == 0.0 {
+            Mat55::identity() - jp_pinv * jp
+        } else {
+            null_space_projector(&jp)
+        };
         let a: Mat35 = jw * n;
         let qd: Joints = qd1 + damped_pinv(&a, c.damping_orientation) * (w - jw * qd1);
         (
@@ -282,12 +308,15 @@ impl Controller {
     /// can never poison the state.
     pub fn step(
         &self,
-        model: &TeleopMan,
+        model: &RobotModel,
         q: &mut Joints,
         p_sd: &Vector3<f64>,
         r_sd: &Rot,
     ) -> ControllerStatus {
-        let kin = model.kinematics(q);
+        let Ok(kin) = model.kinematics(q) else {
+            // Non-finite joints: nothing to move towards.
+            return ControllerStatus::default();
+        };
         self.step_ff(model, q, &kin, p_sd, r_sd, &Feedforward::default())
     }
 
@@ -295,7 +324,7 @@ impl Controller {
     /// `kin = model.kinematics(q)`.
     pub fn step_ff(
         &self,
-        model: &TeleopMan,
+        model: &RobotModel,
         q: &mut Joints,
         kin: &Kinematics,
         p_sd: &Vector3<f64>,
@@ -310,7 +339,7 @@ impl Controller {
 
     fn step_pinv(
         &self,
-        model: &TeleopMan,
+        model: &RobotModel,
         q: &mut Joints,
         kin: &Kinematics,
         p_sd: &Vector3<f64>,
@@ -322,9 +351,10 @@ impl Controller {
             status.speed_scale = 0.0;
             return status;
         }
+        let (q_min, q_max, qd_max) = (model.q_min(), model.q_max(), model.qd_max());
         let mut ratio: f64 = 1.0;
         for i in 0..N_JOINTS {
-            let r = qd[i].abs() / model.qd_max[i];
+            let r = qd[i].abs() / qd_max[i];
             if r > ratio {
                 ratio = r;
             }
@@ -335,11 +365,11 @@ impl Controller {
         status.speed_scale = 1.0 / ratio;
         let mut next = *q + qd * self.config.dt;
         for i in 0..N_JOINTS {
-            if next[i] < model.q_min[i] {
-                next[i] = model.q_min[i];
+            if next[i] < q_min[i] {
+                next[i] = q_min[i];
                 status.at_limit |= 1 << i;
-            } else if next[i] > model.q_max[i] {
-                next[i] = model.q_max[i];
+            } else if next[i] > q_max[i] {
+                next[i] = q_max[i];
                 status.at_limit |= 1 << i;
             }
         }
@@ -352,7 +382,7 @@ impl Controller {
     /// the arm never stops for it; non-finite input leaves q as it is, as there.
     fn step_qp(
         &self,
-        model: &TeleopMan,
+        model: &RobotModel,
         q: &mut Joints,
         kin: &Kinematics,
         p_sd: &Vector3<f64>,
@@ -389,13 +419,15 @@ impl Controller {
             }
         };
         let mut next = *q + qd * c.dt;
+        let (q_min, q_max) = (model.q_min(), model.q_max());
         for i in 0..N_JOINTS {
-            let tol = 1e-12 * (1.0 + model.q_max[i].abs().max(model.q_min[i].abs()));
-            if next[i] <= model.q_min[i] + tol {
-                next[i] = next[i].max(model.q_min[i]);
+            // Rounding room at a finite limit; a continuous joint (±∞) never reaches one.
+            let tol = |limit: f64| 1e-12 * (1.0 + limit.abs());
+            if q_min[i].is_finite() && next[i] <= q_min[i] + tol(q_min[i]) {
+                next[i] = next[i].max(q_min[i]);
                 status.at_limit |= 1 << i;
-            } else if next[i] >= model.q_max[i] - tol {
-                next[i] = next[i].min(model.q_max[i]);
+            } else if q_max[i].is_finite() && next[i] >= q_max[i] - tol(q_max[i]) {
+                next[i] = next[i].min(q_max[i]);
                 status.at_limit |= 1 << i;
             }
         }
@@ -409,13 +441,14 @@ mod tests {
     use super::*;
     use crate::geometry::so3;
     use crate::robot::Configuration;
+    use crate::robot::TeleopMan;
 
     fn run(q0: Joints, p_sd: Vector3<f64>, r_sd: Rot, steps: usize) -> Joints {
         let m = TeleopMan::default();
         let c = Controller::default();
         let mut q = q0;
         for _ in 0..steps {
-            c.step(&m, &mut q, &p_sd, &r_sd);
+            c.step(&m.into(), &mut q, &p_sd, &r_sd);
         }
         q
     }
@@ -457,7 +490,7 @@ mod tests {
         let mut worst_p: f64 = 0.0;
         for _ in 0..500 {
             let before = q;
-            c.step(&m, &mut q, &p0, &r_sd);
+            c.step(&m.into(), &mut q, &p0, &r_sd);
             assert!(q.iter().all(|x| x.is_finite()));
             for i in 0..N_JOINTS {
                 // Relative slack 1e-12 for the rounding of q + qd·dt.
@@ -504,7 +537,7 @@ mod tests {
         let r_sd = so3::exp(&Vector3::new(0.0, 2.0, 2.0));
         for _ in 0..100 {
             let q0 = q;
-            let st = c.step(&m, &mut q, &Vector3::new(0.3, 0.3, 0.5), &r_sd);
+            let st = c.step(&m.into(), &mut q, &Vector3::new(0.3, 0.3, 0.5), &r_sd);
             let qd = (q - q0) / c.config.dt;
             for i in 0..N_JOINTS {
                 assert!(qd[i].abs() <= m.qd_max[i] * (1.0 + 1e-12));

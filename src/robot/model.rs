@@ -163,6 +163,21 @@ impl RobotModel {
         }
     }
 
+    /// Whether `other` is the same arm (the same kinematics and position limits; speed
+    /// limits may differ), so that joint vectors of one mean the same on the other.
+    pub fn same_arm(&self, other: &RobotModel) -> bool {
+        match (self, other) {
+            (RobotModel::TeleopMan(a), RobotModel::TeleopMan(b)) => {
+                TeleopMan {
+                    qd_max: b.qd_max,
+                    ..*a
+                } == *b
+            }
+            (RobotModel::Urdf(a), RobotModel::Urdf(b)) => Arc::ptr_eq(a, b) || a.chain == b.chain,
+            _ => false,
+        }
+    }
+
     /// Clamp a joint vector into the position limits.
     pub fn clamp(&self, q: &Joints) -> Joints {
         match self {

@@ -45,7 +45,7 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 
-use super::{Jacobian, Joints, N_JOINTS, TeleopMan};
+use super::{Jacobian, Joints, N_JOINTS, RobotModel};
 
 type Mat35 = SMatrix<f64, 3, N_JOINTS>;
 type Mat55 = SMatrix<f64, N_JOINTS, N_JOINTS>;
@@ -72,20 +72,21 @@ pub enum QpError {
 /// The joint-speed box of one period, rad/s: the speed limits and the position limits
 /// reachable in `dt_s`. A joint already outside its range gets a box that only moves it
 /// back (lb = ub at the nearest speed towards the range).
-pub fn speed_box(model: &TeleopMan, q: &Joints, dt_s: f64) -> (Joints, Joints) {
+pub fn speed_box(model: &RobotModel, q: &Joints, dt_s: f64) -> (Joints, Joints) {
+    let (q_min, q_max, qd_max) = (model.q_min(), model.q_max(), model.qd_max());
     let mut lb = Joints::zeros();
     let mut ub = Joints::zeros();
     for i in 0..N_JOINTS {
-        let lo = (-model.qd_max[i]).max((model.q_min[i] - q[i]) / dt_s);
-        let hi = model.qd_max[i].min((model.q_max[i] - q[i]) / dt_s);
+        let lo = (-qd_max[i]).max((q_min[i] - q[i]) / dt_s);
+        let hi = qd_max[i].min((q_max[i] - q[i]) / dt_s);
         if lo <= hi {
             lb[i] = lo;
             ub[i] = hi;
         } else {
-            let v = if q[i] < model.q_min[i] {
-                lo.min(model.qd_max[i])
+            let v = if q[i] < q_min[i] {
+                lo.min(qd_max[i])
             } else {
-                hi.max(-model.qd_max[i])
+                hi.max(-qd_max[i])
             };
             lb[i] = v;
             ub[i] = v;
@@ -393,6 +394,7 @@ pub fn joint_velocity(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::TeleopMan;
 
     /// Brute force: every assignment of the five joints to free / lower / upper, each
     /// solved in closed form; the best feasible one. Independent of Clarabel and of the
@@ -544,7 +546,7 @@ mod tests {
             let pinv = controller(ControllerKind::PseudoInverse);
             let (qd_pinv, st) = pinv.joint_velocity(&kin, &p_sd, &r_sd, &ff);
             prop_assume!(st.damping == 0.0);
-            let (lb, ub) = speed_box(&m, &q, pinv.config.dt);
+            let (lb, ub) = speed_box(&m.into(), &q, pinv.config.dt);
             // Inactive by a margin, so the case is the one the claim is about.
             prop_assume!((0..N_JOINTS).all(|i| qd_pinv[i] > lb[i] + 1e-3 && qd_pinv[i] < ub[i] - 1e-3));
             let c = &pinv.config;
@@ -570,7 +572,7 @@ mod tests {
             let c = controller(ControllerKind::HierarchicalQp);
             for _ in 0..30 {
                 let before = q;
-                let st = c.step(&m, &mut q, &p_sd, &r_sd);
+                let st = c.step(&m.into(), &mut q, &p_sd, &r_sd);
                 prop_assert!(!st.qp_fallback);
                 for i in 0..N_JOINTS {
                     prop_assert!(q[i] >= m.q_min[i] && q[i] <= m.q_max[i]);
@@ -592,7 +594,7 @@ mod tests {
             let t = k as f64 * c.config.dt;
             let p_sd = start.p + Vector3::new(0.0, 0.05, 0.02) * t;
             let r_sd = so3::exp(&(Vector3::z() * (5.0 * t))) * start.r;
-            let st = c.step(model, &mut q, &p_sd, &r_sd);
+            let st = c.step(&(*model).into(), &mut q, &p_sd, &r_sd);
             assert!(!st.qp_fallback);
             worst = worst.max((model.fk(&q).p - p_sd).norm());
         }
@@ -646,7 +648,7 @@ mod tests {
         q[3] = 2.5;
         let mut hit = None;
         for k in 0..300 {
-            let st = c.step(&m, &mut q, &home.p, &r_sd);
+            let st = c.step(&m.into(), &mut q, &home.p, &r_sd);
             assert!(q[3] <= m.q_max[3]);
             if st.at_limit & (1 << 3) != 0 && hit.is_none() {
                 hit = Some(k);

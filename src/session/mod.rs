@@ -28,7 +28,9 @@
 //! 1. On the first sample, and after [`Session::reclutch`], capture the offsets of eq 30
 //!    from the raw master reading and the lane's current slave pose.
 //! 2. (p_m, R_m) = eq 30 applied to the raw reading (p_m(t), R_m(t)).
-//! 3. κ: the wrist-frame κ of the slave's current q5 (eq 27), or a fixed κ
+//! 3. κ: the wrist-frame κ of the slave's current configuration (eq 27 for the
+//!    Teleop-Man, the Jacobian's missing direction for a URDF arm; where that is not
+//!    defined, the lane's last κ, flagged in [`StepRecord::kappa_singular`]), or a fixed κ
 //!    ([`KappaMode::Fixed`], Section VI-B sets κ = x).
 //! 4. (p_sd, R_sd) from the lane's [`Mapper`] with R_s = the slave's current orientation.
 //!    κ is right-multiplied (γ(θ) = R_m exp(θκ)), so it is passed in the wrist frame.
@@ -47,9 +49,10 @@ use crate::geometry::so3::{self, RotVec};
 use crate::geometry::{
     Axis, BiasCompensation, Degeneracy, FopOptions, MapInput, Mapper, Method, Rot,
 };
+use crate::robot::chain::KinematicsError;
 use crate::robot::{
     Controller, ControllerConfig, ControllerStatus, Feedforward, Joints, Kinematics, Pose,
-    TeleopMan,
+    RobotModel,
 };
 
 /// Errors of the session API (bad input never panics).
@@ -78,6 +81,10 @@ pub enum SessionError {
     /// A configuration value was out of range.
     #[error("invalid configuration: {0}")]
     InvalidConfig(&'static str),
+    /// The robot model's kinematics are not defined at the given joints (a URDF arm
+    /// whose pose overflows).
+    #[error("robot kinematics: {0}")]
+    Kinematics(#[from] KinematicsError),
 }
 
 /// A raw master reading (p_m(t), R_m(t)) in the master's base frame.
@@ -138,10 +145,10 @@ pub enum SlaveMode {
 }
 
 /// Session parameters (shared by all lanes).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SessionConfig {
     /// The slave model.
-    pub model: TeleopMan,
+    pub model: RobotModel,
     /// The slave controller (its `dt` is the session's step).
     pub controller: ControllerConfig,
     /// Degeneracy thresholds of the IOM mapping.
@@ -160,7 +167,7 @@ pub struct SessionConfig {
 impl Default for SessionConfig {
     fn default() -> Self {
         Self {
-            model: TeleopMan::default(),
+            model: RobotModel::default(),
             controller: ControllerConfig::default(),
             fop: FopOptions::default(),
             kappa: KappaMode::FromJoints,
@@ -193,6 +200,9 @@ pub struct StepRecord {
     pub q_cmd: Joints,
     /// The wrist-frame κ the mapping used this step.
     pub kappa: Axis,
+    /// κ was not defined at the slave's configuration (a URDF arm at a singularity), so
+    /// the lane's last κ was used.
+    pub kappa_singular: bool,
     /// θ_min (IOM), 0 (DMM), `None` (EPDM).
     pub theta_min: Option<f64>,
     /// Degeneracy of the IOM foot of perpendicular (Regular for the other methods).
@@ -308,6 +318,9 @@ pub struct Lane {
     q: Joints,
     /// Pose and Jacobian of `q`, kept in step with it (one kinematics pass per step).
     kin: Kinematics,
+    /// The last κ that was defined at this lane's configuration (held through
+    /// singularities).
+    kappa: Axis,
     mode: SlaveMode,
     bias: BiasCompensation,
     last: Option<StepRecord>,
@@ -357,6 +370,14 @@ pub struct Session {
     steps: u64,
 }
 
+/// κ at a lane's starting joints, or x where it is not defined there (a URDF arm
+/// started at a singularity; the steps say so until κ is defined).
+fn initial_kappa(model: &RobotModel, q: &Joints, kin: &Kinematics) -> Axis {
+    model
+        .kappa_at(q, kin)
+        .unwrap_or_else(|_| Axis::new_unchecked(Vector3::x()))
+}
+
 fn check_joints(q: &Joints) -> Result<(), SessionError> {
     if q.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -384,7 +405,8 @@ impl Session {
         }
         check_joints(&q0)?;
         let q0 = config.model.clamp(&q0);
-        let kin0 = config.model.kinematics(&q0);
+        let kin0 = config.model.kinematics(&q0)?;
+        let kappa0 = initial_kappa(&config.model, &q0, &kin0);
         let lanes = methods
             .iter()
             .map(|&m| {
@@ -394,6 +416,7 @@ impl Session {
                     mapper,
                     q: q0,
                     kin: kin0,
+                    kappa: kappa0,
                     mode: SlaveMode::Simulated,
                     bias: BiasCompensation::default(),
                     last: None,
@@ -455,7 +478,8 @@ impl Session {
     pub fn set_joints(&mut self, lane: usize, q: Joints) -> Result<(), SessionError> {
         check_joints(&q)?;
         let q = self.config.model.clamp(&q);
-        let kin = self.config.model.kinematics(&q);
+        let kin = self.config.model.kinematics(&q)?;
+        let kappa = self.config.model.kappa_at(&q, &kin).ok();
         let l = self.lane_mut(lane)?;
         if l.mode == SlaveMode::Simulated {
             // Placing a simulated slave is a jump: no velocity to feed forward across it.
@@ -463,6 +487,9 @@ impl Session {
         }
         l.q = q;
         l.kin = kin;
+        if let Some(k) = kappa {
+            l.kappa = k;
+        }
         Ok(())
     }
 
@@ -503,10 +530,12 @@ impl Session {
     pub fn reset(&mut self, q0: Joints) -> Result<(), SessionError> {
         check_joints(&q0)?;
         let q0 = self.config.model.clamp(&q0);
-        let kin0 = self.config.model.kinematics(&q0);
+        let kin0 = self.config.model.kinematics(&q0)?;
+        let kappa0 = initial_kappa(&self.config.model, &q0, &kin0);
         for l in &mut self.lanes {
             l.q = q0;
             l.kin = kin0;
+            l.kappa = kappa0;
             l.mapper.reset();
             l.bias = BiasCompensation::default();
             l.last = None;
@@ -570,9 +599,15 @@ impl Session {
                 lane.prev_target = None;
             }
             let (p_m, r_m) = lane.bias.apply(&sample.p, &sample.r);
-            let kappa = match self.config.kappa {
-                KappaMode::FromJoints => model.kappa(&lane.q),
-                KappaMode::Fixed(k) => k,
+            let (kappa, kappa_singular) = match self.config.kappa {
+                KappaMode::FromJoints => match model.kappa_at(&lane.q, &kin) {
+                    Ok(k) => {
+                        lane.kappa = k;
+                        (k, false)
+                    }
+                    Err(_) => (lane.kappa, true),
+                },
+                KappaMode::Fixed(k) => (k, false),
             };
             let out = lane.mapper.map(&MapInput {
                 r_m,
@@ -588,10 +623,19 @@ impl Session {
             };
             lane.prev_target = Some((out.p_sd, out.r_sd));
             let mut q_cmd = lane.q;
-            let cs = controller.step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
+            let mut cs = controller.step_ff(model, &mut q_cmd, &kin, &out.p_sd, &out.r_sd, &ff);
             if lane.mode == SlaveMode::Simulated {
-                lane.q = q_cmd;
-                lane.kin = model.kinematics(&lane.q);
+                match model.kinematics(&q_cmd) {
+                    Ok(k) => {
+                        lane.q = q_cmd;
+                        lane.kin = k;
+                    }
+                    Err(_) => {
+                        // A pose that overflows is not a place to move to: hold.
+                        q_cmd = lane.q;
+                        cs.speed_scale = 0.0;
+                    }
+                }
             }
             let after = lane.kin.pose;
             let rec = StepRecord {
@@ -605,6 +649,7 @@ impl Session {
                 q: lane.q,
                 q_cmd,
                 kappa,
+                kappa_singular,
                 theta_min: out.theta_min,
                 status: out.status,
                 degenerate_margin: out.degenerate_margin,

@@ -193,21 +193,31 @@ fn summary_table(st: &mut RobotMode, ui: &mut egui::Ui) {
 fn joints_ui(st: &mut RobotMode, ui: &mut egui::Ui) {
     ui.label("Slave joints (all lanes; re-clutches)");
     let sel = st.sim.selected();
-    let model = st.sim.config().model;
+    let model = &st.sim.config().model;
+    let (q_min, q_max, names) = (model.q_min(), model.q_max(), model.joint_names());
     if let Some(lane) = st.sim.session().lanes().get(sel) {
         let mut q: Joints = lane.joints();
         let margins = st.sim.limit_margins(sel).unwrap_or(Joints::repeat(1.0));
         let mut moved = false;
         for j in 0..5 {
             let near = margins[j] <= view::LIMIT_WARN;
-            let text = format!("q{}", j + 1);
-            let resp = ui.add(
-                egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {
-                    egui::RichText::new(format!("{text} (near limit)")).color(palette::WARN)
-                } else {
-                    egui::RichText::new(text)
-                }),
-            );
+            let text = names[j].clone();
+            // A continuous joint has no limits; its slider spans one turn each way.
+            let lo = if q_min[j].is_finite() {
+                q_min[j]
+            } else {
+                -std::f64::consts::TAU
+            };
+            let hi = if q_max[j].is_finite() {
+                q_max[j]
+            } else {
+                std::f64::consts::TAU
+            };
+            let resp = ui.add(egui::Slider::new(&mut q[j], lo..=hi).text(if near {
+                egui::RichText::new(format!("{text} (near limit)")).color(palette::WARN)
+            } else {
+                egui::RichText::new(text)
+            }));
             moved |= resp.changed();
         }
         if moved {

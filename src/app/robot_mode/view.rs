@@ -17,7 +17,7 @@ use crate::app::render::palette::{
 };
 use crate::app::render::scene::{MarkerStyle, Scene3d};
 use crate::geometry::Rot;
-use crate::robot::{Joints, N_JOINTS, TeleopMan};
+use crate::robot::{Joints, N_JOINTS, RobotModel, TeleopMan};
 use crate::session::driver::Sim;
 
 /// Margin to a joint limit (rad) below which a joint is drawn amber.
@@ -203,7 +203,7 @@ fn arm(
 /// Build the robot view's scene from the simulation's current state.
 pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let mut s = Scene3d::new();
-    let model = sim.config().model;
+    let model = &sim.config().model;
     floor_grid(&mut s, e);
     // Base frame and pedestal.
     triad(
@@ -228,18 +228,28 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let sel = sim.selected().min(lanes.len().saturating_sub(1));
     for (i, l) in lanes.iter().enumerate() {
         if i != sel {
-            let over = lanes
-                .get(sel)
-                .map(|x| ArmGeometry::new(&model, &x.joints()));
-            arm(
-                &mut s,
-                &model,
-                &l.joints(),
-                method_color(l.method()),
-                true,
-                over.as_ref(),
-                e,
-            );
+            match model {
+                RobotModel::TeleopMan(tm) => {
+                    let over = lanes.get(sel).map(|x| ArmGeometry::new(tm, &x.joints()));
+                    arm(
+                        &mut s,
+                        tm,
+                        &l.joints(),
+                        method_color(l.method()),
+                        true,
+                        over.as_ref(),
+                        e,
+                    );
+                }
+                _ => chain_arm(
+                    &mut s,
+                    model,
+                    &l.joints(),
+                    method_color(l.method()),
+                    true,
+                    e,
+                ),
+            }
             let pose = l.pose();
             let tip = pose.p + pose.r * Vector3::x() * (TOOL_LEN + 0.03);
             s.label(
@@ -252,15 +262,25 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let Some(lane) = lanes.get(sel) else {
         return s;
     };
-    arm(
-        &mut s,
-        &model,
-        &lane.joints(),
-        method_color(lane.method()),
-        false,
-        None,
-        e,
-    );
+    match model {
+        RobotModel::TeleopMan(tm) => arm(
+            &mut s,
+            tm,
+            &lane.joints(),
+            method_color(lane.method()),
+            false,
+            None,
+            e,
+        ),
+        _ => chain_arm(
+            &mut s,
+            model,
+            &lane.joints(),
+            method_color(lane.method()),
+            false,
+            e,
+        ),
+    }
     let pose = lane.pose();
     // Wrist frame R_s and κ at the wrist.
     triad(&mut s, &pose.p, &pose.r, TRIAD_LEN, 3.5, false, None);
@@ -273,7 +293,9 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let kappa = match lane.last() {
         Some(r) => r.kappa,
         None => match sim.session().config().kappa {
-            crate::session::KappaMode::FromJoints => model.kappa(&lane.joints()),
+            crate::session::KappaMode::FromJoints => model
+                .kappa(&lane.joints())
+                .unwrap_or_else(|_| crate::geometry::Axis::new_unchecked(Vector3::x())),
             crate::session::KappaMode::Fixed(k) => k,
         },
     };
@@ -309,6 +331,64 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     }
     s.set_overlay(false);
     s
+}
+
+/// Any five-joint arm drawn from its kinematics alone: links from joint origin to joint
+/// origin to the controlled frame, each joint an axle along its axis with the same limit
+/// colours and labels as the Teleop-Man's.
+fn chain_arm(
+    s: &mut Scene3d,
+    model: &RobotModel,
+    q: &Joints,
+    color: Color32,
+    ghost: bool,
+    e: &Emphasis,
+) {
+    let (Ok(frames), Ok(tip)) = (model.joint_frames(q), model.fk(q)) else {
+        return;
+    };
+    let col = if ghost {
+        mix(color, e.background, 0.35)
+    } else {
+        color
+    };
+    let w = if ghost { 4.0 } else { 9.0 };
+    let mut pts: Vec<Vector3<f64>> = vec![Vector3::zeros()];
+    pts.extend(frames.iter().map(|f| f.world_from_joint.p));
+    pts.push(tip.p);
+    s.polyline(&pts, col, w);
+    if ghost {
+        return;
+    }
+    let margins = model.limit_margin(q);
+    let (names, q_min) = (model.joint_names(), model.q_min());
+    for (j, f) in frames.iter().enumerate() {
+        let margin = margins[j];
+        let jc = if margin <= LIMIT_HIT {
+            JOINT_LIMIT_HIT
+        } else if margin <= LIMIT_WARN {
+            WARN
+        } else {
+            JOINT
+        };
+        let p = f.world_from_joint.p;
+        let a = f.axis_world;
+        s.segment(&(p - 0.04 * a), &(p + 0.04 * a), jc, 4.0);
+        s.marker(&p, jc, 6.5, MarkerStyle::Disc);
+        if margin <= LIMIT_WARN {
+            let which = if (q[j] - q_min[j]).abs() <= margin {
+                "min"
+            } else {
+                "max"
+            };
+            s.label_at(
+                &p,
+                format!("{} {:.2} from {which}", names[j], margin.max(0.0)),
+                jc,
+                [-120.0, -56.0],
+            );
+        }
+    }
 }
 
 #[cfg(test)]

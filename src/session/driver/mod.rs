@@ -26,9 +26,11 @@ pub use summary::LaneSummary;
 use summary::Tee;
 
 use crate::geometry::{EpdmAxis, Method, Rot};
-use crate::robot::{Joints, TeleopMan};
+use crate::robot::Joints;
 use crate::session::script::Script;
-use crate::session::{MasterSample, Session, SessionConfig, SessionError, StepRecord, StepSink};
+use crate::session::{
+    KappaMode, MasterSample, Session, SessionConfig, SessionError, StepRecord, StepSink,
+};
 
 /// Default cap on control steps per frame: 250 ms of simulated time, enough for 4× speed
 /// at 16 fps.
@@ -78,12 +80,13 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// A manual-mode simulation with one lane per method, slaves at `TeleopMan::HOME`,
-    /// the master resting at the slave's home pose, running (not paused) at speed 1.
+    /// A manual-mode simulation with one lane per method, slaves at the model's home
+    /// ([`crate::robot::RobotModel::home`]), the master resting at the slave's home pose, running (not
+    /// paused) at speed 1.
     pub fn new(config: SessionConfig, methods: &[Method]) -> Result<Self, SessionError> {
-        let home = TeleopMan::HOME;
-        let session = Session::new(config, methods, home)?;
-        let pose = config.model.fk(&home);
+        let home = config.model.home();
+        let session = Session::new(config.clone(), methods, home)?;
+        let pose = config.model.fk(&home)?;
         Ok(Self {
             session,
             methods: methods.to_vec(),
@@ -348,16 +351,20 @@ impl Sim {
                 self.session.reclutch();
             }
             Drive::Script(choice) => {
-                self.session.set_kappa_mode(choice.kappa_mode());
+                self.session.set_kappa_mode(self.script_kappa(choice));
                 self.paused = true;
                 self.restart();
             }
         }
     }
 
+    fn script_kappa(&self, choice: ScriptChoice) -> KappaMode {
+        script_kappa(&self.config, choice)
+    }
+
     fn restart(&mut self) {
         let q0 = match self.script() {
-            Some(script) => script.q0,
+            Some(script) => script.q0_for(&self.config.model),
             None => self.home,
         };
         // q0 is finite (a constant or clamped slider values), so reset cannot fail.
@@ -376,9 +383,11 @@ impl Sim {
     pub fn reset(&mut self) {
         self.restart();
         if self.script().is_none() {
-            let pose = self.config.model.fk(&self.home);
-            self.master_raw_p = pose.p;
-            self.master_raw_r = pose.r;
+            // The home passed Session::new's kinematics, so its pose exists.
+            if let Ok(pose) = self.config.model.fk(&self.home) {
+                self.master_raw_p = pose.p;
+                self.master_raw_r = pose.r;
+            }
         }
     }
 
@@ -408,26 +417,39 @@ impl Sim {
     /// Rebuild the session with a new configuration and lane set. Slaves keep their
     /// joints where possible (a lane whose method existed before keeps that lane's q, a
     /// new method starts from the selected lane's q), then re-clutch. Time and the
-    /// script position are kept; the summaries restart.
+    /// script position are kept; the summaries restart. A different arm
+    /// ([`crate::robot::RobotModel::same_arm`]) starts over instead: every slave at its home, the
+    /// master at the home pose, t = 0.
     pub fn set_config(
         &mut self,
         config: SessionConfig,
         methods: &[Method],
     ) -> Result<(), SessionError> {
+        if !config.model.same_arm(&self.config.model) {
+            let mut fresh = Sim::new(config, methods)?;
+            if let Drive::Script(choice) = self.drive {
+                fresh.set_drive(Drive::Script(choice));
+            }
+            fresh.paused = self.paused;
+            fresh.speed = self.speed;
+            fresh.max_steps_per_frame = self.max_steps_per_frame;
+            *self = fresh;
+            return Ok(());
+        }
         let fallback = self
             .session
             .lanes()
             .get(self.selected)
             .map(|lane| lane.joints())
             .unwrap_or(self.home);
-        let mut session = Session::new(config, methods, fallback)?;
+        let mut session = Session::new(config.clone(), methods, fallback)?;
         for (index, method) in methods.iter().enumerate() {
             if let Some(old) = self.session.lanes().iter().find(|l| l.method() == *method) {
                 session.set_joints(index, old.joints())?;
             }
         }
         if let Drive::Script(choice) = self.drive {
-            session.set_kappa_mode(choice.kappa_mode());
+            session.set_kappa_mode(script_kappa(&config, choice));
         }
         let selected_method = self.methods.get(self.selected).copied();
         self.session = session;
@@ -444,8 +466,18 @@ impl Sim {
     /// unknown lane).
     pub fn limit_margins(&self, lane: usize) -> Option<Joints> {
         let q = self.session.lanes().get(lane)?.joints();
-        let model = &self.config.model;
-        Some(q.zip_zip_map(&model.q_min, &model.q_max, |x, lo, hi| (x - lo).min(hi - x)))
+        Some(self.config.model.limit_margin(&q))
+    }
+}
+
+/// The κ a script runs with: the figure's ([`ScriptChoice::kappa_mode`]: Section VI-B
+/// fixes κ = x for the Teleop-Man) on the Teleop-Man; another arm keeps the configured κ,
+/// since x is not its missing direction.
+fn script_kappa(config: &SessionConfig, choice: ScriptChoice) -> KappaMode {
+    if config.model.teleop_man().is_some() {
+        choice.kappa_mode()
+    } else {
+        config.kappa
     }
 }
 

@@ -234,12 +234,12 @@ fn reclutch_maps_the_current_master_to_the_current_slave() {
 #[test]
 fn joints_placement_reset_and_reconfiguration() {
     let mut s = sim(&[Method::Iom, Method::Dmm]);
-    let mut q = TeleopMan::HOME;
+    let mut q = crate::robot::TeleopMan::HOME;
     q[4] = 9.0; // beyond the limit: clamped
     q[0] = 0.4;
     s.set_joints(q).unwrap();
     let got = s.session().lanes()[1].joints();
-    assert_eq!(got[4], s.config().model.q_max[4]);
+    assert_eq!(got[4], s.config().model.q_max()[4]);
     assert_eq!(got[0], 0.4);
     assert!(s.limit_margins(1).unwrap()[4].abs() < 1e-15);
     assert!(s.set_joints(Joints::from([f64::NAN; 5])).is_err());
@@ -254,5 +254,8 @@ fn joints_placement_reset_and_reconfiguration() {
     assert!(s.set_config(SessionConfig::default(), &[]).is_err());
     s.reset();
     assert_eq!(s.steps(), 0);
-    assert_eq!(s.session().lanes()[0].joints(), TeleopMan::HOME);
+    assert_eq!(
+        s.session().lanes()[0].joints(),
+        crate::robot::TeleopMan::HOME
+    );
 }

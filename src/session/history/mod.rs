@@ -201,7 +201,8 @@ pub fn fill_from_script(
     seconds: f64,
 ) -> Result<usize, SessionError> {
     let dt = config.controller.dt;
-    let mut session = Session::new(config, methods, script.q0)?;
+    let q0 = script.q0_for(&config.model);
+    let mut session = Session::new(config, methods, q0)?;
     history.set_methods(methods);
     history.clear();
     let n = script

@@ -241,7 +241,7 @@ fn samples_match_the_records() {
     let methods = [Method::Dmm, Method::Iom];
     let cfg = SessionConfig::default();
     let mut h = History::new(&methods, 5000);
-    fill_from_script(&mut h, &s, cfg, &methods, 2.0).unwrap();
+    fill_from_script(&mut h, &s, cfg.clone(), &methods, 2.0).unwrap();
     let runs = crate::experiment::run_script(&s, cfg, &methods, Some(2000)).expect("same run");
     for (lane, recs) in runs.iter().enumerate() {
         let w = h.window(lane, 0.0, 10.0);

@@ -148,6 +148,17 @@ impl Script {
         }
     }
 
+    /// Where the slave starts on `model`: [`Script::q0`] is a Teleop-Man configuration
+    /// (Fig. 8), so another arm starts at its own home (the motion is relative to the
+    /// clutch, so it plays the same there).
+    pub fn q0_for(&self, model: &crate::robot::RobotModel) -> Joints {
+        if model.teleop_man().is_some() {
+            self.q0
+        } else {
+            model.home()
+        }
+    }
+
     /// Number of steps of length `dt_s` that cover the script (t = 0, dt_s, …, < duration).
     pub fn steps(&self, dt_s: f64) -> usize {
         (self.duration() / dt_s).round() as usize

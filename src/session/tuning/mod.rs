@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Axis, EpdmAxis, FopOptions, Method, so3};
-use crate::robot::{ControllerConfig, Joints, TeleopMan};
+use crate::robot::{ControllerConfig, Joints, RobotModel};
 use crate::session::{KappaMode, SessionConfig};
 
 pub use presets::{PresetError, TuningEditor, builtin_presets};
@@ -80,7 +80,7 @@ impl Default for Tuning {
     /// The session's defaults: IOM alone, κ from the joints.
     fn default() -> Self {
         let s = SessionConfig::default();
-        let qd = s.model.qd_max;
+        let qd = s.model.qd_max();
         Self {
             controller: s.controller,
             speed_limits: [qd[0], qd[1], qd[2], qd[3], qd[4]],
@@ -212,10 +212,13 @@ impl Tuning {
     /// The session configuration. Meant for a tuning that passed [`Tuning::validate`]
     /// ([`presets::TuningEditor`] only publishes those); a zero fixed κ falls back to x.
     pub fn session_config(&self) -> SessionConfig {
-        let model = TeleopMan {
-            qd_max: Joints::from(self.speed_limits),
-            ..TeleopMan::default()
-        };
+        self.session_config_for(&RobotModel::default())
+    }
+
+    /// [`Tuning::session_config`] for another slave: `robot` with this tuning's speed
+    /// limits ([`Tuning::for_robot`] starts a tuning from a robot's own).
+    pub fn session_config_for(&self, robot: &RobotModel) -> SessionConfig {
+        let model = robot.with_qd_max(Joints::from(self.speed_limits));
         let kappa = match self.kappa {
             KappaChoice::FromJoints => KappaMode::FromJoints,
             KappaChoice::Fixed { axis } => KappaMode::Fixed(
@@ -230,6 +233,16 @@ impl Tuning {
             kappa,
             o_r_m: so3::exp(&Vector3::from(self.o_r_m)),
             feedforward: self.feedforward,
+        }
+    }
+
+    /// This tuning with `robot`'s own speed limits (a URDF's `velocity`), for when the
+    /// slave changes.
+    pub fn for_robot(&self, robot: &RobotModel) -> Self {
+        let qd = robot.qd_max();
+        Self {
+            speed_limits: [qd[0], qd[1], qd[2], qd[3], qd[4]],
+            ..self.clone()
         }
     }
 
@@ -288,8 +301,8 @@ mod tests {
         assert_eq!(Tuning::from_json(&t.to_json()).unwrap(), t);
         let c = t.session_config();
         assert_eq!(c.controller, t.controller);
-        assert_eq!(c.model.qd_max, Joints::from(t.speed_limits));
-        assert_eq!(c.model.q_min, TeleopMan::default().q_min);
+        assert_eq!(c.model.qd_max(), Joints::from(t.speed_limits));
+        assert_eq!(c.model.q_min(), crate::robot::TeleopMan::default().q_min);
         assert_eq!(c.fop, t.fop);
         assert!(!c.feedforward);
         match c.kappa {
