@@ -305,6 +305,7 @@ impl<W: Write + Seek> ReplaySink for McapSink<W> {
                     r_s: o.r_s,
                     theta_min: o.map.theta_min,
                     kappa: xyz(&o.kappa.into_inner()),
+                    kappa_singular: o.kappa_singular,
                     distance: o.map.distance,
                     degenerate_margin: o.map.degenerate_margin,
                     status: o.map.status,

@@ -208,6 +208,7 @@ impl NodeTap for RecorderTap {
                 r_s: o.r_s,
                 theta_min: m.theta_min,
                 kappa: [k.x, k.y, k.z],
+                kappa_singular: m.kappa_singular,
                 distance: m.distance,
                 degenerate_margin: m.degenerate_margin,
                 status: m.status,

@@ -39,6 +39,9 @@ pub struct EngineOutput {
     pub map: MapOutput,
     /// The missing DoF κ that was used.
     pub kappa: Axis,
+    /// κ was not defined at the slave's configuration (a URDF arm at a singularity): the
+    /// last defined one was used.
+    pub kappa_singular: bool,
     /// The master position after eq 30 (the raw one when bias compensation is off).
     pub p_m: Vector3<f64>,
     /// The master orientation after eq 30.
@@ -206,6 +209,7 @@ impl NodeEngine for SimEngine {
         Ok(EngineOutput {
             map,
             kappa,
+            kappa_singular: false,
             p_m,
             r_m,
             p_s: self.p_s,
@@ -347,6 +351,7 @@ impl NodeEngine for SessionEngine {
                 status: rec.status,
             },
             kappa: rec.kappa,
+            kappa_singular: rec.kappa_singular,
             p_m: rec.p_m,
             r_m: rec.r_m,
             p_s: rec.p_s,
@@ -540,5 +545,46 @@ mod tests {
         let err = e.joint_states(&partial).unwrap_err();
         assert!(matches!(err, EngineError::MissingJoints { .. }));
         assert!(err.to_string().contains("missing"));
+    }
+
+    #[test]
+    fn a_measured_arm_at_a_singularity_is_reported_in_the_mapping() {
+        // An elbow arm with a yaw–pitch wrist: stretched (elbow 0) J_p loses rank.
+        let urdf = r#"<robot name="elbow"><link name="b"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/><link name="t"/>
+<joint name="a" type="revolute"><parent link="b"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="2"/></joint>
+<joint name="s" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" velocity="2"/></joint>
+<joint name="e" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="0.5" velocity="2"/></joint>
+<joint name="y" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="3"/></joint>
+<joint name="p" type="revolute"><parent link="l4"/><child link="t"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" velocity="3"/></joint></robot>"#;
+        let chain = crate::robot::urdf::chain_from_urdf(urdf, &Default::default()).unwrap();
+        let model: crate::robot::RobotModel = crate::robot::UrdfArm::new(chain, "elbow").into();
+        let names = model.joint_names();
+        let cfg = SessionConfig {
+            model: model.clone(),
+            ..SessionConfig::default()
+        };
+        let mut e = SessionEngine::new(cfg, Method::Iom, model.home(), names.clone()).unwrap();
+        let pose = model.fk(&model.home()).unwrap();
+        let sample = |k: u64| StampedMasterSample {
+            header: Header {
+                seq: Some(k as u32),
+                stamp: crate::net::protocol::Stamp::from_nanos(k as u128 * 1_000_000),
+                frame_id: String::new(),
+            },
+            p_m: pose.p,
+            r_m: pose.r,
+        };
+        assert!(!e.step(&sample(1)).unwrap().kappa_singular);
+        let mut q = model.home();
+        q[2] = 0.0;
+        e.joint_states(&JointState {
+            name: names.to_vec(),
+            position: q.iter().copied().collect(),
+            ..Default::default()
+        })
+        .unwrap();
+        let out = e.step(&sample(2)).unwrap();
+        assert!(out.kappa_singular);
+        assert!(out.map.r_sd.coords.iter().all(|x| x.is_finite()));
     }
 }

@@ -223,6 +223,10 @@ pub struct MappingMsg {
     pub theta_min: Option<f64>,
     /// κ in the wrist frame.
     pub kappa: Vec3Msg,
+    /// κ was not defined at the slave's configuration (a singular URDF arm): the last
+    /// defined one was used. Written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub kappa_singular: bool,
     /// d∠(R_s, R_sd), rad.
     #[serde(deserialize_with = "exact")]
     pub distance: f64,
@@ -367,7 +371,7 @@ impl Kind {
                 header()
             ),
             Kind::Mapping => format!(
-                r#""type":"object","properties":{{"header":{},"seq":{{"type":"integer","minimum":0}},"method":{{"type":"string"}},"theta_min":{{"type":["number","null"]}},"kappa":{VEC3},"distance":{{"type":"number"}},"degenerate_margin":{{"type":["number","null"]}},"status":{{"type":"string","enum":["regular","near_degenerate","degenerate"]}},"stale":{{"type":"boolean"}},"recording_dropped":{{"type":"integer","minimum":0}}}},"required":["header","seq","method","kappa","distance","status","stale"]"#,
+                r#""type":"object","properties":{{"header":{},"seq":{{"type":"integer","minimum":0}},"method":{{"type":"string"}},"theta_min":{{"type":["number","null"]}},"kappa":{VEC3},"kappa_singular":{{"type":"boolean"}},"distance":{{"type":"number"}},"degenerate_margin":{{"type":["number","null"]}},"status":{{"type":"string","enum":["regular","near_degenerate","degenerate"]}},"stale":{{"type":"boolean"}},"recording_dropped":{{"type":"integer","minimum":0}}}},"required":["header","seq","method","kappa","distance","status","stale"]"#,
                 header()
             ),
             Kind::Event => format!(

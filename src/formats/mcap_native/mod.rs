@@ -122,6 +122,8 @@ pub struct LaneOutput {
     pub theta_min: Option<f64>,
     /// κ (wrist frame).
     pub kappa: [f64; 3],
+    /// κ was not defined at the slave's configuration: the last defined one was used.
+    pub kappa_singular: bool,
     /// d∠(R_s, R_sd).
     pub distance: f64,
     /// IOM's degenerate margin.
@@ -438,6 +440,7 @@ impl<W: Write + Seek> McapRecorder<W> {
                 method: method.into(),
                 theta_min: o.theta_min,
                 kappa: o.kappa.into(),
+                kappa_singular: o.kappa_singular,
                 distance: o.distance,
                 degenerate_margin: o.degenerate_margin,
                 status: o.status,

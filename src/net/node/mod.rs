@@ -377,6 +377,7 @@ impl Node {
                 method: self.engine.method().name().to_string(),
                 theta_min: engine_out.map.theta_min,
                 kappa: engine_out.kappa,
+                kappa_singular: engine_out.kappa_singular,
                 distance: engine_out.map.distance,
                 degenerate_margin: engine_out.map.degenerate_margin,
                 status: engine_out.map.status,

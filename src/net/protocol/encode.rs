@@ -195,6 +195,8 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
         method: &'a str,
         theta_min: Option<f64>,
         kappa: Xyz,
+        #[serde(skip_serializing_if = "std::ops::Not::not")]
+        kappa_singular: bool,
         distance: f64,
         degenerate_margin: Option<f64>,
         status: Degeneracy,
@@ -215,6 +217,7 @@ pub fn mapping_frame(topic: &str, mapping: &Mapping, flavour: Flavour) -> String
             method: &mapping.method,
             theta_min: mapping.theta_min,
             kappa: (&mapping.kappa.into_inner()).into(),
+            kappa_singular: mapping.kappa_singular,
             distance: mapping.distance,
             degenerate_margin: mapping.degenerate_margin,
             status: mapping.status,

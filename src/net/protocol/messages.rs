@@ -140,6 +140,9 @@ pub struct Mapping {
     pub theta_min: Option<f64>,
     /// The missing DoF κ used.
     pub kappa: Axis,
+    /// κ was not defined at the slave's configuration (a singular URDF arm): the last
+    /// defined one was used.
+    pub kappa_singular: bool,
     /// d∠(R_s, R_sd) (rad).
     pub distance: f64,
     /// π − d∠(R_s, R⊥) for IOM; `None` otherwise.
