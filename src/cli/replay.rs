@@ -449,6 +449,8 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let settings = args.engine.settings(input.meta.as_ref())?;
     let methods = settings.methods.clone();
     let settings_engine = settings.engine;
+    #[cfg(feature = "rerun")]
+    let settings_model = settings.session.model.clone();
     let mut meta = input.meta.clone().unwrap_or_default();
     meta.tool = TOOL.into();
     meta.methods = methods.iter().map(|m| m.name().to_string()).collect();
@@ -480,6 +482,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             }
             let opts = crate::rerun_log::SinkOptions {
                 stamp: crate::rerun_log::StampKind::Timestamp,
+                model: settings_model.clone(),
                 ..crate::rerun_log::SinkOptions::buffered()
             };
             Some(RerunOut {

@@ -196,7 +196,10 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                 let (tap, live) = crate::rerun_log::live::start(
                     target,
                     args.node.method,
-                    crate::rerun_log::SinkOptions::live(),
+                    crate::rerun_log::SinkOptions {
+                        model: args.node.model()?,
+                        ..crate::rerun_log::SinkOptions::live()
+                    },
                     Box::new(|m: &str| eprintln!("iom-viz serve: {m}")),
                 )
                 .map_err(|e| anyhow::anyhow!("--rerun {target}: {e}"))?;

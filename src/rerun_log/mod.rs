@@ -35,7 +35,7 @@ use rerun::log::TimeColumn;
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeCell};
 
 use crate::geometry::{Degeneracy, FopOptions, Method, so3};
-use crate::robot::{Joints, N_JOINTS, TeleopMan};
+use crate::robot::{Joints, N_JOINTS, RobotModel};
 use crate::session::StepRecord;
 use shapes::{f32x3, f32xyzw};
 
@@ -143,7 +143,7 @@ pub struct SinkOptions {
     /// is drawn when it is the first in its 1/rate slot. `None` draws every step.
     pub spatial_hz: Option<f64>,
     /// The robot model the links are drawn from.
-    pub model: TeleopMan,
+    pub model: RobotModel,
     /// Thresholds of the degenerate set, for the FOP of γ⊥.
     pub fop: FopOptions,
     /// Send the layout ([`blueprint::blueprint`]) with the recording.
@@ -168,7 +168,7 @@ impl SinkOptions {
             },
             stamp: StampKind::Duration,
             spatial_hz: Some(DEFAULT_SPATIAL_HZ),
-            model: TeleopMan::default(),
+            model: RobotModel::default(),
             fop: FopOptions::default(),
             blueprint: true,
             flush_timeout: Duration::from_secs(30),
@@ -605,7 +605,7 @@ impl RerunSink {
                 .with_fill_mode(rerun::FillMode::MajorWireframe)
                 .with_line_radii([rerun::Radius::new_ui_points(0.5)]),
         )?;
-        let shapes = shapes::link_shapes(&self.opts.model);
+        let shapes = shapes::model_link_shapes(&self.opts.model);
         for lane in &self.lanes {
             let p = &lane.paths;
             let color = rgba(style::method_color(lane.spec.method));

@@ -11,7 +11,8 @@ use nalgebra::Vector3;
 use crate::geometry::curve::{self, BallCurve};
 use crate::geometry::fop;
 use crate::geometry::{Axis, FopOptions, Rot};
-use crate::robot::{N_JOINTS, Pose, TeleopMan};
+use crate::robot::chain::SerialChain;
+use crate::robot::{N_JOINTS, Pose, RobotModel, TeleopMan};
 
 /// Height of the drawn wrist-yaw housing above the wrist centre, m (as the app's robot
 /// view draws it).
@@ -82,9 +83,45 @@ pub fn link_shapes(model: &TeleopMan) -> [LinkShape; N_JOINTS] {
     ]
 }
 
-/// The links' poses at `q` in the base frame (the world of the robot view).
-pub fn link_poses(model: &TeleopMan, q: &crate::robot::Joints) -> [Pose; N_JOINTS] {
-    model.joint_frames(q).map(|f| f.world_from_joint)
+/// The links of any arm: the Teleop-Man's ([`link_shapes`]), or a URDF chain's
+/// ([`chain_link_shapes`]).
+pub fn model_link_shapes(model: &RobotModel) -> [LinkShape; N_JOINTS] {
+    match model {
+        RobotModel::TeleopMan(m) => link_shapes(m),
+        RobotModel::Urdf(a) => chain_link_shapes(&a.chain),
+    }
+}
+
+/// A URDF chain's links, each in its joint's frame: a segment from the joint to the next
+/// joint (the last to the tip), and the joint's axle along its axis. Constant, as the
+/// Teleop-Man's: the next joint sits at a fixed place in this joint's frame.
+pub fn chain_link_shapes(chain: &SerialChain) -> [LinkShape; N_JOINTS] {
+    std::array::from_fn(|i| {
+        let next = match chain.joints.get(i + 1) {
+            Some(j) => j.parent_from_joint.translation.vector,
+            None => chain.joint5_from_tip.translation.vector,
+        };
+        LinkShape {
+            strips: vec![vec![Vector3::zeros(), next]],
+            joint_pos: Vector3::zeros(),
+            joint_axis: chain.joints[i].axis,
+            axle_half: 0.04,
+        }
+    })
+}
+
+/// The links' poses at `q` in the base frame (the world of the robot view); the base
+/// frame itself for joints where a chain's kinematics are not defined (non-finite q).
+pub fn link_poses(model: &RobotModel, q: &crate::robot::Joints) -> [Pose; N_JOINTS] {
+    match model.joint_frames(q) {
+        Ok(frames) => frames.map(|f| f.world_from_joint),
+        Err(_) => {
+            [Pose {
+                p: Vector3::zeros(),
+                r: Rot::identity(),
+            }; N_JOINTS]
+        }
+    }
 }
 
 /// The ball's curves at one instant: γ(θ) = R_m exp(θκ) over θ ∈ [−π, π] (eq 8) and the
@@ -185,9 +222,36 @@ mod tests {
                     frames[j].axis_world
                 );
             }
-            let poses = link_poses(&m, &q);
+            let poses = link_poses(&m.into(), &q);
             assert!((poses[4].p - fk.p).norm() < 1e-12);
             assert!(so3::distance(&poses[4].r, &fk.r) < 1e-12);
+        }
+    }
+
+    /// A URDF chain's drawn links join its joints and end at its tip: each link's segment
+    /// end, placed by its joint's pose, is the next joint's origin (the tip for the last).
+    #[test]
+    fn chain_links_join_the_joints_and_end_at_the_tip() {
+        let text = include_str!("../../assets/robots/so100/so100.urdf");
+        let chain = crate::robot::urdf::chain_from_urdf(text, &Default::default()).unwrap();
+        let model: RobotModel = crate::robot::UrdfArm::new(chain, "so100").into();
+        let shapes = model_link_shapes(&model);
+        for q in [
+            model.home(),
+            model.home() + crate::robot::Joints::from([0.3, -0.2, 0.4, -0.5, 1.0]),
+        ] {
+            let poses = link_poses(&model, &q);
+            let frames = model.joint_frames(&q).unwrap();
+            for j in 0..N_JOINTS {
+                let end = poses[j].p + poses[j].r * shapes[j].strips[0][1];
+                let want = match frames.get(j + 1) {
+                    Some(f) => f.world_from_joint.p,
+                    None => model.fk(&q).unwrap().p,
+                };
+                assert!((end - want).norm() < 1e-12, "link {j}");
+                let a = poses[j].r * shapes[j].joint_axis;
+                assert!((a - frames[j].axis_world).norm() < 1e-12);
+            }
         }
     }
 
