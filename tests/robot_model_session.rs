@@ -4,7 +4,7 @@
 use iom_viz::geometry::so3;
 use iom_viz::geometry::{EpdmAxis, Method};
 use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
-use iom_viz::robot::{ControllerKind, Joints, RobotModel, UrdfArm};
+use iom_viz::robot::{ControllerConfig, ControllerKind, Joints, RobotModel, UrdfArm};
 use iom_viz::session::driver::{Drive, ScriptChoice, Sim};
 use iom_viz::session::script::free_motion;
 use iom_viz::session::{RecordBuffer, Session, SessionConfig, StepRecord};
@@ -17,8 +17,10 @@ fn so100() -> RobotModel {
 }
 
 fn config(kind: ControllerKind) -> SessionConfig {
+    let model = so100();
     let mut c = SessionConfig {
-        model: so100(),
+        controller: ControllerConfig::default().sized_for(&model),
+        model,
         ..SessionConfig::default()
     };
     c.controller.kind = kind;
@@ -217,4 +219,23 @@ fn the_simulator_switches_arms_and_scripts_start_at_the_arms_home() {
     .unwrap();
     assert_eq!(sim.session().lanes()[0].joints(), q);
     assert!(so3::distance(&sim.session().lanes()[0].pose().r, &so.fk(&q).unwrap().r) < 1e-15);
+}
+
+#[test]
+fn the_controller_is_sized_for_the_arm() {
+    let so = so100();
+    let tm = RobotModel::default();
+    // The Teleop-Man's own parameters are the defaults, bit for bit.
+    assert_eq!(
+        ControllerConfig::default().sized_for(&tm),
+        ControllerConfig::default()
+    );
+    let sized = ControllerConfig::default().sized_for(&so);
+    let s = so.reach() / tm.reach();
+    assert!(s > 0.2 && s < 0.8, "the SO-100 is smaller: {s}");
+    assert!((sized.damping_max - 0.05 * s).abs() < 1e-15);
+    assert!((sized.manipulability_threshold - 0.01 * s.powi(3)).abs() < 1e-15);
+    // At home the SO-100 is regular, so the sized controller does not damp it there.
+    let (_, rec) = run(ControllerKind::PseudoInverse, &[Method::Iom], 1);
+    assert_eq!(rec.lane(0)[0].controller.damping, 0.0);
 }

@@ -94,6 +94,7 @@ impl NodeArgs {
             kappa: fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed),
             ..Default::default()
         };
+        cfg.controller = cfg.controller.sized_for(&cfg.model);
         cfg.controller.kind = super::parse_controller(&self.controller)?;
         let timing = crate::session::clock::StepTiming {
             nominal_dt_s: cfg.controller.dt,

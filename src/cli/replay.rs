@@ -226,6 +226,7 @@ impl EngineArgs {
             ..ReplaySettings::default()
         };
         s.session.kappa = fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed);
+        s.session.controller = s.session.controller.sized_for(&model);
         s.session.model = model;
         if self.controller.is_some() && s.engine == EngineKind::Ideal {
             anyhow::bail!("--controller is only for --engine session (the ideal slave has none)");

@@ -120,6 +120,23 @@ impl Default for ControllerConfig {
     }
 }
 
+impl ControllerConfig {
+    /// These parameters with the lengths in them sized for `model`: the manipulability
+    /// threshold (m³) by s³ and layer 1's largest damping (m) by s, s = the arm's reach
+    /// over the Teleop-Man's ([`RobotModel::reach`]). The defaults are the Teleop-Man's
+    /// (s = 1 exactly there); an arm half its size would otherwise be damped everywhere
+    /// (the SO-100's √det(J_pJ_pᵀ) is ~0.006 m³ at home, under the 0.01 m³ threshold), and
+    /// the damping costs it position accuracy.
+    pub fn sized_for(&self, model: &RobotModel) -> Self {
+        let s = model.reach() / RobotModel::default().reach();
+        Self {
+            manipulability_threshold: self.manipulability_threshold * s * s * s,
+            damping_max: self.damping_max * s,
+            ..*self
+        }
+    }
+}
+
 /// The target's own velocity (base frame), added to the feedback so that a moving target
 /// is tracked without the lag v/K of pure feedback. The session estimates it from two
 /// consecutive targets.

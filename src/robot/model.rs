@@ -178,6 +178,23 @@ impl RobotModel {
         }
     }
 
+    /// A length that sizes the arm, m: the Teleop-Man's upper arm plus forearm; for a
+    /// chain, the sum of the distances from each joint to the next after the first (and
+    /// from the fifth to the tip), the reach of the links that move the tip.
+    pub fn reach(&self) -> f64 {
+        match self {
+            RobotModel::TeleopMan(m) => m.upper_arm + m.forearm,
+            RobotModel::Urdf(a) => {
+                let c = &a.chain;
+                c.joints[1..]
+                    .iter()
+                    .map(|j| j.parent_from_joint.translation.vector.norm())
+                    .sum::<f64>()
+                    + c.joint5_from_tip.translation.vector.norm()
+            }
+        }
+    }
+
     /// Clamp a joint vector into the position limits.
     pub fn clamp(&self, q: &Joints) -> Joints {
         match self {

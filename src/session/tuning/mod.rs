@@ -236,12 +236,19 @@ impl Tuning {
         }
     }
 
-    /// This tuning with `robot`'s own speed limits (a URDF's `velocity`), for when the
-    /// slave changes.
+    /// This tuning for `robot`, for when the slave changes: its own speed limits (a
+    /// URDF's `velocity`) and the controller's damping sized for it
+    /// ([`ControllerConfig::sized_for`]); gains and the rest are kept.
     pub fn for_robot(&self, robot: &RobotModel) -> Self {
         let qd = robot.qd_max();
+        let sized = ControllerConfig::default().sized_for(robot);
         Self {
             speed_limits: [qd[0], qd[1], qd[2], qd[3], qd[4]],
+            controller: ControllerConfig {
+                manipulability_threshold: sized.manipulability_threshold,
+                damping_max: sized.damping_max,
+                ..self.controller
+            },
             ..self.clone()
         }
     }
