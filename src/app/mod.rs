@@ -168,6 +168,8 @@ impl IomApp {
     /// The whole UI. The panels are created in a fixed order (their ids and order decide
     /// the layout).
     pub fn ui(&mut self, ui: &mut egui::Ui) {
+        #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+        self.rerun_frame(ui.ctx());
         let live = self.net_frame(ui);
         if self.mode == Mode::Robot {
             self.robot_frame(ui);
@@ -183,6 +185,8 @@ impl IomApp {
                 tuning_open: &mut self.tuning.open,
                 net_open: &mut self.net.open,
                 messages: &mut self.shell.messages,
+                #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+                rerun: &mut self.shell.rerun,
             }
             .ui(ui)
         });
@@ -269,7 +273,11 @@ impl IomApp {
     /// One frame of robot mode before drawing: the simulation steps, the geometry views
     /// follow its selected lane.
     fn robot_frame(&mut self, ui: &egui::Ui) {
-        self.robot.frame(ui, &mut self.history);
+        #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+        self.robot
+            .frame(ui, &mut self.history, &mut self.shell.rerun);
+        #[cfg(not(all(feature = "rerun", not(target_arch = "wasm32"))))]
+        self.robot.frame(ui, &mut self.history, &mut ());
         self.sync_geometry_from_sim();
     }
 

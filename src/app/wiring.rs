@@ -7,7 +7,9 @@
 //! - the robot panel's method and side-by-side choice edit the tuning's lanes;
 //! - the applied tuning configures the simulation, the history's lanes and the margin
 //!   plot's threshold;
-//! - the URL query, split once ([`shell::query`]), reaches every part that takes a key.
+//! - the URL query, split once ([`shell::query`]), reaches every part that takes a key;
+//! - natively, the simulation's steps and timeline go to the "Rerun" menu
+//!   (`shell::rerun`), whose results go to the banner.
 
 use super::geometry_mode::model::{self, Inputs, KappaSource};
 use super::net::MasterPose;
@@ -18,6 +20,14 @@ use crate::session::driver::Drive;
 use crate::session::{self, KappaMode};
 
 impl IomApp {
+    /// The "Rerun" menu's frame, before the simulation advances: it follows the
+    /// simulation's timeline, saves or streams what was asked for, and says the results.
+    #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+    pub(super) fn rerun_frame(&mut self, ctx: &eframe::egui::Context) {
+        let shell = &mut self.shell;
+        shell.rerun.frame(&self.robot.sim, &mut shell.messages, ctx);
+    }
+
     /// Apply a URL query; errors are reported in the UI (the shell's banner of messages).
     pub fn apply_query(&mut self, q: &str) {
         let parts = shell::query::split(q);

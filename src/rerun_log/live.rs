@@ -8,6 +8,9 @@
 //! `/iom/mapping` (`rerun_dropped`) and by [`LiveHandle::finish`]. Pushing a record is a
 //! copy into a preallocated slot: no allocation, no lock, no system call.
 //!
+//! The app's "Stream live to viewer" uses the same ring and thread for all the lanes of its
+//! simulation ([`start_lanes`], fed through a [`LiveFeed`]).
+//!
 //! A viewer that is not there (connection refused) or goes away does not stop the node
 //! either: the thread says so once (through the caller's `notify`), stops logging while
 //! nothing listens (counting the steps it skipped), and resumes if a viewer answers later.
@@ -143,20 +146,32 @@ impl fmt::Display for LiveTarget {
     }
 }
 
-/// A text entry the node's events become on `events`.
+/// A text entry on `events` that goes through the ring: a fixed set, so that pushing one
+/// copies and never allocates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Event {
+pub enum LiveEvent {
+    /// A re-clutch (eq 30): the offsets are captured at this sample.
     Clutch,
+    /// The node's input went stale and R_sd is held.
     Stale,
+    /// The node's input is live again.
     Live,
+    /// The steps that follow do not continue the ones before: a reset or a seek restarted
+    /// the simulation's timeline, so their `stamp` starts again at their own t.
+    TimelineJump,
 }
 
-impl Event {
-    fn text(self) -> (&'static str, EventLevel) {
+impl LiveEvent {
+    /// The entry's text and level.
+    pub fn text(self) -> (&'static str, EventLevel) {
         match self {
-            Event::Clutch => ("clutch", EventLevel::Info),
-            Event::Stale => ("input stale: R_sd held", EventLevel::Warn),
-            Event::Live => ("input live again", EventLevel::Info),
+            LiveEvent::Clutch => ("clutch", EventLevel::Info),
+            LiveEvent::Stale => ("input stale: R_sd held", EventLevel::Warn),
+            LiveEvent::Live => ("input live again", EventLevel::Info),
+            LiveEvent::TimelineJump => (
+                "timeline jump (reset or seek): the steps that follow restart at their own t",
+                EventLevel::Warn,
+            ),
         }
     }
 }
@@ -167,8 +182,9 @@ impl Event {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 enum Item {
-    Step(i64, StepRecord),
-    Event(i64, Event),
+    /// Lane, stamp, record.
+    Step(usize, i64, StepRecord),
+    Event(i64, LiveEvent),
 }
 
 struct Shared {
@@ -209,7 +225,7 @@ impl NodeTap for RerunTap {
             self.stale = true;
             self.shared.push(Item::Event(
                 out.header.stamp.as_signed_nanos(),
-                Event::Stale,
+                LiveEvent::Stale,
             ));
         }
     }
@@ -218,13 +234,13 @@ impl NodeTap for RerunTap {
         let stamp = out.header.stamp.as_signed_nanos();
         if self.stale {
             self.stale = false;
-            self.shared.push(Item::Event(stamp, Event::Live));
+            self.shared.push(Item::Event(stamp, LiveEvent::Live));
         }
         if self.clutch {
             self.clutch = false;
-            self.shared.push(Item::Event(stamp, Event::Clutch));
+            self.shared.push(Item::Event(stamp, LiveEvent::Clutch));
         }
-        self.shared.push(Item::Step(stamp, *rec));
+        self.shared.push(Item::Step(0, stamp, *rec));
     }
 
     fn drops(&self) -> TapDrops {
@@ -259,6 +275,7 @@ pub struct LiveHandle {
     done: Receiver<LiveTotals>,
     target: LiveTarget,
     flush_timeout: Duration,
+    link: Option<Arc<Link>>,
 }
 
 /// The gRPC connection as the thread sees it.
@@ -355,7 +372,25 @@ pub fn start(
     opts: SinkOptions,
     notify: Box<dyn Fn(&str) + Send>,
 ) -> Result<(RerunTap, LiveHandle), RerunLogError> {
-    let lanes = vec![LaneSpec::of_method(method)];
+    let (feed, handle) = start_lanes(target, vec![LaneSpec::of_method(method)], opts, notify)?;
+    Ok((
+        RerunTap {
+            shared: feed.shared,
+            stale: false,
+            clutch: false,
+        },
+        handle,
+    ))
+}
+
+/// Start streaming `lanes` (the app's simulation: one lane per method): as [`start`], but
+/// the caller pushes the steps itself through the returned [`LiveFeed`].
+pub fn start_lanes(
+    target: &LiveTarget,
+    lanes: Vec<LaneSpec>,
+    opts: SinkOptions,
+    notify: Box<dyn Fn(&str) + Send>,
+) -> Result<(LiveFeed, LiveHandle), RerunLogError> {
     let flush_timeout = opts.flush_timeout;
     let (sink, link) = match target {
         LiveTarget::Save(p) => (RerunSink::save(p, lanes, opts)?, None),
@@ -379,9 +414,10 @@ pub fn start(
     let (tx, done) = sync_channel(1);
     let s2 = shared.clone();
     let t2 = target.clone();
+    let l2 = link.clone();
     let thread = std::thread::Builder::new()
         .name("iom-rerun".into())
-        .spawn(move || run(sink, s2, link, t2, notify, tx))
+        .spawn(move || run(sink, s2, l2, t2, notify, tx))
         .map_err(|e| {
             RerunLogError::Stream(rerun::RecordingStreamError::SpawnThread {
                 name: "iom-rerun".into(),
@@ -389,10 +425,8 @@ pub fn start(
             })
         })?;
     Ok((
-        RerunTap {
+        LiveFeed {
             shared: shared.clone(),
-            stale: false,
-            clutch: false,
         },
         LiveHandle {
             shared,
@@ -400,8 +434,29 @@ pub fn start(
             done,
             target: target.clone(),
             flush_timeout,
+            link,
         },
     ))
+}
+
+/// The producer's side of [`start_lanes`]: each push copies into a preallocated slot of
+/// the ring (no allocation, no lock, no system call) and never waits; a full ring drops
+/// its oldest item and counts it.
+pub struct LiveFeed {
+    shared: Arc<Shared>,
+}
+
+impl LiveFeed {
+    /// One lane's step at `stamp_ns` (see [`super::StampKind`]). A lane the sink does not
+    /// have is counted as failed by the thread, not logged.
+    pub fn step(&self, lane: usize, stamp_ns: i64, rec: &StepRecord) {
+        self.shared.push(Item::Step(lane, stamp_ns, *rec));
+    }
+
+    /// An entry on `events` at `stamp_ns`.
+    pub fn event(&self, stamp_ns: i64, event: LiveEvent) {
+        self.shared.push(Item::Event(stamp_ns, event));
+    }
 }
 
 /// Whether the link takes data now, saying once (per change) what happened to it.
@@ -491,12 +546,12 @@ fn run(
                 up = watch.up(&*notify, true);
             }
             let r = match item {
-                Item::Step(stamp, rec) => {
+                Item::Step(lane, stamp, rec) => {
                     if !up {
                         t.unsent += 1;
                         continue;
                     }
-                    let r = sink.log_step(0, stamp, &rec);
+                    let r = sink.log_step(lane, stamp, &rec);
                     if r.is_ok() {
                         t.logged += 1;
                     } else {
@@ -540,6 +595,14 @@ impl LiveHandle {
     /// Where the stream goes.
     pub fn target(&self) -> &LiveTarget {
         &self.target
+    }
+
+    /// Whether a viewer is connected now: `None` for a file, `Some(false)` while the
+    /// connection is being made or after it was lost.
+    pub fn connected(&self) -> Option<bool> {
+        self.link
+            .as_ref()
+            .map(|l| matches!(l.state(), GrpcSinkConnectionState::Connected))
     }
 
     /// Close the stream: the thread logs what is still in the ring, finishes the sink
@@ -668,11 +731,11 @@ mod tests {
         let r = record(0.0);
         let n = QUEUE as i64 + 100;
         for k in 0..n {
-            shared.push(Item::Step(k, r));
+            shared.push(Item::Step(0, k, r));
         }
         assert_eq!(shared.dropped.load(Ordering::Relaxed), 100);
         let mut stamps = Vec::new();
-        while let Some(Item::Step(s, _)) = shared.ring.pop() {
+        while let Some(Item::Step(_, s, _)) = shared.ring.pop() {
             stamps.push(s);
         }
         assert_eq!(stamps, (100..n).collect::<Vec<_>>());

@@ -18,9 +18,9 @@ use crate::app::render::camera::OrbitCamera;
 use crate::app::render::palette::Emphasis;
 use crate::app::render::{self, gizmo};
 use crate::geometry::Method;
-use crate::session::SessionConfig;
 use crate::session::driver::{Drive, ScriptChoice, Sim};
 use crate::session::history::History;
+use crate::session::{SessionConfig, StepRecord, StepSink};
 
 /// Gizmo size in points (smaller than the frames view's: the wrist sits under it). Its
 /// view ring, the rotation handle, has radius `GIZMO_SIZE + 9` (stroke 4 + 5).
@@ -80,15 +80,19 @@ pub struct RobotParams {
 
 impl RobotMode {
     /// One frame of robot mode before drawing: re-clutch key, advance the simulation by
-    /// the frame's time into `history` (kept in step with the simulation first).
-    pub fn frame(&mut self, ui: &egui::Ui, history: &mut History) {
+    /// the frame's time into `history` (kept in step with the simulation first) and `tap`
+    /// (the Rerun menu natively).
+    pub fn frame(&mut self, ui: &egui::Ui, history: &mut History, tap: &mut impl StepSink) {
         let (dt_s, clutch) = ui.input(|i| (i.stable_dt as f64, i.key_pressed(egui::Key::C)));
         if clutch && !ui.ctx().egui_wants_keyboard_input() {
             self.sim.reclutch();
         }
         let running = !self.sim.paused;
         self.sync_history(history);
-        self.sim.advance(dt_s, history);
+        self.sim.advance(dt_s, &mut |lane: usize, r: &StepRecord| {
+            history.record(lane, r);
+            tap.record(lane, r);
+        });
         if running {
             ui.ctx().request_repaint();
         }

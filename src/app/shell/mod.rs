@@ -1,8 +1,11 @@
-//! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link),
-//! the banner of problems, the URL query ([`query`]), what persists ([`storage`]), and on
-//! the web the entry point (`web`) and the page's test hooks (`test_hooks`).
+//! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link,
+//! natively the "Rerun" menu: `rerun`), the banner of problems, the URL query ([`query`]),
+//! what persists ([`storage`]), and on the web the entry point (`web`) and the page's test
+//! hooks (`test_hooks`).
 
 pub mod query;
+#[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+pub mod rerun;
 pub mod storage;
 #[cfg(target_arch = "wasm32")]
 pub mod test_hooks;
@@ -16,7 +19,7 @@ use crate::app::geometry_mode::GeometryMode;
 use crate::app::render::palette;
 
 /// What the shell keeps between frames.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub struct Shell {
     /// Problems found in URL parameters or stored settings, shown in the UI.
     pub messages: Vec<String>,
@@ -24,10 +27,13 @@ pub struct Shell {
     pub has_renderer: bool,
     /// Frames drawn so far.
     pub frames: u64,
+    /// The "Rerun" menu: saving the session to `.rrd`, streaming it to a viewer.
+    #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+    pub rerun: rerun::RerunMenu,
 }
 
-/// The top bar: the mode, lesson mode, Lemma 1, the panel toggles, the share link and the
-/// input reset; the banner of problems below it.
+/// The top bar: the mode, lesson mode, Lemma 1, the panel toggles, the share link, the
+/// input reset and natively the "Rerun" menu; the banner of problems below it.
 pub struct TopBar<'a> {
     /// Geometry or robot mode.
     pub mode: &'a mut Mode,
@@ -41,6 +47,9 @@ pub struct TopBar<'a> {
     pub net_open: &'a mut bool,
     /// The problems to show (dismissed here).
     pub messages: &'a mut Vec<String>,
+    /// The "Rerun" menu.
+    #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+    pub rerun: &'a mut rerun::RerunMenu,
 }
 
 impl TopBar<'_> {
@@ -88,6 +97,8 @@ impl TopBar<'_> {
             if ui.button("Reset inputs").clicked() {
                 geometry.reset_inputs();
             }
+            #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
+            self.rerun.ui(ui);
         });
         messages_ui(self.messages, ui);
     }
