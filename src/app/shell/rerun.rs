@@ -42,8 +42,8 @@ use crate::session::{StepRecord, StepSink};
 pub const DEFAULT_PATH: &str = "iom-viz-session.rrd";
 
 /// The most step records (all lanes together) a manual drive keeps for "Save": 65 536
-/// records of ~0.5 KB, about 32 MB; 65 s of one lane at 1 kHz, 21 s of three. Older steps
-/// are dropped, whole steps first.
+/// records of 424 bytes, 28 MB; 65 s of one lane at 1 kHz, 21 s of three. Older steps are
+/// dropped, whole steps first.
 pub const RING_RECORDS: usize = 65_536;
 
 /// How long closing a stream may take to log what is still in the ring (on top of the
@@ -94,11 +94,13 @@ impl Capture {
         if self.partial.len() < n {
             return;
         }
-        self.ring.extend(self.partial.drain(..));
-        if self.ring.len() > self.steps_max() * n {
+        // Room first, so that the ring never holds more than its bound (nor allocates
+        // past it).
+        if self.ring.len() + n > self.steps_max() * n {
             self.ring.drain(..n);
             self.dropped += 1;
         }
+        self.ring.extend(self.partial.drain(..));
         self.next = self.next.map(|k| k + 1);
     }
 
@@ -479,14 +481,20 @@ impl RerunMenu {
         }
     }
 
-    /// Whether a save or the closing of a stream is still running.
+    /// Whether something asked for is not done yet: a request for the next frame, a save
+    /// or the closing of a stream still running.
     pub fn busy(&self) -> bool {
-        !self.saves.is_empty() || !self.closing.is_empty()
+        self.request.is_some() || !self.saves.is_empty() || !self.closing.is_empty()
     }
 
     /// Whether a live stream is open.
     pub fn streaming(&self) -> bool {
         self.live.is_some()
+    }
+
+    /// Whether the stream's viewer is connected (`None` while not streaming).
+    pub fn connected(&self) -> Option<bool> {
+        self.live.as_ref().and_then(|l| l.handle.connected())
     }
 
     /// Ask for a save at the next frame (the menu's button).
@@ -673,6 +681,10 @@ mod tests {
         }
         assert_eq!(m.capture.steps(), cap);
         assert_eq!(m.capture.ring.len(), cap * 3);
+        assert!(
+            m.capture.ring.capacity() <= RING_RECORDS,
+            "no growth past the bound"
+        );
         assert_eq!(m.capture.dropped, (n - cap) as u64);
         let dt = s.dt_s();
         for (k, r) in m.capture.ring.iter().enumerate() {
@@ -741,7 +753,7 @@ mod tests {
         }
     }
 
-    /// About 0.5 KB a record, as RING_RECORDS's memory bound says.
+    /// About 0.4 KB a record, as RING_RECORDS's memory bound says.
     #[test]
     fn a_record_is_about_half_a_kilobyte() {
         let size = std::mem::size_of::<StepRecord>();
