@@ -219,6 +219,14 @@ fn check_url(url: &str) -> Result<String, String> {
     }
 }
 
+/// `opts` drawing the simulation's robot.
+fn with_model(opts: SinkOptions, sim: &Sim) -> SinkOptions {
+    SinkOptions {
+        model: sim.config().model,
+        ..opts
+    }
+}
+
 fn spawn_named(name: &str, f: impl FnOnce() + Send + 'static) -> Result<(), String> {
     std::thread::Builder::new()
         .name(name.into())
@@ -563,10 +571,7 @@ impl RerunMenu {
         if total == 0 {
             return Err("Rerun: nothing to save yet: the session has taken no steps".into());
         }
-        let opts = SinkOptions {
-            model: sim.config().model,
-            ..SinkOptions::buffered()
-        };
+        let opts = with_model(SinkOptions::buffered(), sim);
         let sink = RerunSink::save(&path, LaneSpec::of_methods(sim.methods()), opts)
             .map_err(|e| format!("Rerun: cannot write {}: {e}", path.display()))?;
         let done = Arc::new(AtomicU64::new(0));
@@ -588,11 +593,13 @@ impl RerunMenu {
 
     fn start_stream(&mut self, sim: &Sim, ctx: &egui::Context) -> Result<(), String> {
         let url = check_url(&self.url)?;
-        let opts = SinkOptions {
-            stamp: StampKind::Duration,
-            model: sim.config().model,
-            ..SinkOptions::live()
-        };
+        let opts = with_model(
+            SinkOptions {
+                stamp: StampKind::Duration,
+                ..SinkOptions::live()
+            },
+            sim,
+        );
         let (tx, ctx) = (self.tx.clone(), ctx.clone());
         let notify = Box::new(move |m: &str| {
             let _ = tx.send(m.to_string());
