@@ -181,12 +181,13 @@ fn script_records(
 ) -> Vec<(String, Vec<StepRecord>)> {
     let sim = &h.state().robot.sim;
     let script = choice.script();
-    let config = *sim.session().config();
+    let dt = sim.dt_s();
     let methods = sim.methods().to_vec();
+    let config = sim.session().config().to_owned();
     let mut session = Session::new(config, &methods, script.q0).unwrap();
     let mut buf = RecordBuffer::new(methods.len(), steps as usize);
     for k in 0..steps {
-        let s = script.sample(k as f64 * config.controller.dt);
+        let s = script.sample(k as f64 * dt);
         session.step_with(&s, &mut buf).unwrap();
     }
     let lanes: Vec<_> = methods
@@ -280,7 +281,8 @@ fn save_a_manual_drive_writes_the_steps_taken() {
     // The same poses into a bare session.
     let sim = &h.state().robot.sim;
     let methods = sim.methods().to_vec();
-    let config = *sim.session().config();
+    let dt = sim.dt_s();
+    let config = sim.session().config().to_owned();
     let mut session = Session::new(config, &methods, sim.home).unwrap();
     let mut buf = RecordBuffer::new(methods.len(), steps as usize);
     let mut k = 0;
@@ -288,7 +290,7 @@ fn save_a_manual_drive_writes_the_steps_taken() {
         assert_eq!(first, k, "contiguous stretches");
         for _ in 0..n {
             let s = MasterSample {
-                t: k as f64 * config.controller.dt,
+                t: k as f64 * dt,
                 p,
                 r,
             };
