@@ -222,7 +222,7 @@ fn check_url(url: &str) -> Result<String, String> {
 /// `opts` drawing the simulation's robot.
 fn with_model(opts: SinkOptions, sim: &Sim) -> SinkOptions {
     SinkOptions {
-        model: sim.config().model,
+        model: sim.config().model.clone(),
         ..opts
     }
 }
