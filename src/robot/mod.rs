@@ -51,6 +51,7 @@ pub mod controller;
 pub mod model;
 pub mod qp;
 pub mod urdf;
+pub mod visual;
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 

@@ -117,14 +117,19 @@ pub const MAX_XML_DEPTH: usize = 64;
 
 /// Parse a URDF (its text) and take its five-joint chain.
 pub fn chain_from_urdf(text: &str, spec: &ChainSpec) -> Result<SerialChain, UrdfError> {
+    chain_from_robot(&read_robot(text)?, spec)
+}
+
+/// Parse a URDF with the nesting guard ([`MAX_XML_DEPTH`]); shared with
+/// [`crate::robot::visual`], which reads the same text for the links' visuals.
+pub(crate) fn read_robot(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
     let depth = xml_depth(text);
     if depth > MAX_XML_DEPTH {
         return Err(UrdfError::Parse(format!(
             "elements nested {depth} deep (more than {MAX_XML_DEPTH}): not a URDF"
         )));
     }
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
-    chain_from_robot(&robot, spec)
+    urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))
 }
 
 /// The deepest element nesting of an XML text, by a scan of its tags (comments, CDATA,
