@@ -269,6 +269,8 @@ impl IomApp {
     /// One frame of robot mode before drawing: the simulation steps, the geometry views
     /// follow its selected lane.
     fn robot_frame(&mut self, ui: &egui::Ui) {
+        self.robot.urdf_frame(ui.ctx());
+        self.shell.messages.extend(self.robot.take_messages());
         self.robot.frame(ui, &mut self.history);
         self.sync_geometry_from_sim();
     }

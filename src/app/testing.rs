@@ -16,5 +16,7 @@ pub use super::plots::{PlotsPanel, Quantity};
 pub use super::render::palette::{Emphasis, Layer, missing_glyphs};
 pub use super::render::{camera, install};
 pub use super::robot_mode::GIZMO_SIZE;
+pub use super::robot_mode::urdf_load;
+pub use super::robot_mode::urdf_view;
 pub use super::robot_mode::view as robot_view;
 pub use super::{IomApp, Mode};

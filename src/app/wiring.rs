@@ -46,8 +46,9 @@ impl IomApp {
         self.geometry.recompute();
     }
 
-    /// `plots=1` (open the plots), `plots=demo` (open them with the demo run), `tuning=1`;
-    /// other values are reported.
+    /// `plots=1` (open the plots), `plots=demo` (open them with the demo run), `tuning=1`,
+    /// `lesson=N`, `urdf=URL` (robot mode with that arm, loaded on the next frame); other
+    /// values are reported.
     fn apply_panel_param(&mut self, panel: PanelParam<'_>) {
         match panel {
             PanelParam::Plots("1") => self.plots.open = true,
@@ -64,6 +65,11 @@ impl IomApp {
                 .shell
                 .messages
                 .push(format!("URL: tuning={value}: expected 1")),
+            PanelParam::Urdf(value) => {
+                self.mode = Mode::Robot;
+                self.robot
+                    .request_urdf(&crate::url_query::percent_decode(value));
+            }
             PanelParam::Lesson(value) => {
                 let steps = geometry_mode::lesson::STEPS.len();
                 match value.parse::<usize>() {

@@ -3,7 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 use eframe::egui::Color32;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::geometry::so3::{self, Axis};
 
@@ -203,6 +203,35 @@ impl Scene3d {
                 color: c,
             });
         }
+    }
+
+    /// Triangles given in a local frame (`positions[3k..3k+3]` is triangle k, a unit
+    /// normal per vertex, both f32), placed by `world_from_local`, in one colour. The
+    /// transform is applied in f32: a mesh of tens of thousands of triangles is moved
+    /// every frame, and the vertex buffer is f32 anyway.
+    pub fn mesh(
+        &mut self,
+        world_from_local: &Isometry3<f64>,
+        positions: &[[f32; 3]],
+        normals: &[[f32; 3]],
+        color: Color32,
+    ) {
+        let r = world_from_local.rotation.to_rotation_matrix();
+        let r: Matrix3<f32> = r.matrix().cast();
+        let t: Vector3<f32> = world_from_local.translation.vector.cast();
+        let c = rgba(color);
+        self.tris.reserve(positions.len());
+        self.tris
+            .extend(positions.iter().zip(normals).map(|(p, n)| TriVertex {
+                pos: (r * Vector3::from(*p) + t).into(),
+                normal: (r * Vector3::from(*n)).into(),
+                color: c,
+            }));
+    }
+
+    /// Number of triangle vertices so far (3 per triangle).
+    pub fn triangle_vertices(&self) -> usize {
+        self.tris.len()
     }
 
     /// A sphere patch of radius `r` about the origin, keeping the cells whose centre

@@ -9,6 +9,8 @@
 
 pub mod panel;
 pub mod settings;
+pub mod urdf_load;
+pub mod urdf_view;
 pub mod view;
 
 use eframe::egui;
@@ -50,6 +52,13 @@ pub struct RobotMode {
     pub side_by_side: bool,
     /// Set by the UI when the master was moved by the gizmo this frame (tests).
     pub gizmo_moves: u64,
+    /// A loaded URDF arm, drawn in the robot view instead of the Teleop-Man.
+    pub urdf: Option<urdf_view::UrdfScene>,
+    /// The URDF loader's fields and state.
+    pub urdf_loader: urdf_load::UrdfLoader,
+    urdf_request: Option<String>,
+    /// Lines for the app's banner (URDF errors and warnings), taken by the app each frame.
+    messages: Vec<String>,
     gizmo: Gizmo,
 }
 
@@ -64,6 +73,10 @@ impl Default for RobotMode {
             method,
             side_by_side: false,
             gizmo_moves: 0,
+            urdf: None,
+            urdf_loader: urdf_load::UrdfLoader::default(),
+            urdf_request: None,
+            messages: Vec::new(),
             gizmo: Gizmo::default(),
         }
     }
@@ -92,6 +105,11 @@ impl RobotMode {
         if running {
             ui.ctx().request_repaint();
         }
+    }
+
+    /// The banner lines queued since the last call.
+    pub fn take_messages(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.messages)
     }
 
     /// Keep the plots' history in step with the simulation: the same lanes, and nothing
@@ -124,7 +142,13 @@ impl RobotMode {
         let mut reset = false;
         ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
             ui.horizontal(|ui| {
-                ui.strong("Teleop-Man");
+                match &self.urdf {
+                    Some(u) => ui.strong(format!(
+                        "{} (URDF, at its home: the simulation drives the Teleop-Man)",
+                        u.arm.chain.name
+                    )),
+                    None => ui.strong("Teleop-Man"),
+                };
                 reset = ui.small_button("Reset camera").clicked();
                 let s = &self.sim;
                 ui.small(format!(
@@ -148,7 +172,10 @@ impl RobotMode {
             render::no_renderer_notice(ui, view);
             return;
         }
-        let scene = view::build(&self.sim, e);
+        let scene = match &self.urdf {
+            Some(u) => urdf_view::build_preview(u, &u.arm.home, e),
+            None => view::build(&self.sim, e),
+        };
         let cam = self.cam;
         render::show(
             ui,
@@ -158,7 +185,7 @@ impl RobotMode {
             scene,
             e.background,
         );
-        if self.sim.script().is_none() {
+        if self.sim.script().is_none() && self.urdf.is_none() {
             self.gizmo_ui(ui, view, &cam);
         }
     }

@@ -33,6 +33,7 @@ impl RobotPanel<'_> {
     pub fn ui(&mut self, ui: &mut egui::Ui) -> Option<(Method, bool)> {
         self.robot.sync_history(self.history);
         ui.heading("Robot");
+        self.robot.urdf_panel_ui(ui);
         self.timeline_ui(ui);
         ui.separator();
         let lanes = methods_ui(self.robot, ui);

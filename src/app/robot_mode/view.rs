@@ -83,7 +83,7 @@ impl ArmGeometry {
     }
 }
 
-fn triad(
+pub(super) fn triad(
     s: &mut Scene3d,
     p: &Vector3<f64>,
     r: &Rot,
@@ -104,7 +104,7 @@ fn triad(
     }
 }
 
-fn floor_grid(s: &mut Scene3d, e: &Emphasis) {
+pub(super) fn floor_grid(s: &mut Scene3d, e: &Emphasis) {
     let c = mix(Layer::Ball.color(), e.background, 0.78);
     let (lo, hi, step): (f64, f64, f64) = (-0.8, 1.0, 0.1);
     let n = ((hi - lo) / step).round() as i32;

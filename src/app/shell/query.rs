@@ -3,6 +3,7 @@
 //! - `ws=URL`: connect the network client at start (the web's live-pose entry);
 //! - `robot=`, `side=`, `speed=`: robot mode ([`crate::app::robot_mode::RobotMode::apply_params`]);
 //! - `plots=`, `tuning=`: open those panels; `lesson=N`: open the lesson at step N;
+//! - `urdf=URL`: load a URDF arm into robot mode (its meshes fetched relative to it);
 //! - everything else: the geometry inputs (`rm`, `rs`, `q5`, `kappa`, `method`,
 //!   [`crate::app::geometry_mode::model::apply_params`]), which report unknown keys.
 //!
@@ -25,6 +26,8 @@ pub enum PanelParam<'a> {
     Tuning(&'a str),
     /// `lesson=N` (1-based step).
     Lesson(&'a str),
+    /// `urdf=URL` (a URDF arm for robot mode; percent-encoded).
+    Urdf(&'a str),
 }
 
 impl<'a> PanelParam<'a> {
@@ -34,6 +37,7 @@ impl<'a> PanelParam<'a> {
             "plots" => Some(Self::Plots(value)),
             "tuning" => Some(Self::Tuning(value)),
             "lesson" => Some(Self::Lesson(value)),
+            "urdf" => Some(Self::Urdf(value)),
             _ => None,
         }
     }
@@ -44,13 +48,16 @@ impl<'a> PanelParam<'a> {
             Self::Plots(_) => "plots",
             Self::Tuning(_) => "tuning",
             Self::Lesson(_) => "lesson",
+            Self::Urdf(_) => "urdf",
         }
     }
 
     /// The value as written in the query.
     pub fn value(self) -> &'a str {
         match self {
-            Self::Plots(value) | Self::Tuning(value) | Self::Lesson(value) => value,
+            Self::Plots(value) | Self::Tuning(value) | Self::Lesson(value) | Self::Urdf(value) => {
+                value
+            }
         }
     }
 }

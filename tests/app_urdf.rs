@@ -1,0 +1,102 @@
+//! A URDF arm in robot mode under egui_kittest on lavapipe: the SO-100 with its STL
+//! meshes and material colours in the robot view (a snapshot), `?urdf=` loading it, a
+//! missing mesh drawn as a placeholder and said in the banner, and a bad URDF's error.
+//! `UPDATE_SNAPSHOTS=1 cargo test --test app_urdf` refreshes the snapshot (look at it
+//! before committing).
+#![cfg(feature = "app")]
+
+#[path = "app_support/mod.rs"]
+mod app_support;
+
+use app_support::view_harness;
+use iom_viz::app::testing::{IomApp, Mode, urdf_load};
+
+const SO100: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/so100/so100.urdf");
+
+#[test]
+fn snapshot_so100_with_meshes() {
+    let mut app = IomApp::default();
+    app.mode = Mode::Robot;
+    let scene = urdf_load::load_path(SO100, &[]).expect("the SO-100 loads");
+    assert_eq!(scene.placeholders(), 0);
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    assert!(scene.triangles() > 55_000, "{}", scene.triangles());
+    app.robot.urdf_loaded(Ok(scene));
+    let mut h = view_harness(app, [640.0, 560.0], IomApp::robot_view_ui);
+    h.run_steps(2);
+    assert!(h.state().shell.messages.is_empty(), "{:?}", h.state().shell.messages);
+    h.snapshot("urdf_so100");
+}
+
+#[test]
+fn urdf_query_loads_the_arm_into_robot_mode() {
+    let mut app = IomApp::default();
+    app.apply_query(&format!("urdf={}", SO100.replace('/', "%2F")));
+    assert_eq!(app.mode, Mode::Robot);
+    let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
+    h.run_steps(1);
+    let st = h.state();
+    let u = st.robot.urdf.as_ref().expect("loaded on the first frame");
+    assert_eq!(u.arm.chain.name, "so_arm100");
+    assert_eq!(u.visuals.visual_count(), 13);
+    assert_eq!(u.arm.source, SO100);
+}
+
+#[test]
+fn missing_mesh_is_a_placeholder_said_in_the_banner() {
+    let dir = std::env::temp_dir().join(format!("iom_urdf_missing_{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("assets")).unwrap();
+    let src = std::path::Path::new(SO100).parent().unwrap().join("assets");
+    for e in std::fs::read_dir(&src).unwrap() {
+        let e = e.unwrap();
+        if e.file_name() != "Upper_Arm.stl" {
+            std::fs::copy(e.path(), dir.join("assets").join(e.file_name())).unwrap();
+        }
+    }
+    let urdf = dir.join("so100.urdf");
+    std::fs::copy(SO100, &urdf).unwrap();
+    let mut app = IomApp::default();
+    app.mode = Mode::Robot;
+    app.robot.request_urdf(&urdf.display().to_string());
+    let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
+    h.run_steps(1);
+    let st = h.state();
+    let u = st.robot.urdf.as_ref().expect("loaded despite the missing mesh");
+    assert_eq!(u.placeholders(), 1);
+    assert_eq!(st.shell.messages.len(), 1, "{:?}", st.shell.messages);
+    let m = &st.shell.messages[0];
+    assert!(
+        m.contains("upper_arm") && m.contains("assets/Upper_Arm.stl") && m.contains("not found"),
+        "{m}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_urdf_is_said_and_leaves_the_teleop_man() {
+    let dir = std::env::temp_dir().join(format!("iom_urdf_bad_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(SO100).unwrap().replacen(
+        "<origin xyz=\"0 -0.0452 0.0165\"",
+        "<origin xyz=\"0 -0.0452 high\"",
+        1,
+    );
+    let urdf = dir.join("bad.urdf");
+    std::fs::write(&urdf, text).unwrap();
+    let mut app = IomApp::default();
+    app.mode = Mode::Robot;
+    app.robot.request_urdf(&urdf.display().to_string());
+    app.robot.request_urdf("/nowhere/robot.urdf");
+    let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
+    h.run_steps(1);
+    assert!(h.state().robot.urdf.is_none());
+    let err = h.state().robot.urdf_loader.error.clone().unwrap();
+    assert!(err.contains("cannot read /nowhere/robot.urdf"), "{err}");
+    h.state_mut().robot.request_urdf(&urdf.display().to_string());
+    h.run_steps(1);
+    let st = h.state();
+    assert!(st.robot.urdf.is_none());
+    let m = st.shell.messages.last().unwrap();
+    assert!(m.starts_with("URDF: ") && m.contains("not a readable URDF"), "{m}");
+    std::fs::remove_dir_all(&dir).ok();
+}
