@@ -11,7 +11,10 @@ mod app_support;
 use app_support::view_harness;
 use iom_viz::app::testing::{IomApp, Mode, urdf_load};
 
-const SO100: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots/so100/so100.urdf");
+const SO100: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/assets/robots/so100/so100.urdf"
+);
 
 #[test]
 fn snapshot_so100_with_meshes() {
@@ -24,7 +27,11 @@ fn snapshot_so100_with_meshes() {
     app.robot.urdf_loaded(Ok(scene));
     let mut h = view_harness(app, [640.0, 560.0], IomApp::robot_view_ui);
     h.run_steps(2);
-    assert!(h.state().shell.messages.is_empty(), "{:?}", h.state().shell.messages);
+    assert!(
+        h.state().shell.messages.is_empty(),
+        "{:?}",
+        h.state().shell.messages
+    );
     h.snapshot("urdf_so100");
 }
 
@@ -61,7 +68,11 @@ fn missing_mesh_is_a_placeholder_said_in_the_banner() {
     let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
     h.run_steps(1);
     let st = h.state();
-    let u = st.robot.urdf.as_ref().expect("loaded despite the missing mesh");
+    let u = st
+        .robot
+        .urdf
+        .as_ref()
+        .expect("loaded despite the missing mesh");
     assert_eq!(u.placeholders(), 1);
     assert_eq!(st.shell.messages.len(), 1, "{:?}", st.shell.messages);
     let m = &st.shell.messages[0];
@@ -92,11 +103,78 @@ fn bad_urdf_is_said_and_leaves_the_teleop_man() {
     assert!(h.state().robot.urdf.is_none());
     let err = h.state().robot.urdf_loader.error.clone().unwrap();
     assert!(err.contains("cannot read /nowhere/robot.urdf"), "{err}");
-    h.state_mut().robot.request_urdf(&urdf.display().to_string());
+    h.state_mut()
+        .robot
+        .request_urdf(&urdf.display().to_string());
     h.run_steps(1);
     let st = h.state();
     assert!(st.robot.urdf.is_none());
     let m = st.shell.messages.last().unwrap();
-    assert!(m.starts_with("URDF: ") && m.contains("not a readable URDF"), "{m}");
+    assert!(
+        m.starts_with("URDF: ") && m.contains("not a readable URDF"),
+        "{m}"
+    );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The SO-100 driven through the robot view's gizmo with IOM: a drag of the master moves
+/// it, the arm's wrist follows, and IOM's R_sd stays on γ(θ) = R_m exp(θκ).
+#[test]
+fn gizmo_drives_the_so100_with_iom() {
+    use egui_kittest::kittest::Queryable as _;
+    let mut app = IomApp::default();
+    app.mode = Mode::Robot;
+    app.robot.urdf_loaded(urdf_load::load_path(SO100, &[]));
+    let mut h = view_harness(app, [640.0, 560.0], IomApp::robot_view_ui);
+    h.run_steps(2);
+    let _ = h.get_by_label("so_arm100 (URDF)");
+    let st = h.state();
+    assert_eq!(st.robot.sim.config().model.name(), "so_arm100");
+    assert_eq!(st.robot.sim.methods(), [iom_viz::geometry::Method::Iom]);
+    let (p0, _) = st.robot.sim.master_world();
+    let s0 = st.robot.sim.session().slave_pose(0).unwrap();
+    assert!((p0 - s0.p).norm() < 1e-9, "clutched at the SO-100's tip");
+    // The master's place on screen, then a drag from it 40 px left and 30 px up.
+    let v = IomApp::robot_view_area(eframe::egui::Rect::from_min_max(
+        eframe::egui::pos2(8.0, 8.0),
+        eframe::egui::pos2(632.0, 552.0),
+    ));
+    let m = st.robot.cam.clip_from_world(v.width() / v.height());
+    let c = iom_viz::app::testing::camera::project(&m, v, [p0.x as f32, p0.y as f32, p0.z as f32])
+        .expect("master in front");
+    let to = c + eframe::egui::vec2(-40.0, -30.0);
+    h.hover_at(c);
+    h.run_steps(2);
+    h.drag_at(c);
+    h.run_steps(1);
+    for k in 1..=10 {
+        h.hover_at(c + (to - c) * (k as f32 / 10.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(1);
+    let (p1, _) = h.state().robot.sim.master_world();
+    assert!(h.state().robot.gizmo_moves > 0);
+    assert!(
+        (p1 - p0).norm() > 0.01,
+        "master moved {} m",
+        (p1 - p0).norm()
+    );
+    // Settle (8 frames = 2 s simulated): the tip comes to the master (within the arm's
+    // reach: the drag is a few centimetres), and IOM never left γ(θ).
+    h.run_steps(8);
+    let st = h.state();
+    let s1 = st.robot.sim.session().slave_pose(0).unwrap();
+    assert!((s1.p - s0.p).norm() > 0.005, "the SO-100 moved");
+    assert!(
+        (s1.p - p1).norm() < 0.3 * (p1 - p0).norm(),
+        "tip {:?} master {p1:?}",
+        s1.p
+    );
+    let sum = st.robot.sim.summaries()[0];
+    assert!(
+        sum.kappa_max <= 1e-9,
+        "IOM R_sd left γ(θ): {} rad",
+        sum.kappa_max
+    );
 }

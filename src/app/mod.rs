@@ -271,6 +271,9 @@ impl IomApp {
     fn robot_frame(&mut self, ui: &egui::Ui) {
         self.robot.urdf_frame(ui.ctx());
         self.shell.messages.extend(self.robot.take_messages());
+        if let Some(model) = self.robot.take_model_change() {
+            self.set_robot_model(model);
+        }
         self.robot.frame(ui, &mut self.history);
         self.sync_geometry_from_sim();
     }

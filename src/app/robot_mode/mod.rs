@@ -1,4 +1,5 @@
-//! Robot mode: the simulated Teleop-Man driven from the app.
+//! Robot mode: the simulated slave (the Teleop-Man or a loaded URDF arm, [`urdf_load`])
+//! driven from the app.
 //!
 //! Each frame [`RobotMode::frame`] advances the [`Sim`] by the frame's wall time (× speed,
 //! in 1 ms control steps); the app then copies the selected lane's last record into the
@@ -57,6 +58,9 @@ pub struct RobotMode {
     /// The URDF loader's fields and state.
     pub urdf_loader: urdf_load::UrdfLoader,
     urdf_request: Option<String>,
+    /// A model for the simulation (a URDF arm loaded, or back to the Teleop-Man), taken by
+    /// the app, which also retunes for it.
+    model_change: Option<crate::robot::RobotModel>,
     /// Lines for the app's banner (URDF errors and warnings), taken by the app each frame.
     messages: Vec<String>,
     gizmo: Gizmo,
@@ -76,6 +80,7 @@ impl Default for RobotMode {
             urdf: None,
             urdf_loader: urdf_load::UrdfLoader::default(),
             urdf_request: None,
+            model_change: None,
             messages: Vec::new(),
             gizmo: Gizmo::default(),
         }
@@ -105,6 +110,23 @@ impl RobotMode {
         if running {
             ui.ctx().request_repaint();
         }
+    }
+
+    /// The model the simulation should switch to, once (see [`RobotMode::urdf`]).
+    pub fn take_model_change(&mut self) -> Option<crate::robot::RobotModel> {
+        self.model_change.take()
+    }
+
+    /// The robot camera at its default place for the arm shown.
+    pub fn home_camera(&self) -> OrbitCamera {
+        self.driven_urdf()
+            .map_or_else(default_camera, |u| u.camera())
+    }
+
+    /// The loaded URDF arm, if it is the arm the simulation drives.
+    pub fn driven_urdf(&self) -> Option<&urdf_view::UrdfScene> {
+        let model = self.sim.config().model.urdf()?;
+        self.urdf.as_ref().filter(|u| u.arm.chain == model.chain)
     }
 
     /// The banner lines queued since the last call.
@@ -142,12 +164,9 @@ impl RobotMode {
         let mut reset = false;
         ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
             ui.horizontal(|ui| {
-                match &self.urdf {
-                    Some(u) => ui.strong(format!(
-                        "{} (URDF, at its home: the simulation drives the Teleop-Man)",
-                        u.arm.chain.name
-                    )),
-                    None => ui.strong("Teleop-Man"),
+                match self.driven_urdf() {
+                    Some(u) => ui.strong(format!("{} (URDF)", u.arm.chain.name)),
+                    None => ui.strong(self.sim.config().model.name().to_string()),
                 };
                 reset = ui.small_button("Reset camera").clicked();
                 let s = &self.sim;
@@ -159,21 +178,21 @@ impl RobotMode {
             });
         });
         if reset {
-            self.cam = default_camera();
+            self.cam = self.home_camera();
         }
         let resp = ui.interact(view, ui.id().with("robot"), egui::Sense::click_and_drag());
         if !self.gizmo.is_focused() {
             self.cam.handle(ui, &resp);
         }
         if resp.double_clicked() {
-            self.cam = default_camera();
+            self.cam = self.home_camera();
         }
         if !has_renderer {
             render::no_renderer_notice(ui, view);
             return;
         }
-        let scene = match &self.urdf {
-            Some(u) => urdf_view::build_preview(u, &u.arm.home, e),
+        let scene = match self.driven_urdf() {
+            Some(u) => urdf_view::build(&self.sim, u, e),
             None => view::build(&self.sim, e),
         };
         let cam = self.cam;
@@ -185,7 +204,7 @@ impl RobotMode {
             scene,
             e.background,
         );
-        if self.sim.script().is_none() && self.urdf.is_none() {
+        if self.sim.script().is_none() {
             self.gizmo_ui(ui, view, &cam);
         }
     }

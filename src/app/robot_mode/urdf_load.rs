@@ -220,8 +220,8 @@ impl super::RobotMode {
         }
     }
 
-    /// Take a finished load: the arm becomes the robot view's (its warnings to the
-    /// banner), or the error is said in the panel and the banner.
+    /// Take a finished load: the arm becomes the simulation's slave and the robot view's
+    /// (its warnings to the banner), or the error is said in the panel and the banner.
     pub fn urdf_loaded(&mut self, r: Result<UrdfScene, String>) {
         self.urdf_loader.loading = None;
         match r {
@@ -229,6 +229,7 @@ impl super::RobotMode {
                 self.urdf_loader.error = None;
                 self.messages.extend(scene.messages());
                 self.cam = scene.camera();
+                self.model_change = Some(scene.model());
                 self.urdf = Some(scene);
             }
             Err(e) => {
@@ -273,6 +274,7 @@ impl super::RobotMode {
                         .clicked()
                     {
                         self.urdf = None;
+                        self.model_change = Some(crate::robot::RobotModel::default());
                         self.cam = super::default_camera();
                     }
                 });

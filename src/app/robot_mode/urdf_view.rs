@@ -95,7 +95,7 @@ impl UrdfScene {
         }
         let mid = 0.5 * (lo + hi);
         let span = (hi - lo).norm().max(0.1);
-        let mut c = OrbitCamera::new((3.0 * span) as f32);
+        let mut c = OrbitCamera::new((2.2 * span) as f32);
         c.target = [mid.x as f32, mid.y as f32, mid.z as f32];
         c.yaw = -0.75;
         c.pitch = 0.42;
@@ -228,22 +228,6 @@ fn base(s: &mut Scene3d, e: &Emphasis, len: f64) {
         None,
     );
     s.label(&Vector3::new(0.0, 0.0, -0.02), "base", Layer::Ball.color());
-}
-
-/// The arm alone at `q` over the floor, with the base and tip frames (a loaded arm
-/// before the simulation drives it, and the snapshot tests).
-pub fn build_preview(u: &UrdfScene, q: &Joints, e: &Emphasis) -> Scene3d {
-    let mut s = Scene3d::new();
-    base(&mut s, e, 0.08);
-    draw_arm(&mut s, u, q);
-    if let Ok(tip) = u.arm.chain.fk(q) {
-        s.set_overlay(true);
-        triad(&mut s, &tip.p, &tip.r, 0.06, 3.0, false, None);
-        s.set_overlay(false);
-        s.label(&tip.p, u.arm.chain.tip_link.clone(), e.color(Layer::Slave));
-    }
-    limit_marks(&mut s, u, q);
-    s
 }
 
 /// The robot view's scene of a simulation whose model is `u`'s arm: the selected lane's
