@@ -109,6 +109,40 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    // The SO-100 from its URDF (13 STL visuals, ~60k triangles) against the Teleop-Man,
+    // one IOM lane each on the same manual master: the robot scene alone (every cached
+    // mesh moved to its link's pose) and the whole robot-mode frame.
+    {
+        let urdf = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/assets/robots/so100/so100.urdf"
+        );
+        let scene = iom_viz::app::testing::urdf_load::load_path(urdf, &[]).expect("SO-100");
+        for (name, so100) in [("teleop_man", false), ("so100", true)] {
+            let ctx = egui::Context::default();
+            let mut app = IomApp::default();
+            app.shell.has_renderer = true;
+            app.mode = Mode::Robot;
+            if so100 {
+                app.robot.urdf_loaded(Ok(scene.clone()));
+            }
+            for _ in 0..3 {
+                frame(&ctx, |ui| app.ui(ui));
+            }
+            assert_eq!(app.robot.driven_urdf().is_some(), so100);
+            g.bench_function(format!("scene/robot_{name}"), |b| {
+                b.iter(|| match app.robot.driven_urdf() {
+                    Some(u) => {
+                        iom_viz::app::testing::urdf_view::build(black_box(&app.robot.sim), u, &e)
+                    }
+                    None => iom_viz::app::testing::robot_view::build(black_box(&app.robot.sim), &e),
+                })
+            });
+            g.bench_function(format!("frame/robot_{name}"), |b| {
+                b.iter(|| frame(&ctx, |ui| app.ui(ui)))
+            });
+        }
+    }
     g.finish();
 }
 
