@@ -16,10 +16,16 @@ const SO100: &str = concat!(
     "/assets/robots/so100/so100.urdf"
 );
 
+fn robot_app() -> IomApp {
+    IomApp {
+        mode: Mode::Robot,
+        ..Default::default()
+    }
+}
+
 #[test]
 fn snapshot_so100_with_meshes() {
-    let mut app = IomApp::default();
-    app.mode = Mode::Robot;
+    let mut app = robot_app();
     let scene = urdf_load::load_path(SO100, &[]).expect("the SO-100 loads");
     assert_eq!(scene.placeholders(), 0);
     assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
@@ -62,8 +68,7 @@ fn missing_mesh_is_a_placeholder_said_in_the_banner() {
     }
     let urdf = dir.join("so100.urdf");
     std::fs::copy(SO100, &urdf).unwrap();
-    let mut app = IomApp::default();
-    app.mode = Mode::Robot;
+    let mut app = robot_app();
     app.robot.request_urdf(&urdf.display().to_string());
     let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
     h.run_steps(1);
@@ -94,8 +99,7 @@ fn bad_urdf_is_said_and_leaves_the_teleop_man() {
     );
     let urdf = dir.join("bad.urdf");
     std::fs::write(&urdf, text).unwrap();
-    let mut app = IomApp::default();
-    app.mode = Mode::Robot;
+    let mut app = robot_app();
     app.robot.request_urdf(&urdf.display().to_string());
     app.robot.request_urdf("/nowhere/robot.urdf");
     let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
@@ -122,8 +126,7 @@ fn bad_urdf_is_said_and_leaves_the_teleop_man() {
 #[test]
 fn gizmo_drives_the_so100_with_iom() {
     use egui_kittest::kittest::Queryable as _;
-    let mut app = IomApp::default();
-    app.mode = Mode::Robot;
+    let mut app = robot_app();
     app.robot.urdf_loaded(urdf_load::load_path(SO100, &[]));
     let mut h = view_harness(app, [640.0, 560.0], IomApp::robot_view_ui);
     h.run_steps(2);

@@ -1041,8 +1041,8 @@ fn split_prefix(base: &str) -> (&str, &str) {
         let after = &base[i + 3..];
         let host_end = after.find('/').map_or(base.len(), |j| i + 3 + j);
         (&base[..host_end], &base[host_end..])
-    } else if base.starts_with('/') {
-        ("/", &base[1..])
+    } else if let Some(rest) = base.strip_prefix('/') {
+        ("/", rest)
     } else {
         ("", base)
     }

@@ -190,10 +190,10 @@ impl super::RobotMode {
     /// dropped on the window. What went wrong, and the loaded arm's warnings, are queued
     /// for the banner ([`super::RobotMode::take_messages`]).
     pub fn urdf_frame(&mut self, ctx: &eframe::egui::Context) {
-        if let Some(p) = self.urdf_request.take() {
-            if let Some(r) = self.urdf_loader.start(&p, ctx) {
-                self.urdf_loaded(r);
-            }
+        if let Some(p) = self.urdf_request.take()
+            && let Some(r) = self.urdf_loader.start(&p, ctx)
+        {
+            self.urdf_loaded(r);
         }
         if let Some(r) = self.urdf_loader.poll() {
             self.urdf_loaded(r);
