@@ -273,6 +273,11 @@ impl IomApp {
     /// One frame of robot mode before drawing: the simulation steps, the geometry views
     /// follow its selected lane.
     fn robot_frame(&mut self, ui: &egui::Ui) {
+        self.robot.urdf_frame(ui.ctx());
+        self.shell.messages.extend(self.robot.take_messages());
+        if let Some(model) = self.robot.take_model_change() {
+            self.set_robot_model(model);
+        }
         #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
         self.robot
             .frame(ui, &mut self.history, &mut self.shell.rerun);
