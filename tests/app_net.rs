@@ -171,6 +171,11 @@ fn embedded_server_takes_one_master() {
     let mut app = IomApp::default();
     app.net.open = true;
     app.net.server_opts.bind = "127.0.0.1:0".into();
+    // Ownership lapses one stale timeout after the owner's last sample. Two clients'
+    // frames reach the node in either order, so with the default 100 ms a loaded machine
+    // could let the stray's sample in first, after the lapse: the test holds ownership
+    // for 10 s instead (what it checks is the refusal, not the timeout).
+    app.net.server_opts.stale_timeout_s = Some(10.0);
     app.net.start_server(app.method(), 0.0);
     assert!(app.net.server_error.is_none(), "{:?}", app.net.server_error);
     let addr = app.net.server_stats().expect("running").local_addr.clone();
@@ -187,9 +192,6 @@ fn embedded_server_takes_one_master() {
     frames_until(&mut h, |a| {
         so3::distance(&a.geometry.inputs.r_m, &r_owner) < 1e-12
     });
-    // Ownership lapses one stale timeout (100 ms) after the owner's last sample, and the
-    // frames above can take longer than that on a loaded machine: the owner sends again
-    // right before the stray, so the refusal does not depend on how fast frames render.
     rt.block_on(async {
         owner
             .send_json(publish("/iom/master_pose", pose_msg(2, [0.0; 3], q_owner)))

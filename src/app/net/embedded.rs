@@ -45,6 +45,9 @@ pub struct EmbeddedOptions {
     pub origins: String,
     /// The node's engine.
     pub engine: EngineKind,
+    /// How long without a master sample before the node holds and the master's owner
+    /// lapses, s (`None`: the node's default, 100 ms).
+    pub stale_timeout_s: Option<f64>,
 }
 
 /// The node's own engine, plus a copy of the latest valid master pose.
@@ -97,7 +100,7 @@ impl Embedded {
             .parse()
             .map_err(|e| format!("bind address {:?}: {e}", opts.bind))?;
         let token = opts.token.trim();
-        let cfg = ServerConfig {
+        let mut cfg = ServerConfig {
             bind,
             token: (!token.is_empty()).then(|| token.to_string()),
             allowed_origins: opts
@@ -109,6 +112,9 @@ impl Embedded {
                 .collect(),
             ..Default::default()
         };
+        if let Some(s) = opts.stale_timeout_s.filter(|s| s.is_finite() && *s > 0.0) {
+            cfg.node.stale_timeout_ns = (s * 1e9) as u64;
+        }
         let inner: Box<dyn NodeEngine> = match opts.engine {
             EngineKind::Ideal => Box::new(SimEngine::new(SimEngineConfig {
                 method,
