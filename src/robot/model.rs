@@ -87,10 +87,10 @@ impl From<UrdfArm> for RobotModel {
 }
 
 impl RobotModel {
-    /// The model's name: "teleop_man", or the URDF's `<robot name>`.
+    /// The model's name: "Teleop-Man", or the URDF's `<robot name>`.
     pub fn name(&self) -> &str {
         match self {
-            RobotModel::TeleopMan(_) => "teleop_man",
+            RobotModel::TeleopMan(_) => "Teleop-Man",
             RobotModel::Urdf(a) => &a.chain.name,
         }
     }
