@@ -8,6 +8,7 @@
 //!   stamp the sink saw);
 //! - `world/<lane>/robot/link<j>`: the Teleop-Man's links (static geometry in each link's
 //!   frame, [`shapes::link_shapes`]) moved by a `Transform3D` per link when q changes;
+//!   `world/<lane>/robot/base`: the gantry's floor rails (static, [`shapes::base_strips`]);
 //!   `world/<lane>/master`, `slave`, `slave_desired`: `Transform3D` with axes (R_m after
 //!   eq 30, R_s, R_sd); `world/<lane>/kappa`: κ at the wrist (R_s κ, eq 27) as `Arrows3D`;
 //! - `ball/boundary`: the sphere ‖ω‖ = π (static); `ball/<lane>/log_m`, `log_s`,
@@ -326,6 +327,7 @@ struct Paths {
     slave_desired: EntityPath,
     kappa: EntityPath,
     links: [EntityPath; N_JOINTS],
+    base: EntityPath,
     log_m: EntityPath,
     log_s: EntityPath,
     log_sd: EntityPath,
@@ -351,6 +353,7 @@ impl Paths {
             links: std::array::from_fn(|j| {
                 path(&["world", lane, "robot", &format!("link{}", j + 1)])
             }),
+            base: path(&["world", lane, "robot", "base"]),
             log_m: b("log_m"),
             log_s: b("log_s"),
             log_sd: b("log_sd"),
@@ -606,9 +609,19 @@ impl RerunSink {
                 .with_line_radii([rerun::Radius::new_ui_points(0.5)]),
         )?;
         let shapes = shapes::link_shapes(&self.opts.model);
+        let base = shapes::base_strips(&self.opts.model);
         for lane in &self.lanes {
             let p = &lane.paths;
             let color = rgba(style::method_color(lane.spec.method));
+            rec.log_static(
+                p.base.clone(),
+                &rerun::LineStrips3D::new(
+                    base.iter()
+                        .map(|st| rerun::LineStrip3D::from_iter(st.iter().map(f32x3))),
+                )
+                .with_colors([rgba(style::JOINT)])
+                .with_radii([rerun::Radius::new_ui_points(3.0)]),
+            )?;
             for (j, s) in shapes.iter().enumerate() {
                 let strips = s
                     .strips

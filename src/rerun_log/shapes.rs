@@ -1,5 +1,5 @@
-//! What the sink draws, as plain numbers: the Teleop-Man's links and joint axes in each
-//! link's own frame (logged once, static; the per-step data is only the links' poses),
+//! What the sink draws, as plain numbers: the Teleop-Man's links (a gantry) and joint axes
+//! in each link's own frame (logged once, static; the per-step data is only the links' poses),
 //! and the curves of the angle-axis ball B_π (eq 1) split at its boundary.
 //!
 //! Pure: no Rerun types, so the geometry is testable against the robot model on its own.
@@ -39,15 +39,24 @@ pub struct LinkShape {
     pub axle_half: f64,
 }
 
-/// The five links of the arm, joint 1 first, each in its joint's frame: link 1 the
-/// pedestal up to the shoulder, links 2 and 3 the upper arm and forearm along their x
-/// axes, link 4 the wrist-yaw housing, link 5 the tool with a fork across its y axis (so
-/// that q4 and q5 show). None of it depends on q: only the frames move.
+/// Length of the drawn ram above its lower end (the wrist centre), m: it reaches above
+/// the beam at every q3 (q3 + 0.95 ≥ 1.0 m > 0.85 m), as a gantry's Z ram does.
+pub const RAM_LEN: f64 = 0.95;
+/// Half the side of the drawn carriage, m.
+pub const CARRIAGE_HALF: f64 = 0.05;
+
+/// The five links of the gantry, joint 1 first, each in its joint's frame: link 1 the
+/// portal (its beam across y at the frame's origin, its legs down to the floor rails),
+/// link 2 the carriage on the beam, link 3 the vertical ram from the wrist-yaw housing up
+/// through the carriage, link 4 the wrist-yaw housing, link 5 the tool with a fork across
+/// its y axis (so that q4 and q5 show). A slide's axle is drawn along the direction it
+/// moves. None of it depends on q: only the frames move.
 pub fn link_shapes(model: &TeleopMan) -> [LinkShape; N_JOINTS] {
     let x = Vector3::x();
     let y = Vector3::y();
     let z = Vector3::z();
     let o = Vector3::zeros();
+    let (h, w, c) = (model.beam_height, model.half_span, CARRIAGE_HALF);
     let tip = TOOL_LEN * x;
     let link = |strips: Vec<Vec<Vector3<f64>>>, pos, axis, half| LinkShape {
         strips,
@@ -57,13 +66,29 @@ pub fn link_shapes(model: &TeleopMan) -> [LinkShape; N_JOINTS] {
     };
     [
         link(
-            vec![vec![o, model.shoulder_height * z]],
-            0.5 * model.shoulder_height * z,
-            z,
+            vec![vec![-w * y - h * z, -w * y, w * y, w * y - h * z]],
+            -w * y - h * z,
+            x,
             0.09,
         ),
-        link(vec![vec![o, model.upper_arm * x]], o, -y, 0.06),
-        link(vec![vec![o, model.forearm * x]], o, -y, 0.06),
+        link(
+            vec![vec![
+                -c * x - c * y,
+                c * x - c * y,
+                c * x + c * y,
+                -c * x + c * y,
+                -c * x - c * y,
+            ]],
+            o,
+            y,
+            0.06,
+        ),
+        link(
+            vec![vec![WRIST_STUB * z, RAM_LEN * z]],
+            (WRIST_STUB + 0.1) * z,
+            z,
+            0.06,
+        ),
         link(vec![vec![o, WRIST_STUB * z]], WRIST_STUB * z, z, 0.06),
         link(
             vec![
@@ -80,6 +105,15 @@ pub fn link_shapes(model: &TeleopMan) -> [LinkShape; N_JOINTS] {
             0.06,
         ),
     ]
+}
+
+/// The gantry's fixed part in the base frame: the two floor rails the portal's legs run
+/// on, 0.1 m beyond q1's range at each end.
+pub fn base_strips(model: &TeleopMan) -> Vec<Vec<Vector3<f64>>> {
+    let (x0, x1) = (model.q_min[0] - 0.1, model.q_max[0] + 0.1);
+    [-model.half_span, model.half_span]
+        .map(|y| vec![Vector3::new(x0, y, 0.0), Vector3::new(x1, y, 0.0)])
+        .to_vec()
 }
 
 /// The links' poses at `q` in the base frame (the world of the robot view).
@@ -147,18 +181,20 @@ mod tests {
     fn configurations() -> Vec<Joints> {
         vec![
             TeleopMan::HOME,
-            Joints::from([0.7, -0.3, -2.0, 1.1, -0.4]),
-            Joints::from([-2.5, 1.4, -0.2, -2.0, 1.9]),
-            Joints::from([3.0, 0.1, -0.9, 0.4, 1.2]),
+            Joints::from([0.2, -0.3, 0.5, 1.1, -0.4]),
+            Joints::from([0.9, 0.35, 0.06, -2.0, 1.9]),
+            Joints::from([0.4, 0.1, 0.2, 0.4, 1.2]),
         ]
     }
 
-    /// The static link shapes, moved by the per-step link poses, land where the chain
-    /// puts the next joint and the wrist, and their axles are the chain's joint axes.
+    /// The static link shapes, moved by the per-step link poses, make a gantry wherever
+    /// the chain is: the portal's feet on the rails, its beam through the carriage, the
+    /// ram from the wrist up through the carriage; their axles are the chain's axes.
     #[test]
     fn link_shapes_follow_the_joint_frames() {
         let m = TeleopMan::default();
         let shapes = link_shapes(&m);
+        let rails = base_strips(&m);
         for q in configurations() {
             let frames = m.joint_frames(&q);
             let fk = m.fk(&q);
@@ -166,12 +202,24 @@ mod tests {
                 let p = frames[j].world_from_joint;
                 p.p + p.r * v
             };
-            // Links 1–3 end at the next joint's origin (shoulder, elbow, wrist centre).
-            for (j, next) in [(0, 1), (1, 2), (2, 3)] {
-                let end = world(j, shapes[j].strips[0].last().unwrap());
-                let want = frames[next].world_from_joint.p;
-                assert!((end - want).norm() < 1e-12, "link {j}: {end:?} vs {want:?}");
+            let portal = &shapes[0].strips[0];
+            // Feet on the floor, each on a rail (within its length).
+            for (foot, rail) in [(portal[0], &rails[0]), (portal[3], &rails[1])] {
+                let f = world(0, &foot);
+                assert!(f.z.abs() < 1e-12 && (f.y - rail[0].y).abs() < 1e-12, "{f:?}");
+                assert!(f.x > rail[0].x && f.x < rail[1].x, "{f:?}");
             }
+            // The carriage sits on the beam, between the legs.
+            let carriage = frames[1].world_from_joint.p;
+            let (b0, b1) = (world(0, &portal[1]), world(0, &portal[2]));
+            let along = (carriage - b0).dot(&(b1 - b0)) / (b1 - b0).norm_squared();
+            assert!((b0 + along * (b1 - b0) - carriage).norm() < 1e-12);
+            assert!(along > 0.0 && along < 1.0, "{along}");
+            // The ram runs from the housing's top up through the carriage.
+            let (r0, r1) = (world(2, &shapes[2].strips[0][0]), world(2, &shapes[2].strips[0][1]));
+            assert!((r0 - fk.p - WRIST_STUB * Vector3::z()).norm() < 1e-12);
+            assert!((r1 - r0).cross(&(carriage - r0)).norm() < 1e-12);
+            assert!(r1.z > carriage.z + 0.1, "{r1:?}");
             // The housing points up from the wrist; the tool along the wrist's x.
             let up = world(3, &shapes[3].strips[0][1]) - fk.p;
             assert!((up - WRIST_STUB * Vector3::z()).norm() < 1e-12);

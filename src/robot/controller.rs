@@ -423,7 +423,7 @@ mod tests {
     #[test]
     fn reaches_a_reachable_pose() {
         let m = TeleopMan::default();
-        let target_q = Joints::new(0.4, 0.3, -1.0, -0.2, 0.5);
+        let target_q = Joints::new(0.4, 0.3, 0.2, -0.2, 0.5);
         let t = m.fk(&target_q);
         let q = run(TeleopMan::HOME, t.p, t.r, 2000);
         let s = m.fk(&q);
@@ -479,9 +479,9 @@ mod tests {
     }
 
     #[test]
-    fn singular_arm_is_finite_and_respects_limits() {
+    fn out_of_reach_target_is_finite_and_respects_limits() {
         let m = TeleopMan::default();
-        // Target far out of reach: the arm stretches into the q3 = 0 singularity.
+        // Target far out of reach along x: the portal runs into its limit.
         let q = run(
             TeleopMan::HOME,
             Vector3::new(2.0, 0.0, 0.3),
@@ -493,7 +493,7 @@ mod tests {
             assert!(q[i] >= m.q_min[i] && q[i] <= m.q_max[i]);
         }
         let s = m.fk(&q);
-        assert!(s.p.x > 0.69, "{:?}", s.p);
+        assert_eq!(s.p.x, m.q_max[0], "{:?}", s.p);
     }
 
     #[test]

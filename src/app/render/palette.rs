@@ -130,7 +130,7 @@ pub const PLOT_THRESHOLD: Color32 = Color32::GRAY;
 /// Text that warns: a near-degenerate case, a joint near its limit.
 pub const WARN: Color32 = Color32::from_rgb(0xff, 0xb3, 0x00);
 
-/// The robot view's joints (axle and disc) and the base's pedestal ring.
+/// The robot view's joints (axle and disc) and the gantry's floor rails.
 pub const JOINT: Color32 = Color32::from_rgb(0xcf, 0xd8, 0xdc);
 
 /// A joint at its limit (within the robot view's `LIMIT_HIT`); one near it is drawn in

@@ -17,35 +17,49 @@ use crate::app::render::palette::{
 };
 use crate::app::render::scene::{MarkerStyle, Scene3d};
 use crate::geometry::Rot;
-use crate::robot::{Joints, N_JOINTS, TeleopMan};
+use crate::robot::{JointKind, Joints, N_JOINTS, TeleopMan};
 use crate::session::driver::Sim;
 
-/// Margin to a joint limit (rad) below which a joint is drawn amber.
+/// Margin to a revolute joint's limit (rad) below which it is drawn amber.
 pub const LIMIT_WARN: f64 = 0.25;
 /// Margin (rad) below which it is drawn red.
 pub const LIMIT_HIT: f64 = 0.02;
+/// Margin to a slide's limit (m) below which it is drawn amber.
+pub const LIMIT_WARN_M: f64 = 0.05;
+/// Margin (m) below which it is drawn red.
+pub const LIMIT_HIT_M: f64 = 0.005;
 /// Length of the wrist and ghost triads, m.
 pub const TRIAD_LEN: f64 = 0.16;
 /// Height of the drawn wrist-yaw housing above the wrist centre, m.
 const WRIST_STUB: f64 = 0.05;
+/// Length of the drawn ram above the wrist centre, m (above the beam at every q3).
+const RAM_LEN: f64 = 0.95;
+/// Half the side of the drawn carriage, m.
+const CARRIAGE_HALF: f64 = 0.05;
 
 /// Default orbit distance of the robot camera, m.
-pub const CAM_DISTANCE: f32 = 1.35;
-/// Point the robot camera looks at (between base and the home wrist).
-pub const CAM_TARGET: [f32; 3] = [0.32, 0.0, 0.3];
+pub const CAM_DISTANCE: f32 = 2.1;
+/// Point the robot camera looks at (the middle of the gantry, a little below the beam).
+pub const CAM_TARGET: [f32; 3] = [0.5, 0.0, 0.4];
 /// Length of the drawn tool (along the wrist x axis), m.
 const TOOL_LEN: f64 = 0.11;
 
-/// Where the arm is drawn, from the chain's joint frames ([`TeleopMan::joint_frames`]).
+/// Where the gantry is drawn, from the chain's joint frames ([`TeleopMan::joint_frames`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmGeometry {
-    /// Base (joint 1 at the floor), shoulder (joints 2), elbow (joint 3), wrist centre
-    /// (joints 4 and 5).
-    pub points: [Vector3<f64>; 4],
+    /// The portal as a polyline: its −y foot on the floor, the beam's −y and +y ends, its
+    /// +y foot.
+    pub portal: [Vector3<f64>; 4],
+    /// The carriage's centre, on the beam (joint 2's frame).
+    pub carriage: Vector3<f64>,
+    /// The ram: its top (above the beam), its lower end on the wrist-yaw housing.
+    pub ram: [Vector3<f64>; 2],
+    /// The wrist centre (joints 4 and 5).
+    pub wrist: Vector3<f64>,
     /// Where each joint is drawn.
     pub joint_pos: [Vector3<f64>; N_JOINTS],
-    /// The direction each joint's axle is drawn along, world frame (unit; the joint
-    /// axis up to its sign).
+    /// The direction each joint's axle is drawn along, world frame (unit: the axis a
+    /// revolute joint turns about, the direction a slide moves in).
     pub joint_axis: [Vector3<f64>; N_JOINTS],
     /// The wrist orientation (the last joint frame, = `TeleopMan::fk`).
     pub world_from_wrist: Rot,
@@ -56,28 +70,26 @@ impl ArmGeometry {
     pub fn new(model: &TeleopMan, q: &Joints) -> Self {
         let frames = model.joint_frames(q);
         let origin = |j: usize| frames[j].world_from_joint.p;
-        let (base, shoulder, elbow, wrist) = (origin(0), origin(1), origin(2), origin(4));
+        let (beam, carriage, wrist) = (origin(0), origin(1), origin(4));
+        let (y, z) = (Vector3::y(), Vector3::z());
+        let (w, h) = (model.half_span, model.beam_height);
+        let foot = beam - w * y - h * z;
         Self {
-            points: [base, shoulder, elbow, wrist],
-            // Joint 1 halfway up the pedestal and joint 4 on the yaw housing, so that the
-            // joints on one axis or at one point stay apart on screen.
+            portal: [foot, beam - w * y, beam + w * y, beam + w * y - h * z],
+            carriage,
+            ram: [wrist + RAM_LEN * z, wrist + WRIST_STUB * z],
+            wrist,
+            // Joint 1 at the −y foot (where the portal runs on its rail), joint 3 on the
+            // ram just under the carriage and joint 4 on the yaw housing, so that the
+            // joints at one point stay apart on screen.
             joint_pos: [
-                base + 0.5 * (shoulder - base),
-                shoulder,
-                elbow,
-                wrist + WRIST_STUB * Vector3::z(),
+                foot,
+                carriage,
+                carriage - 0.1 * z,
+                wrist + WRIST_STUB * z,
                 wrist,
             ],
-            // The shoulder and elbow axles are drawn from their link's −y end to its +y
-            // end (against the joint axis), the others along it: the pixels of a segment
-            // depend on the order of its ends, and the snapshots fix that order.
-            joint_axis: [
-                frames[0].axis_world,
-                -frames[1].axis_world,
-                -frames[2].axis_world,
-                frames[3].axis_world,
-                frames[4].axis_world,
-            ],
+            joint_axis: frames.map(|f| f.axis_world),
             world_from_wrist: frames[N_JOINTS - 1].world_from_joint.r,
         }
     }
@@ -135,27 +147,31 @@ fn arm(
         color
     };
     let w = if ghost { 4.0 } else { 9.0 };
-    for k in 0..3 {
-        let same = over.is_some_and(|o| {
-            (o.points[k] - g.points[k]).norm() < 1e-4
-                && (o.points[k + 1] - g.points[k + 1]).norm() < 1e-4
-        });
-        if !same {
-            s.segment(&g.points[k], &g.points[k + 1], col, w);
-        }
+    let near = |a: &[Vector3<f64>], b: &[Vector3<f64>]| {
+        a.iter().zip(b).all(|(p, q)| (p - q).norm() < 1e-4)
+    };
+    if !over.is_some_and(|o| near(&o.portal, &g.portal)) {
+        s.polyline(&g.portal, col, w);
     }
-    s.segment(
-        &g.points[3],
-        &(g.points[3] + WRIST_STUB * Vector3::z()),
-        col,
-        w * 0.7,
-    );
+    if !over.is_some_and(|o| near(&[o.carriage], &[g.carriage])) {
+        let (x, y) = (CARRIAGE_HALF * Vector3::x(), CARRIAGE_HALF * Vector3::y());
+        let c = g.carriage;
+        s.polyline(
+            &[c - x - y, c + x - y, c + x + y, c - x + y, c - x - y],
+            col,
+            w * 0.6,
+        );
+    }
+    if !over.is_some_and(|o| near(&o.ram, &g.ram)) {
+        s.segment(&g.ram[0], &g.ram[1], col, w * 0.8);
+    }
+    s.segment(&g.wrist, &g.ram[1], col, w * 0.7);
     // A tool along the wrist x axis with a fork across y, so that the wrist's
     // orientation (q4, q5) shows on every arm, ghosts included.
     let r = g.world_from_wrist;
     let (x, y) = (r * Vector3::x(), r * Vector3::y());
-    let tip = g.points[3] + TOOL_LEN * x;
-    s.segment(&g.points[3], &tip, col, w * 0.6);
+    let tip = g.wrist + TOOL_LEN * x;
+    s.segment(&g.wrist, &tip, col, w * 0.6);
     s.polyline(
         &[
             tip + 0.03 * x + 0.025 * y,
@@ -171,9 +187,13 @@ fn arm(
     }
     for j in 0..N_JOINTS {
         let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
-        let jc = if margin <= LIMIT_HIT {
+        let (warn, hit, unit) = match TeleopMan::JOINT_KINDS[j] {
+            JointKind::Prismatic => (LIMIT_WARN_M, LIMIT_HIT_M, "m"),
+            _ => (LIMIT_WARN, LIMIT_HIT, "rad"),
+        };
+        let jc = if margin <= hit {
             JOINT_LIMIT_HIT
-        } else if margin <= LIMIT_WARN {
+        } else if margin <= warn {
             WARN
         } else {
             JOINT
@@ -183,7 +203,7 @@ fn arm(
         let half = if j == 0 { 0.09 } else { 0.06 };
         s.segment(&(p - half * a), &(p + half * a), jc, 4.0);
         s.marker(&p, jc, 6.5, MarkerStyle::Disc);
-        if margin <= LIMIT_WARN {
+        if margin <= warn {
             let which = if q[j] - model.q_min[j] < model.q_max[j] - q[j] {
                 "min"
             } else {
@@ -192,7 +212,7 @@ fn arm(
             // Offset clear of the gizmo, which sits on the wrist when tracking.
             s.label_at(
                 &p,
-                format!("q{} {:.2} rad from {which}", j + 1, margin.max(0.0)),
+                format!("q{} {:.2} {unit} from {which}", j + 1, margin.max(0.0)),
                 jc,
                 [-120.0, -56.0],
             );
@@ -205,7 +225,7 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
     let mut s = Scene3d::new();
     let model = sim.config().model;
     floor_grid(&mut s, e);
-    // Base frame and pedestal.
+    // Base frame and the gantry's floor rails.
     triad(
         &mut s,
         &Vector3::zeros(),
@@ -216,14 +236,15 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
         None,
     );
     s.label(&Vector3::new(0.0, 0.0, -0.02), "base", Layer::Ball.color());
-    s.circle(
-        &Vector3::zeros(),
-        &Vector3::x(),
-        &Vector3::y(),
-        0.07,
-        JOINT,
-        2.0,
-    );
+    let (x0, x1) = (model.q_min[0] - 0.1, model.q_max[0] + 0.1);
+    for y in [-model.half_span, model.half_span] {
+        s.segment(
+            &Vector3::new(x0, y, 0.0),
+            &Vector3::new(x1, y, 0.0),
+            JOINT,
+            3.0,
+        );
+    }
     let lanes = sim.session().lanes();
     let sel = sim.selected().min(lanes.len().saturating_sub(1));
     for (i, l) in lanes.iter().enumerate() {
@@ -320,18 +341,24 @@ mod tests {
         let m = TeleopMan::default();
         for q in [
             TeleopMan::HOME,
-            Joints::from([0.7, -0.3, -2.0, 1.1, -0.4]),
-            Joints::from([-2.5, 1.4, -0.2, -2.0, 1.9]),
+            Joints::from([0.2, -0.3, 0.5, 1.1, -0.4]),
+            Joints::from([0.9, 0.35, 0.06, -2.0, 1.9]),
         ] {
             let g = ArmGeometry::new(&m, &q);
             let fk = m.fk(&q);
-            assert!((g.points[3] - fk.p).norm() < 1e-14);
+            assert!((g.wrist - fk.p).norm() < 1e-14);
             // Joint 5's axis is the wrist's −y (module docs of `robot`).
             let y = fk.r * Vector3::y();
             assert!((g.joint_axis[4] + y).norm() < 1e-14);
-            // Joints 2 and 3 turn about the normal of the arm plane.
-            let arm = g.points[3] - g.points[1];
-            assert!(arm.dot(&g.joint_axis[1]).abs() < 1e-14);
+            // The slides along the base axes; the portal's feet on the floor; the ram
+            // vertical through the carriage, which is on the beam.
+            for (j, a) in [Vector3::x(), Vector3::y(), Vector3::z()].iter().enumerate() {
+                assert_eq!(g.joint_axis[j], *a);
+            }
+            assert!(g.portal[0].z.abs() < 1e-14 && g.portal[3].z.abs() < 1e-14);
+            assert!((g.portal[1].z - g.carriage.z).abs() < 1e-14);
+            assert!((g.ram[0].xy() - g.carriage.xy()).norm() < 1e-14);
+            assert!(g.ram[0].z > g.carriage.z && g.ram[1].z < g.carriage.z);
         }
     }
 }
