@@ -206,7 +206,10 @@ mod tests {
             // Feet on the floor, each on a rail (within its length).
             for (foot, rail) in [(portal[0], &rails[0]), (portal[3], &rails[1])] {
                 let f = world(0, &foot);
-                assert!(f.z.abs() < 1e-12 && (f.y - rail[0].y).abs() < 1e-12, "{f:?}");
+                assert!(
+                    f.z.abs() < 1e-12 && (f.y - rail[0].y).abs() < 1e-12,
+                    "{f:?}"
+                );
                 assert!(f.x > rail[0].x && f.x < rail[1].x, "{f:?}");
             }
             // The carriage sits on the beam, between the legs.
@@ -216,7 +219,10 @@ mod tests {
             assert!((b0 + along * (b1 - b0) - carriage).norm() < 1e-12);
             assert!(along > 0.0 && along < 1.0, "{along}");
             // The ram runs from the housing's top up through the carriage.
-            let (r0, r1) = (world(2, &shapes[2].strips[0][0]), world(2, &shapes[2].strips[0][1]));
+            let (r0, r1) = (
+                world(2, &shapes[2].strips[0][0]),
+                world(2, &shapes[2].strips[0][1]),
+            );
             assert!((r0 - fk.p - WRIST_STUB * Vector3::z()).norm() < 1e-12);
             assert!((r1 - r0).cross(&(carriage - r0)).norm() < 1e-12);
             assert!(r1.z > carriage.z + 0.1, "{r1:?}");

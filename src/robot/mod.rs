@@ -481,7 +481,9 @@ mod tests {
         let qs: Vec<Joints> = configs().take(60).collect();
         for (a, b) in qs.iter().zip(qs.iter().skip(1)) {
             let mut arm_of_a = *b;
-            arm_of_a.fixed_rows_mut::<3>(0).copy_from(&a.fixed_rows::<3>(0));
+            arm_of_a
+                .fixed_rows_mut::<3>(0)
+                .copy_from(&a.fixed_rows::<3>(0));
             // Same q1..q3, other wrist: same position.
             assert_eq!(m.fk(&arm_of_a).p, m.fk(a).p);
             // Same q4, q5, other slides: same orientation.
@@ -587,7 +589,10 @@ mod tests {
         let m = TeleopMan::default();
         let chain = urdf_chain(URDF);
         assert_eq!(chain.name, "teleop_man");
-        assert_eq!((chain.base_link.as_str(), chain.tip_link.as_str()), ("base_link", "wrist"));
+        assert_eq!(
+            (chain.base_link.as_str(), chain.tip_link.as_str()),
+            ("base_link", "wrist")
+        );
         assert_eq!(chain.q_min(), m.q_min);
         assert_eq!(chain.q_max(), m.q_max);
         for (i, j) in chain.joints.iter().enumerate() {
@@ -687,7 +692,9 @@ mod tests {
         assert!(kappa_from_jacobian(&j, &m.fk(&q).r).is_none());
         // So is the coupled arm with its elbow stretched (q3 = 0).
         let chain = urdf_chain(COUPLED_URDF);
-        let k = chain.kinematics(&Joints::new(0.3, 0.2, 0.0, 0.1, 0.4)).unwrap();
+        let k = chain
+            .kinematics(&Joints::new(0.3, 0.2, 0.0, 0.1, 0.4))
+            .unwrap();
         assert!(kappa_from_jacobian(&k.jacobian, &k.pose.r).is_none());
     }
 }

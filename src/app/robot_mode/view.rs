@@ -352,7 +352,10 @@ mod tests {
             assert!((g.joint_axis[4] + y).norm() < 1e-14);
             // The slides along the base axes; the portal's feet on the floor; the ram
             // vertical through the carriage, which is on the beam.
-            for (j, a) in [Vector3::x(), Vector3::y(), Vector3::z()].iter().enumerate() {
+            for (j, a) in [Vector3::x(), Vector3::y(), Vector3::z()]
+                .iter()
+                .enumerate()
+            {
                 assert_eq!(g.joint_axis[j], *a);
             }
             assert!(g.portal[0].z.abs() < 1e-14 && g.portal[3].z.abs() < 1e-14);
