@@ -199,7 +199,7 @@ fn joints_ui(st: &mut RobotMode, ui: &mut egui::Ui) {
         let margins = st.sim.limit_margins(sel).unwrap_or(Joints::repeat(1.0));
         let mut moved = false;
         for j in 0..5 {
-            let near = margins[j] <= view::LIMIT_WARN;
+            let near = margins[j] <= view::limit_thresholds(j).0;
             let text = format!("q{}", j + 1);
             let resp = ui.add(
                 egui::Slider::new(&mut q[j], model.q_min[j]..=model.q_max[j]).text(if near {

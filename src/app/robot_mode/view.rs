@@ -28,6 +28,15 @@ pub const LIMIT_HIT: f64 = 0.02;
 pub const LIMIT_WARN_M: f64 = 0.05;
 /// Margin (m) below which it is drawn red.
 pub const LIMIT_HIT_M: f64 = 0.005;
+/// The (warn, hit) margins of joint `j` and their unit: metres for a slide, radians for a
+/// wrist joint.
+pub fn limit_thresholds(j: usize) -> (f64, f64, &'static str) {
+    match TeleopMan::JOINT_KINDS[j] {
+        JointKind::Prismatic => (LIMIT_WARN_M, LIMIT_HIT_M, "m"),
+        _ => (LIMIT_WARN, LIMIT_HIT, "rad"),
+    }
+}
+
 /// Length of the wrist and ghost triads, m.
 pub const TRIAD_LEN: f64 = 0.16;
 /// Height of the drawn wrist-yaw housing above the wrist centre, m.
@@ -38,9 +47,9 @@ const RAM_LEN: f64 = 0.95;
 const CARRIAGE_HALF: f64 = 0.05;
 
 /// Default orbit distance of the robot camera, m.
-pub const CAM_DISTANCE: f32 = 2.1;
+pub const CAM_DISTANCE: f32 = 2.5;
 /// Point the robot camera looks at (the middle of the gantry, a little below the beam).
-pub const CAM_TARGET: [f32; 3] = [0.5, 0.0, 0.4];
+pub const CAM_TARGET: [f32; 3] = [0.5, 0.0, 0.45];
 /// Length of the drawn tool (along the wrist x axis), m.
 const TOOL_LEN: f64 = 0.11;
 
@@ -187,10 +196,7 @@ fn arm(
     }
     for j in 0..N_JOINTS {
         let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
-        let (warn, hit, unit) = match TeleopMan::JOINT_KINDS[j] {
-            JointKind::Prismatic => (LIMIT_WARN_M, LIMIT_HIT_M, "m"),
-            _ => (LIMIT_WARN, LIMIT_HIT, "rad"),
-        };
+        let (warn, hit, unit) = limit_thresholds(j);
         let jc = if margin <= hit {
             JOINT_LIMIT_HIT
         } else if margin <= warn {
