@@ -137,7 +137,9 @@ fn side_by_side_lanes_get_the_same_master_input() {
     s.paused = false;
     let mut raw: Vec<Vec<(f64, Vector3<f64>, Rot)>> = vec![Vec::new(); 3];
     let mut biases = Vec::new();
-    for _ in 0..30 {
+    // 10 s: into the combined rotations, where the methods' slaves part (before them,
+    // each single-axis turn is either reachable or purely about κ for every method).
+    for _ in 0..200 {
         s.advance(0.05, &mut |lane: usize, r: &StepRecord| {
             raw[lane].push((r.t, r.p_m, r.r_m))
         });
@@ -145,7 +147,7 @@ fn side_by_side_lanes_get_the_same_master_input() {
     for l in s.session().lanes() {
         biases.push(*l.bias());
     }
-    assert_eq!(raw[0].len(), 1500);
+    assert_eq!(raw[0].len(), 10_000);
     // Undo each lane's eq 30 offsets: every lane saw the script's raw master at
     // each t.
     let script = ScriptChoice::Rotations(Configuration::Two).script();
@@ -158,11 +160,12 @@ fn side_by_side_lanes_get_the_same_master_input() {
             assert!(so3::distance(&rr, &m.r) < 1e-12, "k {k} lane {lane}");
         }
     }
-    // ... and the slaves differ (each its own).
+    // ... and the slaves differ (each its own), far beyond rounding: IOM's and DMM's
+    // targets differ only at second order in the unreachable part here (measured 7.5e-5).
     let q = |i: usize| s.session().lanes()[i].joints();
-    assert!((q(0) - q(1)).norm() > 1e-4);
+    assert!((q(0) - q(1)).norm() > 1e-6);
     assert_eq!(s.summaries().len(), 3);
-    assert!(s.summaries().iter().all(|x| x.steps == 1500));
+    assert!(s.summaries().iter().all(|x| x.steps == 10_000));
 }
 
 #[test]
