@@ -63,7 +63,7 @@ pub fn edit_ui(ui: &mut egui::Ui, t: &mut Tuning) {
     )
     .on_hover_text("constant damping of layer 2");
     ui.checkbox(&mut t.feedforward, "feed-forward of the target velocity");
-    egui::CollapsingHeader::new("Joint speed limits [rad/s]")
+    egui::CollapsingHeader::new("Joint speed limits [m/s, rad/s]")
         .id_salt("tuning_speed_limits")
         .show(ui, |ui| {
             for (i, v) in t.speed_limits.iter_mut().enumerate() {

@@ -60,7 +60,8 @@ impl Default for Lanes {
 pub struct Tuning {
     /// Controller gains, damping and period.
     pub controller: ControllerConfig,
-    /// Joint speed limits q̇_max, rad/s (the slave's other limits are the model's).
+    /// Joint speed limits q̇_max: m/s for a slide, rad/s for a revolute joint (the slave's
+    /// other limits are the model's).
     pub speed_limits: [f64; 5],
     /// Methods run side by side.
     pub lanes: Lanes,
@@ -178,7 +179,7 @@ impl Tuning {
         }
         for v in self.speed_limits {
             if finite("speed limit", v)? <= 0.0 {
-                return Err(err("speed limit", format!("must be > 0 rad/s (got {v})")));
+                return Err(err("speed limit", format!("must be > 0 (got {v})")));
             }
         }
         if self.methods().is_empty() {
