@@ -191,7 +191,12 @@ fn the_rotation_epdm_x_leaves_to_the_slave_turns_away_from_kappa_with_the_yaw() 
     for (c, q5_only, yawed) in [
         (Configuration::One, 1.0, 1.0),
         (Configuration::Two, 0.923880, 0.834384),
-        (Configuration::Three, 0.707107, 0.245376),
+        // d = (1, 0, −1)/θ at q5 = θ = π/2 alone: exactly 1/√2.
+        (
+            Configuration::Three,
+            std::f64::consts::FRAC_1_SQRT_2,
+            0.245376,
+        ),
     ] {
         let (a, b) = (cosine(&c.joints()), cosine(&c.joints_with_wrist_yaw()));
         assert!((a - q5_only).abs() < 1e-5, "{c:?}: {a}");
