@@ -231,7 +231,7 @@ fn the_controller_is_sized_for_the_arm() {
         ControllerConfig::default()
     );
     let sized = ControllerConfig::default().sized_for(&so);
-    let s = so.reach() / tm.reach();
+    let s = so.reach() / iom_viz::robot::model::REFERENCE_REACH;
     assert!(s > 0.2 && s < 0.8, "the SO-100 is smaller: {s}");
     assert!((sized.damping_max - 0.05 * s).abs() < 1e-15);
     assert!((sized.manipulability_threshold - 0.01 * s.powi(3)).abs() < 1e-15);

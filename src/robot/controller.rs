@@ -123,12 +123,13 @@ impl Default for ControllerConfig {
 impl ControllerConfig {
     /// These parameters with the lengths in them sized for `model`: the manipulability
     /// threshold (m³) by s³ and layer 1's largest damping (m) by s, s = the arm's reach
-    /// over the Teleop-Man's ([`RobotModel::reach`]). The defaults are the Teleop-Man's
-    /// (s = 1 exactly there); an arm half its size would otherwise be damped everywhere
+    /// over [`super::model::REFERENCE_REACH`] ([`RobotModel::reach`]; s = 1 exactly for the
+    /// Teleop-Man, whose slides are never singular); an arm half that size would otherwise
+    /// be damped everywhere
     /// (the SO-100's √det(J_pJ_pᵀ) is ~0.006 m³ at home, under the 0.01 m³ threshold), and
     /// the damping costs it position accuracy.
     pub fn sized_for(&self, model: &RobotModel) -> Self {
-        let s = model.reach() / RobotModel::default().reach();
+        let s = model.reach() / super::model::REFERENCE_REACH;
         Self {
             manipulability_threshold: self.manipulability_threshold * s * s * s,
             damping_max: self.damping_max * s,
@@ -473,7 +474,7 @@ mod tests {
     #[test]
     fn reaches_a_reachable_pose() {
         let m = TeleopMan::default();
-        let target_q = Joints::new(0.4, 0.3, -1.0, -0.2, 0.5);
+        let target_q = Joints::new(0.4, 0.3, 0.2, -0.2, 0.5);
         let t = m.fk(&target_q);
         let q = run(TeleopMan::HOME, t.p, t.r, 2000);
         let s = m.fk(&q);
@@ -529,9 +530,9 @@ mod tests {
     }
 
     #[test]
-    fn singular_arm_is_finite_and_respects_limits() {
+    fn out_of_reach_target_is_finite_and_respects_limits() {
         let m = TeleopMan::default();
-        // Target far out of reach: the arm stretches into the q3 = 0 singularity.
+        // Target far out of reach along x: the portal runs into its limit.
         let q = run(
             TeleopMan::HOME,
             Vector3::new(2.0, 0.0, 0.3),
@@ -543,7 +544,7 @@ mod tests {
             assert!(q[i] >= m.q_min[i] && q[i] <= m.q_max[i]);
         }
         let s = m.fk(&q);
-        assert!(s.p.x > 0.69, "{:?}", s.p);
+        assert_eq!(s.p.x, m.q_max[0], "{:?}", s.p);
     }
 
     #[test]

@@ -9,13 +9,17 @@
 
 use std::sync::Arc;
 
-use super::chain::{KinematicsError, SerialChain};
+use super::chain::{JointKind, KinematicsError, SerialChain};
 use super::{JointFrame, Joints, Kinematics, N_JOINTS, Pose, TeleopMan};
 use crate::geometry::Axis;
 
 /// Speed limit (rad/s or m/s) of a URDF joint that declares none: the Teleop-Man's wrist
 /// speed, so that an arm without limits is driven at a pace a real servo reaches.
 pub const DEFAULT_URDF_SPEED: f64 = 3.0;
+
+/// The reach the controller's length defaults (manipulability threshold 0.01 m³, damping
+/// up to 0.05 m) were chosen for, m: an elbow arm with two 0.35 m links.
+pub const REFERENCE_REACH: f64 = 0.7;
 
 /// A five-joint arm loaded from a URDF, with the limits the controller uses.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,6 +131,14 @@ impl RobotModel {
         }
     }
 
+    /// How each joint moves, base to tip (a prismatic joint's q is in metres).
+    pub fn joint_kinds(&self) -> [JointKind; N_JOINTS] {
+        match self {
+            RobotModel::TeleopMan(_) => TeleopMan::JOINT_KINDS,
+            RobotModel::Urdf(a) => std::array::from_fn(|i| a.chain.joints[i].kind),
+        }
+    }
+
     /// Lower position limits (−∞ for a continuous joint).
     pub fn q_min(&self) -> Joints {
         match self {
@@ -178,12 +190,13 @@ impl RobotModel {
         }
     }
 
-    /// A length that sizes the arm, m: the Teleop-Man's upper arm plus forearm; for a
-    /// chain, the sum of the distances from each joint to the next after the first (and
-    /// from the fifth to the tip), the reach of the links that move the tip.
+    /// A length that sizes the arm, m: for a chain, the sum of the distances from each
+    /// joint to the next after the first (and from the fifth to the tip), the reach of the
+    /// links that move the tip; for the Teleop-Man, [`REFERENCE_REACH`] (its slides are
+    /// never singular, so the controller's length defaults stay as they are for it).
     pub fn reach(&self) -> f64 {
         match self {
-            RobotModel::TeleopMan(m) => m.upper_arm + m.forearm,
+            RobotModel::TeleopMan(_) => REFERENCE_REACH,
             RobotModel::Urdf(a) => {
                 let c = &a.chain;
                 c.joints[1..]

@@ -196,12 +196,13 @@ fn joints_ui(st: &mut RobotMode, ui: &mut egui::Ui) {
     let sel = st.sim.selected();
     let model = &st.sim.config().model;
     let (q_min, q_max, names) = (model.q_min(), model.q_max(), model.joint_names());
+    let kinds = model.joint_kinds();
     if let Some(lane) = st.sim.session().lanes().get(sel) {
         let mut q: Joints = lane.joints();
         let margins = st.sim.limit_margins(sel).unwrap_or(Joints::repeat(1.0));
         let mut moved = false;
         for j in 0..5 {
-            let near = margins[j] <= view::LIMIT_WARN;
+            let near = margins[j] <= view::limit_thresholds(kinds[j]).0;
             let text = names[j].clone();
             // A continuous joint has no limits; its slider spans one turn each way.
             let lo = if q_min[j].is_finite() {

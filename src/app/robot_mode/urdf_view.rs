@@ -15,7 +15,7 @@ use std::sync::Arc;
 use eframe::egui::Color32;
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::view::{LIMIT_HIT, LIMIT_WARN, TRIAD_LEN, floor_grid, triad};
+use super::view::{TRIAD_LEN, floor_grid, triad};
 use crate::app::render::camera::OrbitCamera;
 use crate::app::render::palette::{Emphasis, JOINT_LIMIT_HIT, Layer, WARN, method_color, mix};
 use crate::app::render::scene::{MarkerStyle, Scene3d};
@@ -181,8 +181,8 @@ fn skeleton(s: &mut Scene3d, u: &UrdfScene, q: &Joints, color: Color32) {
     s.polyline(&pts, color, 3.0);
 }
 
-/// Markers and labels for the joints near a limit (amber within [`LIMIT_WARN`], red within
-/// [`LIMIT_HIT`]), on top of the meshes.
+/// Markers and labels for the joints near a limit (amber and red by
+/// [`super::view::limit_thresholds`]), on top of the meshes.
 fn limit_marks(s: &mut Scene3d, u: &UrdfScene, q: &Joints) {
     let Ok(frames) = u.arm.chain.joint_frames(q) else {
         return;
@@ -191,21 +191,18 @@ fn limit_marks(s: &mut Scene3d, u: &UrdfScene, q: &Joints) {
     for (j, f) in frames.iter().enumerate().take(N_JOINTS) {
         let (lo, hi) = u.arm.chain.joints[j].limits;
         let margin = (q[j] - lo).min(hi - q[j]);
-        if margin > LIMIT_WARN {
+        let (warn, hit, unit) = super::view::limit_thresholds(u.arm.chain.joints[j].kind);
+        if margin > warn {
             continue;
         }
-        let jc = if margin <= LIMIT_HIT {
-            JOINT_LIMIT_HIT
-        } else {
-            WARN
-        };
+        let jc = if margin <= hit { JOINT_LIMIT_HIT } else { WARN };
         let p = f.world_from_joint.p;
         s.marker(&p, jc, 6.5, MarkerStyle::Disc);
         let which = if q[j] - lo < hi - q[j] { "min" } else { "max" };
         s.label_at(
             &p,
             format!(
-                "{} {:.2} rad from {which}",
+                "{} {:.2} {unit} from {which}",
                 u.arm.chain.joints[j].name,
                 margin.max(0.0)
             ),
