@@ -9,8 +9,12 @@
 // script with IOM, DMM and EPDM-x side by side and the live plots open; the app reports
 // the simulated time, which must advance, and the frame rate reached in headless Chromium
 // is printed (target/e2e/browser-robot.png).
+// Fourth scenario (a URDF arm): the SO-100 (assets/robots/so100) copied next to the bundle,
+// `?urdf=robots/so100/so100.urdf` fetches it and its 13 STL meshes; the app reports the arm
+// it drives and draws (every mesh decoded: 60,682 triangles, no placeholder), and the arm's
+// part of the view is not blank (target/e2e/browser-urdf.png).
 import { spawn } from "node:child_process";
-import { mkdirSync, writeFileSync } from "node:fs";
+import { cpSync, mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -190,9 +194,43 @@ async function scriptScenario(browser) {
   await page.close();
 }
 
+async function urdfScenario(browser) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  await page.goto(`http://127.0.0.1:${port}/?urdf=robots/so100/so100.urdf`, { timeout: 10000 });
+  const loaded = await waitInPage(page, "the SO-100 loaded and driven", () => {
+    const v = document.body.getAttribute("data-iom-urdf");
+    return v && v.startsWith("so_arm100,");
+  }, null, 120000);
+  if (!loaded) {
+    await page.screenshot({ path: join(outDir, "browser-urdf-failed.png") });
+    await page.close();
+    return;
+  }
+  const [name, triangles, placeholders] = (await page.getAttribute("body", "data-iom-urdf")).split(",");
+  check(name === "so_arm100", `URDF arm driven: ${name}`);
+  check(Number(triangles) === 60682, `every STL mesh fetched and decoded (${triangles} triangles)`);
+  check(Number(placeholders) === 0, `no placeholder drawn (${placeholders})`);
+  // The robot view is the upper middle of the window: the meshes' shaded yellow makes
+  // many distinct colours there once drawn.
+  let colours = 0;
+  for (const until = Date.now() + 30000; ;) {
+    const img = decodePng(await page.screenshot({ path: join(outDir, "browser-urdf.png") }));
+    colours = distinctColours(img, Math.floor(img.w * 0.3), Math.floor(img.h * 0.08), Math.floor(img.w * 0.62), Math.floor(img.h * 0.6));
+    if (colours > 60 || Date.now() > until) break;
+  }
+  check(colours > 60, `the arm is drawn (${colours} distinct colours in the robot view)`);
+  check(errors.length === 0, `urdf: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  await page.close();
+}
+
 const port = await freePort();
+const webDir = process.env.IOM_WEB_DIR || join(root, "target", "web");
+cpSync(join(root, "assets", "robots", "so100"), join(webDir, "robots", "so100"), { recursive: true });
 const server = spawn("python3", ["-m", "http.server", String(port), "--bind", "127.0.0.1",
-  "--directory", process.env.IOM_WEB_DIR || join(root, "target", "web")], { stdio: "ignore" });
+  "--directory", webDir], { stdio: "ignore" });
 const outDir = join(root, "target", "e2e"); mkdirSync(outDir, { recursive: true });
 let browser;
 try {
@@ -240,6 +278,7 @@ try {
   writeFileSync(join(outDir, "console-errors.txt"), errors.join("\n"));
   await liveScenario(browser);
   await scriptScenario(browser);
+  await urdfScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);

@@ -24,6 +24,12 @@ pub fn after_frame(app: &IomApp) {
             frames,
         );
     }
+    if app.mode == Mode::Robot
+        && frames.is_multiple_of(10)
+        && let Some(u) = app.robot.driven_urdf()
+    {
+        signal_urdf(&u.arm.chain.name, u.triangles(), u.placeholders());
+    }
     if app.net.state != crate::app::net::ClientState::Off && frames.is_multiple_of(10) {
         signal_live(
             app.net.state.name(),
@@ -42,6 +48,17 @@ pub fn signal_ready(method: &str) {
             let _ = b.set_attribute("data-iom-method", method);
             let _ = b.set_attribute("data-iom-ready", "1");
         }
+    }
+}
+
+/// Tell tests which URDF arm robot mode drives and draws: `data-iom-urdf` =
+/// "name,triangles,placeholders" on `<body>`.
+pub fn signal_urdf(name: &str, triangles: usize, placeholders: usize) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute(
+            "data-iom-urdf",
+            &format!("{name},{triangles},{placeholders}"),
+        );
     }
 }
 
