@@ -181,3 +181,38 @@ fn gizmo_drives_the_so100_with_iom() {
         sum.kappa_max
     );
 }
+
+/// `iom-viz --urdf ARM --package-path DIR`: the arm loads into robot mode on the first
+/// frame, its `package://` meshes found under the given folder (and only there).
+#[test]
+fn start_options_load_the_arm_with_its_package_path() {
+    let dir = std::env::temp_dir().join(format!("iom_urdf_package_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("arm.urdf");
+    let text = std::fs::read_to_string(SO100).unwrap();
+    std::fs::write(
+        &urdf,
+        text.replace("filename=\"assets/", "filename=\"package://so100/assets/"),
+    )
+    .unwrap();
+    let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/robots");
+    for (package_paths, placeholders) in [(vec![], 13), (vec![robots.to_string()], 0)] {
+        let mut app = IomApp::default();
+        app.apply_start(&iom_viz::app::NativeStart {
+            urdf: Some(urdf.display().to_string()),
+            package_paths,
+        });
+        assert_eq!(app.mode, Mode::Robot);
+        let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);
+        h.run_steps(1);
+        let u = h
+            .state()
+            .robot
+            .urdf
+            .as_ref()
+            .expect("loaded on the first frame");
+        assert_eq!(u.arm.chain.name, "so_arm100");
+        assert_eq!(u.placeholders(), placeholders);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -376,9 +376,26 @@ impl eframe::App for IomApp {
     }
 }
 
+/// What the native app is started with (`iom-viz --urdf ARM.urdf --package-path DIR`).
+#[cfg(not(target_arch = "wasm32"))]
+#[derive(Debug, Clone, Default)]
+pub struct NativeStart {
+    /// A URDF arm to load into robot mode at start.
+    pub urdf: Option<String>,
+    /// Folders that `package://NAME/…` mesh URIs are resolved against (besides the URDF's
+    /// own folder and its parents).
+    pub package_paths: Vec<String>,
+}
+
 /// Open the app natively (`cargo run --release` with no subcommand).
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_native() -> Result<(), String> {
+    run_native_with(NativeStart::default())
+}
+
+/// [`run_native`] with a URDF arm and package paths.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native_with(start: NativeStart) -> Result<(), String> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -390,7 +407,11 @@ pub fn run_native() -> Result<(), String> {
     eframe::run_native(
         "iom-viz",
         options,
-        Box::new(|cc| Ok(Box::new(IomApp::new(cc)))),
+        Box::new(move |cc| {
+            let mut app = IomApp::new(cc);
+            app.apply_start(&start);
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| e.to_string())
 }

@@ -120,6 +120,19 @@ impl IomApp {
         self.plots.warn_below = t.fop.warn_below;
     }
 
+    /// The command line's start options: package paths into the URDF panel, and the arm
+    /// loaded into robot mode on the first frame.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn apply_start(&mut self, start: &super::NativeStart) {
+        if !start.package_paths.is_empty() {
+            self.robot.urdf_loader.package_paths = start.package_paths.join(":");
+        }
+        if let Some(urdf) = &start.urdf {
+            self.mode = super::Mode::Robot;
+            self.robot.request_urdf(urdf);
+        }
+    }
+
     /// Make `model` the robot mode's slave: the tuning takes the arm's own speed limits
     /// and every lane starts over at the arm's home ([`crate::session::driver::Sim::set_config`]).
     pub fn set_robot_model(&mut self, model: crate::robot::RobotModel) {

@@ -33,6 +33,13 @@ pub struct Cli {
     /// What to run.
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// The app (no subcommand): a URDF arm to load into robot mode at start.
+    #[arg(long)]
+    pub urdf: Option<std::path::PathBuf>,
+    /// The app (no subcommand): a folder `package://NAME/…` mesh URIs are resolved
+    /// against (repeatable; the URDF's own folder and its parents are always tried).
+    #[arg(long = "package-path")]
+    pub package_paths: Vec<std::path::PathBuf>,
 }
 
 /// Subcommands.
@@ -156,6 +163,13 @@ pub fn run_map(args: &MapArgs) -> anyhow::Result<ExitCode> {
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.command.is_some() && (cli.urdf.is_some() || !cli.package_paths.is_empty()) {
+        eprintln!(
+            "iom-viz: --urdf and --package-path are for the app (no subcommand); \
+             `serve` and `replay` take --robot"
+        );
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Some(Command::Map(a)) => run_map(&a),
         Some(Command::Experiment(a)) => experiment::run_experiment(&a),
@@ -172,9 +186,16 @@ pub fn main() -> ExitCode {
         Some(Command::Bridge(a)) => bridge::run_bridge(&a),
         // No subcommand opens the visualiser.
         #[cfg(feature = "app")]
-        None => crate::app::run_native()
-            .map(|()| ExitCode::SUCCESS)
-            .map_err(|e| anyhow::anyhow!("cannot open the app: {e}")),
+        None => crate::app::run_native_with(crate::app::NativeStart {
+            urdf: cli.urdf.as_ref().map(|p| p.display().to_string()),
+            package_paths: cli
+                .package_paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+        })
+        .map(|()| ExitCode::SUCCESS)
+        .map_err(|e| anyhow::anyhow!("cannot open the app: {e}")),
         #[cfg(not(feature = "app"))]
         None => {
             eprintln!("iom-viz: no subcommand given; try `iom-viz --help`");
