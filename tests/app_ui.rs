@@ -369,3 +369,96 @@ fn lesson_deep_link_keys_and_share_link() {
         );
     }
 }
+
+/// The light theme (`theme=light`, for a projector): light panels, and the views drawn
+/// with every colour's lightness inverted, so the layers keep their hues and contrast.
+/// Both modes, snapshotted; the choice persists.
+#[test]
+fn snapshot_light_theme_both_modes() {
+    use iom_viz::app::testing::Mode;
+    let mut results = SnapshotResults::new();
+    let mut h = app_harness([1280.0, 800.0]);
+    h.state_mut().apply_query("theme=light");
+    h.run_steps(3);
+    assert!(
+        !h.ctx.global_style().visuals.dark_mode,
+        "light visuals applied"
+    );
+    results.add(h.try_snapshot("app_light"));
+    h.state_mut().mode = Mode::Robot;
+    h.run_steps(3);
+    results.add(h.try_snapshot("app_robot_light"));
+    let mut store = std::collections::HashMap::<String, String>::new();
+    struct Mem<'a>(&'a mut std::collections::HashMap<String, String>);
+    impl eframe::Storage for Mem<'_> {
+        fn get_string(&self, key: &str) -> Option<String> {
+            self.0.get(key).cloned()
+        }
+        fn set_string(&mut self, key: &str, value: String) {
+            self.0.insert(key.into(), value);
+        }
+        fn flush(&mut self) {}
+    }
+    h.state().save_settings(&mut Mem(&mut store));
+    assert_eq!(
+        store.get("iom-viz/theme").map(String::as_str),
+        Some("light")
+    );
+    let mut fresh = IomApp::default();
+    fresh.restore_settings(&Mem(&mut store));
+    assert_eq!(fresh.shell.theme.name(), "light");
+    // A theme that does not exist is said, and dark stays.
+    let mut app = IomApp::default();
+    app.apply_query("theme=sepia");
+    assert!(
+        app.shell.messages.iter().any(|m| m.contains("theme=sepia")),
+        "{:?}",
+        app.shell.messages
+    );
+    assert_eq!(app.shell.theme.name(), "dark");
+}
+
+#[test]
+fn light_palette_keeps_hue_contrast_and_dims() {
+    use eframe::egui::Color32;
+    use iom_viz::app::testing::for_light;
+    let hsl_l = |c: Color32| {
+        let [r, g, b, _] = c.to_srgba_unmultiplied();
+        (r.max(g).max(b) as f32 + r.min(g).min(b) as f32) / 510.0
+    };
+    let lum = |c: Color32| {
+        let [r, g, b, _] = c.to_srgba_unmultiplied();
+        let f = |x: u8| (x as f32 / 255.0).powf(2.2);
+        0.2126 * f(r) + 0.7152 * f(g) + 0.0722 * f(b)
+    };
+    // Foregrounds of the dark palette (curves, markers, labels): dark enough for a 4.5 : 1
+    // contrast with white, and the hue (the order of the channels) kept.
+    for c in [
+        Color32::from_rgb(0xff, 0xf1, 0x76),
+        Color32::from_rgb(0xae, 0xea, 0x00),
+        Color32::from_rgb(0x42, 0x8c, 0xff),
+        Color32::from_rgb(0xef, 0x44, 0x44),
+        Color32::WHITE,
+    ] {
+        let d = for_light(c);
+        assert!(lum(d) <= 0.181, "{c:?} → {d:?}: luminance {}", lum(d));
+        let [r, g, b, _] = c.to_srgba_unmultiplied();
+        let [r2, g2, b2, _] = d.to_srgba_unmultiplied();
+        if r.abs_diff(g) > 16 {
+            assert_eq!(r.cmp(&g), r2.cmp(&g2), "{c:?} → {d:?}");
+        }
+        if g.abs_diff(b) > 16 {
+            assert_eq!(g.cmp(&b), g2.cmp(&b2), "{c:?} → {d:?}");
+        }
+    }
+    assert_eq!(for_light(Color32::WHITE), Color32::BLACK);
+    // The dark background and what is dimmed toward it become pale: still background.
+    for c in [
+        Color32::from_rgb(0x14, 0x17, 0x1c),
+        Color32::from_rgb(0x30, 0x36, 0x40),
+    ] {
+        let d = for_light(c);
+        assert!((hsl_l(d) - (1.0 - hsl_l(c))).abs() < 0.01, "{c:?} → {d:?}");
+        assert!(hsl_l(d) > 0.7);
+    }
+}

@@ -101,8 +101,8 @@ impl IomApp {
     /// URL parameters (web). Problems are kept in the shell's messages.
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
         let mut app = Self::default();
-        // The palette is chosen for a dark background (white Lemma 1 / boundary markers):
-        // use the dark theme everywhere, also where the browser prefers light.
+        // Dark unless stored or asked for (`theme=`): the palette's own background, also
+        // where the browser prefers light; the light theme turns the views' colours.
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             render::install(rs);
@@ -131,6 +131,9 @@ impl IomApp {
             &mut self.tuning,
             &mut self.shell.messages,
         );
+        if let Some(t) = shell::storage::restore_theme(storage, &mut self.shell.messages) {
+            self.shell.theme = t;
+        }
         self.apply_tuning();
         if let Some(json) = storage.get_string(robot_mode::settings::STORAGE_KEY) {
             match robot_mode::settings::RobotSettings::from_json(&json) {
@@ -151,6 +154,7 @@ impl IomApp {
     /// Store what persists (see [`IomApp::restore_settings`]).
     pub fn save_settings(&self, storage: &mut dyn eframe::Storage) {
         shell::storage::save(storage, &self.geometry, &self.tuning);
+        storage.set_string(shell::theme::STORAGE_KEY, self.shell.theme.name().into());
         let robot = robot_mode::settings::RobotSettings::of(&self.robot, self.mode == Mode::Robot);
         storage.set_string(robot_mode::settings::STORAGE_KEY, robot.to_json());
     }
@@ -168,6 +172,7 @@ impl IomApp {
     /// The whole UI. The panels are created in a fixed order (their ids and order decide
     /// the layout).
     pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.follow_theme(ui.ctx());
         #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
         self.rerun_frame(ui.ctx());
         let live = self.net_frame(ui);
@@ -185,6 +190,7 @@ impl IomApp {
                 tuning_open: &mut self.tuning.open,
                 net_open: &mut self.net.open,
                 messages: &mut self.shell.messages,
+                theme: &mut self.shell.theme,
                 #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
                 rerun: &mut self.shell.rerun,
             }

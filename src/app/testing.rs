@@ -13,7 +13,7 @@ pub use super::net::ClientState;
 #[cfg(native_net)]
 pub use super::net::embedded::EngineKind;
 pub use super::plots::{PlotsPanel, Quantity};
-pub use super::render::palette::{Emphasis, Layer, missing_glyphs};
+pub use super::render::palette::{Emphasis, Layer, for_light, missing_glyphs};
 pub use super::render::{camera, install};
 pub use super::robot_mode::GIZMO_SIZE;
 pub use super::robot_mode::urdf_load;

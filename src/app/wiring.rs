@@ -80,6 +80,12 @@ impl IomApp {
                 self.robot
                     .request_urdf(&crate::url_query::percent_decode(value));
             }
+            PanelParam::Theme(value) => match super::shell::theme::Theme::from_name(value) {
+                Some(t) => self.shell.theme = t,
+                None => self.shell.messages.push(format!(
+                    "URL: theme={value}: expected dark, light or system"
+                )),
+            },
             PanelParam::Lesson(value) => {
                 let steps = geometry_mode::lesson::STEPS.len();
                 match value.parse::<usize>() {
@@ -130,6 +136,20 @@ impl IomApp {
         if let Some(urdf) = &start.urdf {
             self.mode = super::Mode::Robot;
             self.robot.request_urdf(urdf);
+        }
+    }
+
+    /// Keep the context on the chosen theme (a stored or `theme=` choice arrives before
+    /// the first frame has a context).
+    pub(super) fn follow_theme(&mut self, ctx: &eframe::egui::Context) {
+        use eframe::egui::ThemePreference;
+        let want = match self.shell.theme {
+            super::shell::theme::Theme::Dark => ThemePreference::Dark,
+            super::shell::theme::Theme::Light => ThemePreference::Light,
+            super::shell::theme::Theme::System => ThemePreference::System,
+        };
+        if ctx.options(|o| o.theme_preference) != want {
+            self.shell.theme.apply(ctx);
         }
     }
 

@@ -131,14 +131,17 @@ pub fn legend(ui: &mut egui::Ui) {
     for l in Layer::ALL {
         ui.horizontal(|ui| {
             let (r, _) = ui.allocate_exact_size(egui::vec2(22.0, 12.0), egui::Sense::hover());
-            ui.painter()
-                .rect_filled(r.shrink2(egui::vec2(0.0, 3.0)), 2.0, l.color());
+            ui.painter().rect_filled(
+                r.shrink2(egui::vec2(0.0, 3.0)),
+                2.0,
+                palette::themed(ui, l.color()),
+            );
             ui.label(l.description());
         });
     }
     ui.horizontal(|ui| {
         for (c, n) in palette::AXIS_COLORS.iter().zip(["x", "y", "z"]) {
-            ui.colored_label(*c, format!("■ {n}"));
+            ui.colored_label(palette::themed(ui, *c), format!("■ {n}"));
         }
         ui.label("triad axes: R_m solid, R_s thin, R_sd dashed");
     });

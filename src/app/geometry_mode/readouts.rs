@@ -63,7 +63,7 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         .num_columns(2)
         .striped(true)
         .show(ui, |ui| {
-            ui.colored_label(Layer::Fop.color(), "θ_min (eq 11)");
+            ui.colored_label(palette::themed(ui, Layer::Fop.color()), "θ_min (eq 11)");
             ui.label(deg(d.fop.theta_min));
             ui.end_row();
             ui.label("d(R_s, R_sd)");
@@ -75,7 +75,10 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
             ui.label("d(R_s, γ) (eq 9)");
             ui.label(deg(d.fop.distance));
             ui.end_row();
-            ui.colored_label(Layer::Degenerate.color(), "degenerate margin");
+            ui.colored_label(
+                palette::themed(ui, Layer::Degenerate.color()),
+                "degenerate margin",
+            );
             ui.label(deg(d.fop.degenerate_margin));
             ui.end_row();
         });
@@ -85,13 +88,13 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         }
         Degeneracy::NearDegenerate => {
             ui.colored_label(
-                palette::WARN,
+                palette::themed(ui, palette::WARN),
                 "⚠ NEAR DEGENERATE: θ_min is sensitive to R_s",
             );
         }
         Degeneracy::Degenerate => {
             ui.colored_label(
-                Layer::Degenerate.color(),
+                palette::themed(ui, Layer::Degenerate.color()),
                 "⚠ DEGENERATE: every θ is within the margin of optimal; θ_min held from the last input, if any",
             );
         }
@@ -103,21 +106,27 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         ("R_sd", d.out.r_sd, Layer::Desired),
     ] {
         let text = rotation_text(name, &r);
-        egui::CollapsingHeader::new(egui::RichText::new(name).color(l.color()))
-            .default_open(name == "R_sd")
-            .show(ui, |ui| {
-                ui.add(
-                    egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
-                        .wrap_mode(egui::TextWrapMode::Extend),
-                );
-                if ui.small_button(format!("Copy {name}")).clicked() {
-                    ui.ctx().copy_text(text.clone());
-                }
-            });
+        egui::CollapsingHeader::new(
+            egui::RichText::new(name).color(palette::themed(ui, l.color())),
+        )
+        .default_open(name == "R_sd")
+        .show(ui, |ui| {
+            ui.add(
+                egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
+                    .wrap_mode(egui::TextWrapMode::Extend),
+            );
+            if ui.small_button(format!("Copy {name}")).clicked() {
+                ui.ctx().copy_text(text.clone());
+            }
+        });
     }
     ui.separator();
     ui.label("d(R_s, R_m exp(θκ)) over θ");
     let pts: PlotPoints = d.distance_profile.iter().copied().collect();
+    let (curve, fop) = (
+        palette::themed(ui, Layer::Curve.color()),
+        palette::themed(ui, Layer::Fop.color()),
+    );
     Plot::new("distance_profile")
         .height(150.0)
         .allow_drag(false)
@@ -125,7 +134,7 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         .allow_scroll(false)
         .x_axis_label("θ (rad)")
         .show(ui, |p| {
-            p.line(Line::new("d", pts).color(Layer::Curve.color()));
-            p.vline(VLine::new("θ_min", d.fop.theta_min).color(Layer::Fop.color()));
+            p.line(Line::new("d", pts).color(curve));
+            p.vline(VLine::new("θ_min", d.fop.theta_min).color(fop));
         });
 }

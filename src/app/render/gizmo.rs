@@ -23,6 +23,20 @@ pub fn drag(
     (p, r): (&Vector3<f64>, &Rot),
 ) -> Option<(Vector3<f64>, Rot)> {
     let aspect = view.width() / view.height().max(1.0);
+    let mut visuals = visuals;
+    if !ui.visuals().dark_mode {
+        // The handles' colours are chosen for the dark views: turned as the scene is.
+        let turn = |c: &mut _| {
+            let [r, g, b, a] = Color32::to_srgba_unmultiplied(c);
+            let d = super::palette::for_light(egui::Color32::from_rgba_unmultiplied(r, g, b, a))
+                .to_srgba_unmultiplied();
+            *c = Color32::from_rgba_unmultiplied(d[0], d[1], d[2], d[3]);
+        };
+        turn(&mut visuals.x_color);
+        turn(&mut visuals.y_color);
+        turn(&mut visuals.z_color);
+        turn(&mut visuals.s_color);
+    }
     gizmo.update_config(GizmoConfig {
         view_matrix: to_mint(cam.view_from_world()),
         projection_matrix: to_mint(cam.clip_from_view(aspect)),

@@ -441,9 +441,17 @@ pub fn show(
     rect: egui::Rect,
     id: egui::Id,
     cam: &OrbitCamera,
-    scene: Scene3d,
+    mut scene: Scene3d,
     background: Color32,
 ) -> Matrix4<f32> {
+    // Scenes are built against the dark palette; the light theme turns all of it, the
+    // background with it, so every layer keeps its contrast.
+    let background = if ui.visuals().dark_mode {
+        background
+    } else {
+        scene.map_colors(super::palette::for_light);
+        super::palette::for_light(background)
+    };
     let ppp = ui.ctx().pixels_per_point();
     let w = (rect.width() * ppp).round().max(1.0) as u32;
     let h = (rect.height() * ppp).round().max(1.0) as u32;

@@ -162,12 +162,64 @@ pub const MESSAGE_FILL: Color32 = Color32::from_rgb(0x5a, 0x1e, 0x1e);
 /// Text of the banner of problems.
 pub const MESSAGE_TEXT: Color32 = Color32::from_rgb(0xff, 0xcd, 0xd2);
 
-/// Background of the 3D views (a little darker/lighter than the panels).
-pub fn view_background(ui: &egui::Ui) -> Color32 {
-    if ui.visuals().dark_mode {
-        Color32::from_rgb(0x14, 0x17, 0x1c)
+/// Background the 3D views' scenes are built against (a little darker than the dark
+/// panels; dimmed layers are mixed toward it). In the light theme the whole scene, this
+/// background included, is drawn through [`for_light`] (see `render::show`).
+pub fn view_background(_ui: &egui::Ui) -> Color32 {
+    Color32::from_rgb(0x14, 0x17, 0x1c)
+}
+
+/// Relative luminance (sRGB channels in [0, 1], a 2.2 gamma), as contrast ratios use it.
+fn luminance(r: f32, g: f32, b: f32) -> f32 {
+    0.2126 * r.powf(2.2) + 0.7152 * g.powf(2.2) + 0.0722 * b.powf(2.2)
+}
+
+/// Largest luminance of a foreground colour on the light background: a 4.5 : 1 contrast
+/// with white (WCAG's level for text).
+const LIGHT_MAX_LUMINANCE: f32 = 0.18;
+
+/// HSL lightness at or below which a colour of the dark palette is background-like (a
+/// dimmed layer, the grid, the background itself) rather than a drawn foreground.
+const DIM_LIGHTNESS: f32 = 0.3;
+
+/// A colour of the dark-background palette for a light background: its HSL lightness
+/// inverted (L → 1 − L), hue, saturation and alpha kept; then a foreground colour is
+/// darkened (scaled, hue kept) until it has a 4.5 : 1 contrast with white, since a bright
+/// yellow or lime stays bright under the inversion. The views' background maps to a
+/// near-white, a white marker to black, and a layer dimmed toward the dark background to a
+/// pale one near the light background: every layer keeps its role against its background.
+pub fn for_light(c: Color32) -> Color32 {
+    let [r, g, b, a] = c.to_srgba_unmultiplied();
+    let (r, g, b) = (r as f32 / 255.0, g as f32 / 255.0, b as f32 / 255.0);
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    let l = 0.5 * (max + min);
+    let l2 = 1.0 - l;
+    // Chroma scales with the distance of L from its nearer end, so inverting L keeps
+    // the saturation: each channel is l2 + (x − l)·k with k the chroma ratio.
+    let room = |l: f32| 1.0 - (2.0 * l - 1.0).abs();
+    let k = if room(l) > 1e-6 {
+        room(l2) / room(l)
     } else {
-        Color32::from_rgb(0xf2, 0xf3, 0xf5)
+        0.0
+    };
+    let inv = |x: f32| (l2 + (x - l) * k).clamp(0.0, 1.0);
+    let (mut r2, mut g2, mut b2) = (inv(r), inv(g), inv(b));
+    let y = luminance(r2, g2, b2);
+    if l > DIM_LIGHTNESS && y > LIGHT_MAX_LUMINANCE {
+        let f = (LIGHT_MAX_LUMINANCE / y).powf(1.0 / 2.2);
+        (r2, g2, b2) = (r2 * f, g2 * f, b2 * f);
+    }
+    let ch = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    Color32::from_rgba_unmultiplied(ch(r2), ch(g2), ch(b2), a)
+}
+
+/// A palette colour as a panel (legend, readouts, labels) shows it: as is in the dark
+/// theme, through [`for_light`] in the light one.
+pub fn themed(ui: &egui::Ui, c: Color32) -> Color32 {
+    if ui.visuals().dark_mode {
+        c
+    } else {
+        for_light(c)
     }
 }
 

@@ -72,6 +72,21 @@ impl Scene3d {
         Self::default()
     }
 
+    /// Turn every colour of the scene (lines, surfaces, labels) by `f`: the light theme
+    /// draws the dark palette's scene through [`super::palette::for_light`].
+    pub fn map_colors(&mut self, f: impl Fn(Color32) -> Color32) {
+        let g = |c: [u8; 4]| rgba(f(Color32::from_rgba_unmultiplied(c[0], c[1], c[2], c[3])));
+        for v in &mut self.lines {
+            v.color = g(v.color);
+        }
+        for v in &mut self.tris {
+            v.color = g(v.color);
+        }
+        for l in &mut self.labels {
+            l.color = f(l.color);
+        }
+    }
+
     /// Draw the following lines as an overlay: pulled slightly toward the camera so they
     /// win the depth test against lines at the same place (a part of a curve drawn over
     /// the whole curve).

@@ -169,7 +169,8 @@ fn summary_table(st: &mut RobotMode, ui: &mut egui::Ui) {
                 ui.radio_value(
                     &mut sel,
                     i,
-                    egui::RichText::new(method_label(*m)).color(palette::method_color(*m)),
+                    egui::RichText::new(method_label(*m))
+                        .color(palette::themed(ui, palette::method_color(*m))),
                 )
                 .on_hover_text("show this lane in the geometry views and move its master");
                 ui.monospace(format!("{:.2}", s.tracking_now.to_degrees()));
@@ -216,7 +217,8 @@ fn joints_ui(st: &mut RobotMode, ui: &mut egui::Ui) {
                 std::f64::consts::TAU
             };
             let resp = ui.add(egui::Slider::new(&mut q[j], lo..=hi).text(if near {
-                egui::RichText::new(format!("{text} (near limit)")).color(palette::WARN)
+                egui::RichText::new(format!("{text} (near limit)"))
+                    .color(palette::themed(ui, palette::WARN))
             } else {
                 egui::RichText::new(text)
             }));

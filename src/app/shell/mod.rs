@@ -1,5 +1,6 @@
 //! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link,
-//! natively the "Rerun" menu: `rerun`), the banner of problems, the URL query ([`query`]),
+//! the theme ([`theme`]), natively the "Rerun" menu: `rerun`), the banner of problems, the
+//! URL query ([`query`]),
 //! what persists ([`storage`]), and on the web the entry point (`web`) and the page's test
 //! hooks (`test_hooks`).
 
@@ -9,6 +10,7 @@ pub mod rerun;
 pub mod storage;
 #[cfg(target_arch = "wasm32")]
 pub mod test_hooks;
+pub mod theme;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 
@@ -27,6 +29,8 @@ pub struct Shell {
     pub has_renderer: bool,
     /// Frames drawn so far.
     pub frames: u64,
+    /// Dark, light or the system's theme (applied to the context when it changes).
+    pub theme: theme::Theme,
     /// The "Rerun" menu: saving the session to `.rrd`, streaming it to a viewer.
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub rerun: rerun::RerunMenu,
@@ -47,6 +51,8 @@ pub struct TopBar<'a> {
     pub net_open: &'a mut bool,
     /// The problems to show (dismissed here).
     pub messages: &'a mut Vec<String>,
+    /// The theme picker's choice.
+    pub theme: &'a mut theme::Theme,
     /// The "Rerun" menu.
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub rerun: &'a mut rerun::RerunMenu,
@@ -97,6 +103,7 @@ impl TopBar<'_> {
             if ui.button("Reset inputs").clicked() {
                 geometry.reset_inputs();
             }
+            theme::picker(ui, self.theme);
             #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
             self.rerun.ui(ui);
         });

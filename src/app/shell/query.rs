@@ -4,6 +4,7 @@
 //! - `robot=`, `side=`, `speed=`: robot mode ([`crate::app::robot_mode::RobotMode::apply_params`]);
 //! - `plots=`, `tuning=`: open those panels; `lesson=N`: open the lesson at step N;
 //! - `urdf=URL`: load a URDF arm into robot mode (its meshes fetched relative to it);
+//! - `theme=dark|light|system`: the theme ([`super::theme`]);
 //! - everything else: the geometry inputs (`rm`, `rs`, `q5`, `kappa`, `method`,
 //!   [`crate::app::geometry_mode::model::apply_params`]), which report unknown keys.
 //!
@@ -28,6 +29,8 @@ pub enum PanelParam<'a> {
     Lesson(&'a str),
     /// `urdf=URL` (a URDF arm for robot mode; percent-encoded).
     Urdf(&'a str),
+    /// `theme=dark|light|system`.
+    Theme(&'a str),
 }
 
 impl<'a> PanelParam<'a> {
@@ -38,6 +41,7 @@ impl<'a> PanelParam<'a> {
             "tuning" => Some(Self::Tuning(value)),
             "lesson" => Some(Self::Lesson(value)),
             "urdf" => Some(Self::Urdf(value)),
+            "theme" => Some(Self::Theme(value)),
             _ => None,
         }
     }
@@ -49,15 +53,18 @@ impl<'a> PanelParam<'a> {
             Self::Tuning(_) => "tuning",
             Self::Lesson(_) => "lesson",
             Self::Urdf(_) => "urdf",
+            Self::Theme(_) => "theme",
         }
     }
 
     /// The value as written in the query.
     pub fn value(self) -> &'a str {
         match self {
-            Self::Plots(value) | Self::Tuning(value) | Self::Lesson(value) | Self::Urdf(value) => {
-                value
-            }
+            Self::Plots(value)
+            | Self::Tuning(value)
+            | Self::Lesson(value)
+            | Self::Urdf(value)
+            | Self::Theme(value) => value,
         }
     }
 }

@@ -40,6 +40,19 @@ pub fn restore(
     }
 }
 
+/// The stored theme, if any and known (an unknown one is reported in `messages`).
+pub fn restore_theme(
+    storage: &dyn eframe::Storage,
+    messages: &mut Vec<String>,
+) -> Option<super::theme::Theme> {
+    let name = storage.get_string(super::theme::STORAGE_KEY)?;
+    let t = super::theme::Theme::from_name(&name);
+    if t.is_none() {
+        messages.push(format!("stored theme {name:?} unknown - using dark"));
+    }
+    t
+}
+
 /// Store the geometry settings and the tuning.
 pub fn save(storage: &mut dyn eframe::Storage, geometry: &GeometryMode, tuning: &TuningPanel) {
     storage.set_string(STORAGE_KEY, geometry.settings().to_json());
