@@ -11,6 +11,7 @@
 //!   and its 3D scene;
 //! - `plots` over the session's history, and `tuning`: the live plots and the session's
 //!   tuning;
+//! - `replay` (native): Record, Open and replay mode over a recording;
 //! - `net`: the network panel (rosbridge client, embedded server natively);
 //! - `render`: the 3D renderer, camera, gizmo conversions and the palette of every
 //!   colour; `labels`: what the UI calls the methods;
@@ -24,6 +25,8 @@ mod labels;
 mod net;
 mod plots;
 mod render;
+#[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+mod replay;
 mod robot_mode;
 mod shell;
 pub mod testing;
@@ -74,6 +77,9 @@ pub struct IomApp {
     pub tuning: TuningPanel,
     /// The network panel (rosbridge client; embedded server natively).
     pub net: NetPanel,
+    /// Recording and replaying (native).
+    #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+    pub replay: replay::ReplayMode,
 }
 
 impl Default for IomApp {
@@ -94,6 +100,8 @@ impl IomApp {
             plots: PlotsPanel::default(),
             tuning: TuningPanel::default(),
             net: NetPanel::default(),
+            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+            replay: replay::ReplayMode::default(),
         }
     }
 
@@ -170,6 +178,8 @@ impl IomApp {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
         self.rerun_frame(ui.ctx());
+        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+        self.replay_requests(ui.ctx());
         let live = self.net_frame(ui);
         if self.mode == Mode::Robot {
             self.robot_frame(ui);
@@ -187,6 +197,8 @@ impl IomApp {
                 messages: &mut self.shell.messages,
                 #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
                 rerun: &mut self.shell.rerun,
+                #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+                replay: &mut self.replay,
             }
             .ui(ui)
         });
@@ -207,6 +219,14 @@ impl IomApp {
             .default_size(250.0)
             .show_inside(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| match self.mode {
+                    #[cfg(all(
+                        feature = "recordings",
+                        feature = "cli",
+                        not(target_arch = "wasm32")
+                    ))]
+                    Mode::Robot if self.replay.active() => {
+                        lanes = self.replay.panel_ui(&mut self.robot, ui);
+                    }
                     Mode::Robot => {
                         lanes = RobotPanel {
                             robot: &mut self.robot,
@@ -278,11 +298,31 @@ impl IomApp {
         if let Some(model) = self.robot.take_model_change() {
             self.set_robot_model(model);
         }
+        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+        if self.replay_frame(ui) {
+            self.sync_geometry_from_sim();
+            return;
+        }
         #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
-        self.robot
-            .frame(ui, &mut self.history, &mut self.shell.rerun);
+        let tap = &mut self.shell.rerun;
         #[cfg(not(all(feature = "rerun", not(target_arch = "wasm32"))))]
-        self.robot.frame(ui, &mut self.history, &mut ());
+        let tap = &mut ();
+        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+        {
+            if let Some(r) = self.replay.recorder.as_mut() {
+                r.before_frame(&self.robot.sim);
+            }
+            let mut tap = replay::Tap {
+                inner: tap,
+                rec: self.replay.recorder.as_mut(),
+            };
+            self.robot.frame(ui, &mut self.history, &mut tap);
+            if let Some(r) = self.replay.recorder.as_mut() {
+                r.after_frame(&self.robot.sim);
+            }
+        }
+        #[cfg(not(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32"))))]
+        self.robot.frame(ui, &mut self.history, tap);
         self.sync_geometry_from_sim();
     }
 

@@ -8,6 +8,8 @@
 //! - the applied tuning configures the simulation, the history's lanes and the margin
 //!   plot's threshold;
 //! - the URL query, split once ([`shell::query`]), reaches every part that takes a key;
+//! - natively, a recording replayed takes the simulation's place and follows the tuning
+//!   (`replay`);
 //! - natively, the simulation's steps and timeline go to the "Rerun" menu
 //!   (`shell::rerun`), whose results go to the banner.
 
@@ -108,6 +110,12 @@ impl IomApp {
                 self.robot.method = first;
             }
             self.robot.side_by_side = methods.len() > 1;
+            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+            if self.replay.active() {
+                self.retune_replay();
+                self.plots.warn_below = t.fop.warn_below;
+                return;
+            }
             let config = t.session_config_for(&self.robot.sim.config().model);
             if let Err(e) = self.robot.sim.set_config(config, &methods) {
                 self.shell.messages.push(format!("Tuning: {e}"));

@@ -1,5 +1,5 @@
 //! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link,
-//! natively the "Rerun" menu: `rerun`), the banner of problems, the URL query ([`query`]),
+//! natively the "Rerun" menu: `rerun`, and "Record" / "Open"), the banner of problems, the URL query ([`query`]),
 //! what persists ([`storage`]), and on the web the entry point (`web`) and the page's test
 //! hooks (`test_hooks`).
 
@@ -50,6 +50,9 @@ pub struct TopBar<'a> {
     /// The "Rerun" menu.
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub rerun: &'a mut rerun::RerunMenu,
+    /// "Record" and "Open".
+    #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+    pub replay: &'a mut crate::app::replay::ReplayMode,
 }
 
 impl TopBar<'_> {
@@ -99,6 +102,8 @@ impl TopBar<'_> {
             }
             #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
             self.rerun.ui(ui);
+            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+            self.replay.top_bar_ui(ui);
         });
         messages_ui(self.messages, ui);
     }

@@ -1,0 +1,104 @@
+//! Recordings in the native app: **Record** (the running robot-mode session to our MCAP,
+//! [`record`]), **Open** (a path, or a file dropped on the window) and replay mode: the
+//! recording re-run through robot mode's simulation ([`model`]), with a timeline (play,
+//! pause, speed, scrub, step) and a marker list ([`markers`]) drawn by [`panel`]. The
+//! robot view, the geometry views, the plots and the side-by-side lanes follow the scrub
+//! position; changing the methods or the tuning re-runs the recording at once.
+
+pub mod markers;
+pub mod model;
+pub mod panel;
+pub mod record;
+mod wiring;
+
+use std::path::PathBuf;
+
+use model::{Player, Recording};
+use record::Recorder;
+
+/// Where "Record" writes unless told.
+pub const DEFAULT_RECORD_PATH: &str = "iom-viz-recording.mcap";
+
+/// What the top bar or the panel asked for this frame; done by the app, which has the
+/// simulation and the tuning.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Requests {
+    /// Open this file in replay mode.
+    pub open: Option<PathBuf>,
+    /// Start recording.
+    pub record: bool,
+    /// Stop recording (and open the file when `open_after`).
+    pub stop: bool,
+    /// Leave replay mode.
+    pub close: bool,
+    /// Seek to this master sample count.
+    pub seek: Option<usize>,
+}
+
+/// The state of recording and replaying.
+#[derive(Debug)]
+pub struct ReplayMode {
+    /// The path field of "Open".
+    pub open_path: String,
+    /// The file "Record" writes.
+    pub record_path: String,
+    /// Open the recording in replay mode when it stops.
+    pub open_after: bool,
+    /// The "Open" field shown.
+    pub open_shown: bool,
+    /// The recording in progress.
+    pub recorder: Option<Recorder>,
+    /// The recording being replayed (replay mode is on while set).
+    pub player: Option<Player>,
+    /// Its markers with the settings in force.
+    pub markers: Vec<markers::Entry>,
+    /// Robot mode's live simulation, put back when replay mode closes.
+    pub live: Option<crate::session::driver::Sim>,
+    /// What was asked this frame.
+    pub requests: Requests,
+}
+
+impl Default for ReplayMode {
+    fn default() -> Self {
+        Self {
+            open_path: String::new(),
+            record_path: DEFAULT_RECORD_PATH.into(),
+            open_after: true,
+            open_shown: false,
+            recorder: None,
+            player: None,
+            markers: Vec::new(),
+            live: None,
+            requests: Requests::default(),
+        }
+    }
+}
+
+impl ReplayMode {
+    /// Whether a recording is being replayed.
+    pub fn active(&self) -> bool {
+        self.player.is_some()
+    }
+
+    /// Read a recording (see [`Recording::load`]).
+    pub fn load(path: &std::path::Path) -> Result<Recording, String> {
+        Recording::load(path)
+    }
+}
+
+/// Robot mode's step tap with the recorder beside it.
+pub struct Tap<'a, S: crate::session::StepSink> {
+    /// The other tap (the "Rerun" menu natively).
+    pub inner: &'a mut S,
+    /// The recording in progress.
+    pub rec: Option<&'a mut Recorder>,
+}
+
+impl<S: crate::session::StepSink> crate::session::StepSink for Tap<'_, S> {
+    fn record(&mut self, lane: usize, record: &crate::session::StepRecord) {
+        self.inner.record(lane, record);
+        if let Some(r) = self.rec.as_deref_mut() {
+            r.record(lane, record);
+        }
+    }
+}

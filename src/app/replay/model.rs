@@ -1,0 +1,350 @@
+//! The UI-free side of replay mode: a recording loaded into memory, and a player that
+//! re-runs it through the robot mode's [`Sim`] to any sample, fast, from checkpoints.
+//!
+//! Every master sample is one control step of the simulation (its raw p_m, R_m set as the
+//! manual master's, eq 30 applied by the session), a clutch event re-clutches; so the
+//! state after sample k is a pure function of the items, the configuration and k, and a
+//! seek is a deterministic re-run. To make a seek cheap, the player keeps a clone of the
+//! simulation every [`CHECKPOINT_EVERY`] samples (taken as the replay first passes them)
+//! and re-runs from the nearest one before the target, into the plots' history only for
+//! the last [`REFILL_SAMPLES`].
+
+use std::path::{Path, PathBuf};
+
+use crate::formats::input::Input;
+use crate::geometry::{Method, Rot};
+use crate::recording::replay::ReplaySettings;
+use crate::recording::{Event, Item, RecordingMeta};
+use crate::robot::Joints;
+use crate::session::driver::Sim;
+use crate::session::{SessionConfig, SessionError, StepSink};
+
+/// The most items a recording may have to be opened in the app (≈ 2.7 h at 1 kHz, about
+/// 1 GB in memory); a longer one is refused with a message (`iom-viz replay` streams any
+/// length).
+pub const MAX_ITEMS: usize = 10_000_000;
+
+/// Master samples between two checkpoints of the player (1 s at 1 kHz).
+pub const CHECKPOINT_EVERY: usize = 1_000;
+
+/// Master samples that a seek replays into the plots' history (10 s at 1 kHz).
+pub const REFILL_SAMPLES: usize = 10_000;
+
+/// The key of [`RecordingMeta::extra`] that holds the slaves' exact start joints
+/// (five numbers, comma-separated), written by the app's recorder.
+pub const Q0_KEY: &str = "q0";
+
+/// A recording read into memory.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Every item, in log-time order.
+    pub items: Vec<Item>,
+    /// The item index of each usable master sample (finite p, a quaternion of unit norm).
+    pub masters: Vec<usize>,
+    /// The recording's metadata (ours only).
+    pub meta: Option<RecordingMeta>,
+    /// The engine settings the recording asks for (as `iom-viz replay` derives them).
+    pub settings: ReplaySettings,
+    /// Why reading stopped before the end, if it did (the prefix before it is kept).
+    pub truncated: Option<String>,
+}
+
+/// The raw master of an item, if it is a usable master sample.
+fn master_of(item: &Item) -> Option<(nalgebra::Vector3<f64>, Rot)> {
+    let Event::Master(m) = &item.event else {
+        return None;
+    };
+    if !m.p.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let r = crate::geometry::so3::rot_from_wxyz("master", m.r_wxyz).ok()?;
+    Some((nalgebra::Vector3::from(m.p), r))
+}
+
+/// Parse [`Q0_KEY`]'s value.
+fn parse_q0(text: &str) -> Option<Joints> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()?;
+    let a: [f64; 5] = v.try_into().ok()?;
+    a.iter()
+        .all(|x| x.is_finite())
+        .then(|| Joints::from_row_slice(&a))
+}
+
+impl Recording {
+    /// Read `path` (our MCAP, a rosbag2 MCAP or `.db3`, a bag folder): the items up to the
+    /// first read error (kept in [`Recording::truncated`]), at most [`MAX_ITEMS`], and
+    /// the settings from its metadata.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let shown = path.display();
+        let input = Input::open(path, None, None).map_err(|e| format!("{shown}: {e}"))?;
+        let meta = input.meta.clone();
+        let mut settings = crate::cli::replay::EngineArgs::default()
+            .settings(meta.as_ref())
+            .map_err(|e| format!("{shown}: {e}"))?;
+        if let Some(q0) = meta
+            .as_ref()
+            .and_then(|m| m.extra.get(Q0_KEY))
+            .and_then(|t| parse_q0(t))
+        {
+            settings.q0 = q0;
+        }
+        let mut items = Vec::new();
+        let mut truncated = None;
+        let stream = input.items().map_err(|e| format!("{shown}: {e}"))?;
+        for r in stream {
+            match r {
+                Ok(i) => {
+                    if items.len() == MAX_ITEMS {
+                        return Err(format!(
+                            "{shown}: more than {MAX_ITEMS} items, too long to open in the \
+                             app; `iom-viz replay` streams any length"
+                        ));
+                    }
+                    items.push(i);
+                }
+                Err(e) => {
+                    truncated = Some(format!(
+                        "{shown}: only the first {} items could be read ({e}); they are replayed",
+                        items.len()
+                    ));
+                    break;
+                }
+            }
+        }
+        let masters = items
+            .iter()
+            .enumerate()
+            .filter_map(|(i, it)| master_of(it).map(|_| i))
+            .collect();
+        Ok(Self {
+            path: path.to_path_buf(),
+            items,
+            masters,
+            meta,
+            settings,
+            truncated,
+        })
+    }
+
+    /// The number of usable master samples (the timeline's length).
+    pub fn samples(&self) -> usize {
+        self.masters.len()
+    }
+}
+
+/// A saved state: the simulation after `samples` master samples, the next item to feed.
+#[derive(Debug, Clone)]
+struct Checkpoint {
+    sim: Sim,
+    cursor: usize,
+}
+
+/// Re-runs a [`Recording`] through a [`Sim`] (the caller's: robot mode's, so that its
+/// views and the plots follow the replay).
+#[derive(Debug)]
+pub struct Player {
+    /// The recording.
+    pub rec: Recording,
+    /// `checkpoints[k]`: the state after k·[`CHECKPOINT_EVERY`] samples.
+    checkpoints: Vec<Checkpoint>,
+    /// Samples the caller's simulation has taken.
+    pos: usize,
+    /// The next item to feed.
+    cursor: usize,
+    /// No stepping in [`Player::advance`] while set.
+    pub paused: bool,
+    /// Recorded samples per wall second, as a multiple of the control rate.
+    pub speed: f64,
+    acc_s: f64,
+}
+
+impl Player {
+    /// A player at sample 0; `sim` becomes the fresh simulation of `config` and `methods`
+    /// with its slaves at `q0`.
+    pub fn new(
+        rec: Recording,
+        config: SessionConfig,
+        methods: &[Method],
+        q0: Joints,
+        sim: &mut Sim,
+    ) -> Result<Self, SessionError> {
+        *sim = fresh_sim(config, methods, q0, sim.selected())?;
+        Ok(Self {
+            rec,
+            checkpoints: vec![Checkpoint {
+                sim: sim.clone(),
+                cursor: 0,
+            }],
+            pos: 0,
+            cursor: 0,
+            paused: true,
+            speed: 1.0,
+            acc_s: 0.0,
+        })
+    }
+
+    /// The same recording through another configuration or lane set, at the same sample
+    /// (a tuning change re-runs at once).
+    pub fn retune<S: StepSink>(
+        &mut self,
+        config: SessionConfig,
+        methods: &[Method],
+        q0: Joints,
+        sim: &mut Sim,
+        sink: &mut S,
+    ) -> Result<(), SessionError> {
+        let fresh = fresh_sim(config, methods, q0, sim.selected())?;
+        *sim = fresh.clone();
+        self.checkpoints = vec![Checkpoint {
+            sim: fresh,
+            cursor: 0,
+        }];
+        let target = self.pos;
+        self.pos = 0;
+        self.cursor = 0;
+        self.seek(target, sim, sink);
+        Ok(())
+    }
+
+    /// Samples taken so far (the scrub position).
+    pub fn position(&self) -> usize {
+        self.pos
+    }
+
+    /// The recording's length in master samples.
+    pub fn len(&self) -> usize {
+        self.rec.samples()
+    }
+
+    /// Whether the recording has no usable master sample.
+    pub fn is_empty(&self) -> bool {
+        self.rec.samples() == 0
+    }
+
+    /// Checkpoints held.
+    pub fn checkpoints(&self) -> usize {
+        self.checkpoints.len()
+    }
+
+    /// Feed items up to and including the next master sample; `false` at the end.
+    fn step_one<S: StepSink>(&mut self, sim: &mut Sim, sink: &mut S) -> bool {
+        while let Some(item) = self.rec.items.get(self.cursor) {
+            self.cursor += 1;
+            match &item.event {
+                Event::Clutch { .. } => sim.reclutch(),
+                Event::Joints(_) => {}
+                Event::Master(_) => {
+                    let Some((p, r)) = master_of(item) else {
+                        continue;
+                    };
+                    sim.set_master_raw(p, r);
+                    sim.single_step(sink);
+                    self.pos += 1;
+                    if self.pos.is_multiple_of(CHECKPOINT_EVERY)
+                        && self.checkpoints.len() == self.pos / CHECKPOINT_EVERY
+                    {
+                        self.checkpoints.push(Checkpoint {
+                            sim: sim.clone(),
+                            cursor: self.cursor,
+                        });
+                    }
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// Put `sim` in the state after `target` samples (clamped to the length), the last
+    /// [`REFILL_SAMPLES`] of them into `sink` (the caller clears it when told: returns
+    /// whether the run restarted from a checkpoint, after which `sink` must start empty;
+    /// see [`Player::seek_into`]).
+    pub fn seek<S: StepSink>(&mut self, target: usize, sim: &mut Sim, sink: &mut S) -> bool {
+        let target = target.min(self.len());
+        let refill_from = target.saturating_sub(REFILL_SAMPLES);
+        let restart = !(self.pos <= target && self.pos >= refill_from);
+        if restart {
+            let k = (refill_from / CHECKPOINT_EVERY).min(self.checkpoints.len() - 1);
+            let c = &self.checkpoints[k];
+            *sim = c.sim.clone();
+            self.cursor = c.cursor;
+            self.pos = k * CHECKPOINT_EVERY;
+        }
+        while self.pos < target {
+            let ok = if self.pos >= refill_from {
+                self.step_one(sim, sink)
+            } else {
+                self.step_one(sim, &mut ())
+            };
+            if !ok {
+                break;
+            }
+        }
+        restart
+    }
+
+    /// [`Player::seek`] into the plots' history, cleared when the run restarts.
+    pub fn seek_into(
+        &mut self,
+        target: usize,
+        sim: &mut Sim,
+        history: &mut crate::session::history::History,
+    ) {
+        let target = target.min(self.len());
+        let refill_from = target.saturating_sub(REFILL_SAMPLES);
+        if !(self.pos <= target && self.pos >= refill_from) {
+            history.clear();
+        }
+        self.seek(target, sim, history);
+    }
+
+    /// Advance by `wall_dt_s` of wall time × speed, in whole control periods (at most
+    /// 250 samples a frame, as the live simulation); pauses at the end. Returns the
+    /// samples taken.
+    pub fn advance<S: StepSink>(&mut self, wall_dt_s: f64, sim: &mut Sim, sink: &mut S) -> usize {
+        if self.paused {
+            return 0;
+        }
+        let dt_s = sim.dt_s();
+        self.acc_s += if wall_dt_s.is_finite() {
+            wall_dt_s.max(0.0) * self.speed
+        } else {
+            0.0
+        };
+        let want = ((self.acc_s + 1e-9 * dt_s) / dt_s).floor().max(0.0) as usize;
+        self.acc_s = (self.acc_s - want as f64 * dt_s).max(0.0);
+        let mut taken = 0;
+        for _ in 0..want.min(crate::session::driver::DEFAULT_MAX_STEPS_PER_FRAME) {
+            if !self.step_one(sim, sink) {
+                break;
+            }
+            taken += 1;
+        }
+        if self.pos >= self.len() {
+            self.paused = true;
+            self.acc_s = 0.0;
+        }
+        taken
+    }
+}
+
+/// A manual-drive simulation with its slaves at `q0`, lane `selected` shown.
+fn fresh_sim(
+    config: SessionConfig,
+    methods: &[Method],
+    q0: Joints,
+    selected: usize,
+) -> Result<Sim, SessionError> {
+    let mut sim = Sim::new(config, methods)?;
+    sim.home = q0;
+    sim.reset();
+    sim.paused = true;
+    sim.select(selected.min(methods.len().saturating_sub(1)));
+    Ok(sim)
+}

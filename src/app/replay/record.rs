@@ -1,0 +1,230 @@
+//! The "Record" button's writer: the running robot-mode session to our MCAP through
+//! [`McapRecorder`], as `serve --record` writes the node's: each control step's raw master
+//! sample (p_m, R_m before eq 30, stamped with the step's time) and every lane's outputs,
+//! a clutch event where a lane's eq 30 offsets were captured again; the metadata says the
+//! tuning, the κ source and the slaves' start joints, so that replay mode re-runs it bit
+//! for bit.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use crate::formats::mcap_native::{LaneOutput, McapRecorder};
+use crate::geometry::mapping::BiasCompensation;
+use crate::geometry::{Rot, so3};
+use crate::recording::{Item, MasterPose, RecordingMeta, TOOL};
+use crate::session::driver::Sim;
+use crate::session::script::Script;
+use crate::session::{KappaMode, StepRecord, StepSink};
+
+use super::model::Q0_KEY;
+
+fn wxyz(r: &Rot) -> [f64; 4] {
+    let c = r.coords;
+    [c[3], c[0], c[1], c[2]]
+}
+
+/// A recording in progress.
+pub struct Recorder {
+    w: Option<McapRecorder<BufWriter<File>>>,
+    path: PathBuf,
+    methods: Vec<&'static str>,
+    script: Option<Script>,
+    manual: (Vector3<f64>, Rot),
+    bias: Option<BiasCompensation>,
+    pending: Vec<(usize, StepRecord)>,
+    samples: u64,
+    dt_s: f64,
+    error: Option<String>,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder")
+            .field("path", &self.path)
+            .field("samples", &self.samples)
+            .finish()
+    }
+}
+
+/// The metadata of a recording of `sim` with the app's tuning (`tuning_json`).
+pub fn meta(sim: &Sim, tuning_json: &str) -> RecordingMeta {
+    let cfg = sim.session().config();
+    let mut m = RecordingMeta {
+        tool: TOOL.into(),
+        robot: "teleop-man".into(),
+        methods: sim.methods().iter().map(|m| m.name().to_string()).collect(),
+        engine: "session".into(),
+        o_r_m_wxyz: Some(wxyz(&cfg.o_r_m)),
+        tuning: serde_json::from_str(tuning_json).ok(),
+        master_topic: crate::net::names::topics::MASTER_POSE.into(),
+        ..RecordingMeta::default()
+    };
+    m.kappa = match cfg.kappa {
+        KappaMode::FromJoints => "joints (eq 27)".into(),
+        KappaMode::Fixed(k) => {
+            m.extra
+                .insert("kappa_fixed".into(), format!("{},{},{}", k.x, k.y, k.z));
+            format!("fixed [{}, {}, {}]", k.x, k.y, k.z)
+        }
+    };
+    m.extra.insert("start".into(), "home".into());
+    m.extra
+        .insert("controller".into(), cfg.controller.kind.name().to_string());
+    let q0 = sim
+        .session()
+        .lanes()
+        .first()
+        .map(|l| l.joints())
+        .unwrap_or(sim.home);
+    m.extra.insert(
+        Q0_KEY.into(),
+        q0.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+    );
+    m
+}
+
+impl Recorder {
+    /// Create `path` for a recording of `sim` (which the caller has just reset to t = 0).
+    pub fn start(path: &Path, sim: &Sim, tuning_json: &str) -> Result<Self, String> {
+        if sim.config().model.urdf().is_some() {
+            return Err(
+                "Record: recordings of a URDF arm cannot be replayed in the app; \
+                        switch to the Teleop-Man"
+                    .into(),
+            );
+        }
+        let meta = meta(sim, tuning_json);
+        let methods: Vec<&'static str> = sim.methods().iter().map(|m| m.name()).collect();
+        let w = McapRecorder::create(path, &meta, &methods).map_err(|e| format!("Record: {e}"))?;
+        Ok(Self {
+            w: Some(w),
+            path: path.to_path_buf(),
+            methods,
+            script: sim.script(),
+            manual: sim.master_raw(),
+            bias: None,
+            pending: Vec::new(),
+            samples: 0,
+            dt_s: sim.dt_s(),
+            error: None,
+        })
+    }
+
+    /// Before the simulation advances: the manual master and a lane's offsets as they are.
+    pub fn before_frame(&mut self, sim: &Sim) {
+        self.script = sim.script();
+        self.manual = sim.master_raw();
+        self.bias = sim.session().lanes().first().map(|l| *l.bias());
+    }
+
+    /// After it advanced: write the steps it took.
+    pub fn after_frame(&mut self, sim: &Sim) {
+        let now = sim.session().lanes().first().map(|l| *l.bias());
+        let clutched = now != self.bias;
+        let pending = std::mem::take(&mut self.pending);
+        let Some(w) = self.w.as_mut() else {
+            return;
+        };
+        if self.error.is_some() {
+            return;
+        }
+        let mut first = true;
+        for (lane, r) in &pending {
+            let stamp_ns = (r.t * 1e9).round() as i64;
+            let log = stamp_ns.max(0) as u64;
+            let res = (|| {
+                if *lane == 0 {
+                    if first && clutched {
+                        w.item(&Item {
+                            log_time_ns: log,
+                            event: crate::recording::Event::Clutch { stamp_ns },
+                        })?;
+                    }
+                    first = false;
+                    let (p, rot) = match &self.script {
+                        Some(s) => {
+                            let m = s.sample(r.t);
+                            (m.p, m.r)
+                        }
+                        None => self.manual,
+                    };
+                    w.master(
+                        log,
+                        &MasterPose {
+                            stamp_ns,
+                            p: [p.x, p.y, p.z],
+                            r_wxyz: wxyz(&rot),
+                        },
+                    )?;
+                    self.samples += 1;
+                }
+                let out = LaneOutput {
+                    stamp_ns,
+                    seq: self.samples,
+                    p_m: r.p_m,
+                    r_m: r.r_m,
+                    p_sd: r.p_sd,
+                    r_sd: r.r_sd,
+                    p_s: r.p_s,
+                    r_s: r.r_s,
+                    theta_min: r.theta_min,
+                    kappa: [r.kappa.x, r.kappa.y, r.kappa.z],
+                    kappa_singular: r.kappa_singular,
+                    distance: so3::distance(&r.r_s, &r.r_sd),
+                    degenerate_margin: r.degenerate_margin,
+                    status: r.status,
+                    stale: false,
+                };
+                let name = self.methods.get(*lane).copied().unwrap_or("iom");
+                w.output(log, name, &out, 0)
+            })();
+            if let Err(e) = res {
+                self.error = Some(format!("Record: {e}"));
+                return;
+            }
+        }
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Recorded time, s.
+    pub fn duration_s(&self) -> f64 {
+        self.samples as f64 * self.dt_s
+    }
+
+    /// Master samples written.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Bytes on disk so far (the writer buffers a chunk).
+    pub fn size_bytes(&self) -> u64 {
+        std::fs::metadata(&self.path).map_or(0, |m| m.len())
+    }
+
+    /// Write the summary and close; the first write error, if any.
+    pub fn finish(mut self) -> Result<PathBuf, String> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        if let Some(w) = self.w.take() {
+            w.finish().map_err(|e| format!("Record: {e}"))?;
+        }
+        Ok(self.path)
+    }
+}
+
+impl StepSink for Recorder {
+    fn record(&mut self, lane: usize, record: &StepRecord) {
+        self.pending.push((lane, *record));
+    }
+}

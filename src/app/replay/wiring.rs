@@ -1,0 +1,228 @@
+//! How replay mode reaches the rest of the app: opening a recording swaps robot mode's
+//! live simulation for the replay's (put back on close), the tuning's lanes and
+//! configuration re-run it, a seek refills the plots' history, and "Record" restarts the
+//! live run and taps its steps.
+
+use std::path::{Path, PathBuf};
+
+use super::markers;
+use super::model::{Player, Recording};
+use super::record::Recorder;
+use crate::app::{IomApp, Mode};
+use crate::geometry::Method;
+use crate::robot::Joints;
+use crate::session::SessionConfig;
+use crate::session::tuning::Tuning;
+
+/// The configuration, lanes and start joints a recording is re-run with: the app's
+/// tuning for the recording's arm, with the recording's κ source.
+fn replay_config(t: &Tuning, rec: &Recording) -> (SessionConfig, Vec<Method>, Joints) {
+    let mut config = t.session_config_for(&rec.settings.session.model);
+    config.kappa = rec.settings.session.kappa;
+    (config, t.methods(), rec.settings.q0)
+}
+
+impl IomApp {
+    /// Replay mode's frame, before the panels: files dropped on the window, and what the
+    /// top bar and the replay panel asked for.
+    pub(crate) fn replay_requests(&mut self, ctx: &eframe::egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .filter_map(|f| f.path.clone())
+                .collect()
+        });
+        if let Some(p) = dropped.into_iter().next() {
+            self.replay.requests.open = Some(p);
+        }
+        let req = std::mem::take(&mut self.replay.requests);
+        if req.record {
+            self.start_recording();
+        }
+        if req.stop {
+            self.stop_recording();
+        }
+        if req.close {
+            self.close_replay();
+        }
+        if let Some(p) = req.open {
+            self.open_recording(&p);
+        }
+        if let Some(s) = req.seek {
+            self.replay_seek(s);
+        }
+    }
+
+    /// Open `path` in replay mode; a problem goes to the banner (and `false`). A truncated
+    /// file opens its readable prefix, the banner says how much.
+    pub fn open_recording(&mut self, path: &Path) -> bool {
+        if let Some(r) = self.replay.recorder.take() {
+            let _ = r.finish();
+        }
+        let rec = match Recording::load(path) {
+            Ok(r) => r,
+            Err(e) => {
+                self.shell.messages.push(format!("Open: {e}"));
+                return false;
+            }
+        };
+        if let Some(t) = &rec.truncated {
+            self.shell.messages.push(format!("Open: {t}"));
+        }
+        let tuning = rec
+            .meta
+            .as_ref()
+            .and_then(|m| m.tuning.as_ref())
+            .map(|v| Tuning::from_json(&v.to_string()));
+        match tuning {
+            Some(Ok(t)) => {
+                self.tuning.editor.set_tuning(t);
+                let _ = self.tuning.editor.take_changed();
+            }
+            Some(Err(e)) => self.shell.messages.push(format!(
+                "Open: the recording's tuning: {e} - using the app's"
+            )),
+            None => {}
+        }
+        let (config, methods, q0) = replay_config(&self.tuning.editor.applied, &rec);
+        let live = self.robot.sim.clone();
+        match Player::new(rec, config, &methods, q0, &mut self.robot.sim) {
+            Ok(p) => {
+                if self.replay.live.is_none() {
+                    self.replay.live = Some(live);
+                }
+                self.replay.player = Some(p);
+            }
+            Err(e) => {
+                self.robot.sim = live;
+                self.shell.messages.push(format!("Open: {e}"));
+                return false;
+            }
+        }
+        if !methods.contains(&self.robot.method) {
+            self.robot.method = methods[0];
+        }
+        self.robot.side_by_side = methods.len() > 1;
+        if let Some(i) = methods.iter().position(|m| *m == self.robot.method) {
+            self.robot.sim.select(i);
+        }
+        self.mode = Mode::Robot;
+        self.history.set_methods(&methods);
+        self.history.clear();
+        self.plots.frozen = None;
+        self.refresh_markers();
+        self.sync_geometry_from_sim();
+        true
+    }
+
+    /// Re-run the recording with the applied tuning (its lanes and configuration), at the
+    /// same sample.
+    pub(crate) fn retune_replay(&mut self) {
+        let Some(p) = self.replay.player.as_mut() else {
+            return;
+        };
+        let (config, methods, q0) = replay_config(&self.tuning.editor.applied, &p.rec);
+        self.history.set_methods(&methods);
+        self.history.clear();
+        if let Err(e) = p.retune(config, &methods, q0, &mut self.robot.sim, &mut self.history) {
+            self.shell.messages.push(format!("Replay: {e}"));
+        }
+        if let Some(i) = methods.iter().position(|m| *m == self.robot.method) {
+            self.robot.sim.select(i);
+        }
+        self.refresh_markers();
+        self.sync_geometry_from_sim();
+    }
+
+    fn refresh_markers(&mut self) {
+        let Some(p) = self.replay.player.as_ref() else {
+            return;
+        };
+        let mut settings = p.rec.settings.clone();
+        settings.methods = self.robot.sim.methods().to_vec();
+        settings.session = self.robot.sim.config().clone();
+        settings.q0 = p.rec.settings.q0;
+        match markers::compute(&p.rec, settings) {
+            Ok(m) => self.replay.markers = m,
+            Err(e) => {
+                self.replay.markers.clear();
+                self.shell.messages.push(format!("Replay: {e}"));
+            }
+        }
+    }
+
+    /// Replay mode: the state after `samples` master samples (clamped), the plots refilled.
+    pub fn replay_seek(&mut self, samples: usize) {
+        if let Some(p) = self.replay.player.as_mut() {
+            p.seek_into(samples, &mut self.robot.sim, &mut self.history);
+            self.sync_geometry_from_sim();
+        }
+    }
+
+    /// Leave replay mode: the live simulation comes back.
+    pub fn close_replay(&mut self) {
+        self.replay.player = None;
+        self.replay.markers.clear();
+        if let Some(live) = self.replay.live.take() {
+            self.robot.sim = live;
+        }
+        self.history.clear();
+        self.apply_tuning();
+    }
+
+    /// Replay mode's part of robot mode's frame: play on. `false` when not replaying.
+    pub(crate) fn replay_frame(&mut self, ui: &eframe::egui::Ui) -> bool {
+        let Some(p) = self.replay.player.as_mut() else {
+            return false;
+        };
+        let dt = ui.input(|i| i.stable_dt as f64);
+        p.advance(dt, &mut self.robot.sim, &mut self.history);
+        if !p.paused {
+            ui.ctx().request_repaint();
+        }
+        true
+    }
+
+    /// "Record": restart robot mode's run at t = 0 (so that a replay starts where it did)
+    /// and record it to the "Record to" path.
+    pub fn start_recording(&mut self) {
+        if self.replay.active() {
+            self.shell
+                .messages
+                .push("Record: close the replay first (Record takes robot mode's live run)".into());
+            return;
+        }
+        self.mode = Mode::Robot;
+        self.history.clear();
+        if self.robot.sim.script().is_some() {
+            self.robot.sim.seek(0.0, &mut ());
+        } else {
+            self.robot.sim.reset();
+        }
+        let path = PathBuf::from(self.replay.record_path.trim());
+        match Recorder::start(
+            &path,
+            &self.robot.sim,
+            &self.tuning.editor.applied.to_json(),
+        ) {
+            Ok(r) => self.replay.recorder = Some(r),
+            Err(e) => self.shell.messages.push(e),
+        }
+    }
+
+    /// Stop recording; the file opens in replay mode when asked to.
+    pub fn stop_recording(&mut self) {
+        let Some(r) = self.replay.recorder.take() else {
+            return;
+        };
+        match r.finish() {
+            Ok(path) => {
+                if self.replay.open_after {
+                    self.open_recording(&path);
+                }
+            }
+            Err(e) => self.shell.messages.push(e),
+        }
+    }
+}
