@@ -87,9 +87,7 @@ impl ReplayMode {
     /// The side panel of replay mode. Returns the method and side-by-side choice when the
     /// user changed them (the lanes are the tuning's, which the caller edits).
     pub fn panel_ui(&mut self, robot: &mut RobotMode, ui: &mut egui::Ui) -> Option<(Method, bool)> {
-        let Some(player) = self.player.as_mut() else {
-            return None;
-        };
+        let player = self.player.as_mut()?;
         ui.heading("Replay");
         let name = player.rec.path.file_name().map_or_else(
             || player.rec.path.display().to_string(),
