@@ -1,11 +1,14 @@
 //! ns per kinematics call of a robot model: the closed-form Teleop-Man (pose + Jacobian in
 //! one pass, κ by eq 27) against a URDF chain (the SO-100 from assets/robots: pose +
-//! geometric Jacobian from the joint transforms, κ from the Jacobian's null space), in the
-//! same run. The ratio to `baseline/teleop_man` is the number to read.
+//! geometric Jacobian from the compiled joint transforms, κ from J_p's minors by
+//! `kappa_by_minors`, and for comparison by the general `kappa_from_jacobian`), in the
+//! same run. The ratio of `urdf_so100/kinematics_kappa` to `baseline/teleop_man` is the
+//! number to read.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use iom_viz::robot::chain::kappa_at;
 use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
 use iom_viz::robot::{Joints, TeleopMan, kappa_from_jacobian};
 
@@ -54,7 +57,16 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let q = black_box(&qs[next()]);
             let k = chain.kinematics(q).expect("finite");
-            kappa_from_jacobian(&k.jacobian, &k.pose.r)
+            let kappa = kappa_at(&k);
+            (k, kappa)
+        })
+    });
+    g.bench_function("urdf_so100/kinematics_kappa_from_jacobian", |b| {
+        b.iter(|| {
+            let q = black_box(&qs[next()]);
+            let k = chain.kinematics(q).expect("finite");
+            let kappa = kappa_from_jacobian(&k.jacobian, &k.pose.r);
+            (k, kappa)
         })
     });
     g.finish();

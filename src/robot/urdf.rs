@@ -368,11 +368,21 @@ fn chain_from_robot(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<SerialCh
         });
         pending = Isometry3::identity();
     }
-    Ok(SerialChain {
-        name: robot.name.clone(),
-        base_link: base.to_string(),
-        tip_link: tip.to_string(),
+    // Five by the count above, so the conversion gives the chain; the error only keeps
+    // a miscount from panicking.
+    let joints: [ChainJoint; N_JOINTS] =
+        joints
+            .try_into()
+            .map_err(|j: Vec<ChainJoint>| UrdfError::NotFive {
+                base: base.to_string(),
+                tip: tip.to_string(),
+                joints: j.into_iter().map(|j| j.name).collect(),
+            })?;
+    Ok(SerialChain::new(
+        robot.name.clone(),
+        base,
+        tip,
         joints,
-        joint5_from_tip: pending,
-    })
+        pending,
+    ))
 }
