@@ -205,7 +205,7 @@ impl RobotModel {
     }
 
     /// κ in the controlled (tip) frame: eq 27 for the Teleop-Man, the Jacobian's
-    /// missing direction for a chain ([`super::kappa_from_jacobian`]), which is
+    /// missing direction for a chain ([`super::chain::kappa_by_minors`]), which is
     /// [`KinematicsError::Singular`] where it is not defined.
     pub fn kappa(&self, q: &Joints) -> Result<Axis, KinematicsError> {
         match self {
@@ -219,12 +219,7 @@ impl RobotModel {
     pub fn kappa_at(&self, q: &Joints, kin: &Kinematics) -> Result<Axis, KinematicsError> {
         match self {
             RobotModel::TeleopMan(m) => Ok(m.kappa(q)),
-            RobotModel::Urdf(_) => super::kappa_from_jacobian(&kin.jacobian, &kin.pose.r).ok_or(
-                KinematicsError::Singular(
-                    "the tip cannot move in every direction, or its remaining rotations are \
-                     not independent",
-                ),
-            ),
+            RobotModel::Urdf(_) => super::chain::kappa_at(kin),
         }
     }
 
