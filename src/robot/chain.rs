@@ -15,9 +15,16 @@
 //! then angular velocity): for a revolute joint with world axis aᵢ through oᵢ the column
 //! is (aᵢ × (p − oᵢ), aᵢ); for a prismatic one (aᵢ, 0). κ is the rotation the chain
 //! cannot make with the tip position held, in the tip frame
-//! ([`crate::robot::kappa_from_jacobian`]); where it is not defined (J_p rank-deficient,
-//! or the wrist's two rotations degenerate) the chain says so with
-//! [`KinematicsError::Singular`], never a NaN.
+//! ([`crate::robot::kappa_from_jacobian`]'s definition, computed by [`kappa_by_minors`]);
+//! where it is not defined (J_p rank-deficient, or the wrist's two rotations degenerate)
+//! the chain says so with [`KinematicsError::Singular`], never a NaN.
+//!
+//! The session evaluates this every control step, so [`SerialChain::new`] compiles the
+//! product once: each fixed transform as a 3×3 matrix and a translation (no product at
+//! all for an identity rotation), each joint's motion specialised to its axis (about ±x,
+//! ±y or ±z of its frame only two columns of the accumulated rotation change and the
+//! world axis is a column; a general axis by Rodrigues), and one quaternion taken from the
+//! tip's matrix, with w ≥ 0.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
