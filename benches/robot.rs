@@ -8,7 +8,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use iom_viz::robot::chain::kappa_at;
+use iom_viz::robot::chain::{kappa_at, kappa_by_minors};
 use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
 use iom_viz::robot::{Joints, TeleopMan, kappa_from_jacobian};
 
@@ -48,6 +48,19 @@ fn bench(c: &mut Criterion) {
             let q = &qs[next()];
             let k = tm.kinematics(black_box(q));
             kappa_from_jacobian(&k.jacobian, &k.pose.r)
+        })
+    });
+    g.bench_function("urdf_so100/fk", |b| {
+        b.iter(|| chain.fk(black_box(&qs[next()])))
+    });
+    let kins: Vec<_> = qs
+        .iter()
+        .map(|q| chain.kinematics(q).expect("finite"))
+        .collect();
+    g.bench_function("urdf_so100/kappa_by_minors", |b| {
+        b.iter(|| {
+            let k = black_box(&kins[next()]);
+            kappa_by_minors(&k.jacobian, &k.pose.r)
         })
     });
     g.bench_function("urdf_so100/kinematics", |b| {

@@ -119,25 +119,51 @@ pub struct SerialChain {
 /// is the identity (URDF origins without `rpy` cost no product then).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fixed {
-    rot: Option<Matrix3<f64>>,
+    rot: Option<Cols>,
     trans: Vector3<f64>,
 }
+
+/// A 3×3 matrix as its columns: the products below are written out on them (nalgebra's
+/// general matrix product measured slower for these 3×3 ones).
+type Cols = [Vector3<f64>; 3];
+
+/// M v for M given by its columns.
+#[inline(always)]
+fn mul_vec(m: &Cols, v: &Vector3<f64>) -> Vector3<f64> {
+    m[0] * v.x + m[1] * v.y + m[2] * v.z
+}
+
+/// A B for matrices given by their columns.
+#[inline(always)]
+fn mul_cols(a: &Cols, b: &Cols) -> Cols {
+    [mul_vec(a, &b[0]), mul_vec(a, &b[1]), mul_vec(a, &b[2])]
+}
+
+fn cols(m: &Matrix3<f64>) -> Cols {
+    [m.column(0).into(), m.column(1).into(), m.column(2).into()]
+}
+
+const IDENTITY: Cols = [
+    Vector3::new(1.0, 0.0, 0.0),
+    Vector3::new(0.0, 1.0, 0.0),
+    Vector3::new(0.0, 0.0, 1.0),
+];
 
 impl Fixed {
     fn new(t: &Isometry3<f64>) -> Self {
         let m = t.rotation.to_rotation_matrix().into_inner();
         Self {
-            rot: (m != Matrix3::identity()).then_some(m),
+            rot: (m != Matrix3::identity()).then(|| cols(&m)),
             trans: t.translation.vector,
         }
     }
 
     /// (R, p) ← (R, p) · self.
     #[inline(always)]
-    fn apply(&self, r: &mut Matrix3<f64>, p: &mut Vector3<f64>) {
-        *p += *r * self.trans;
+    fn apply(&self, r: &mut Cols, p: &mut Vector3<f64>) {
+        *p += mul_vec(r, &self.trans);
         if let Some(f) = &self.rot {
-            *r *= f;
+            *r = mul_cols(r, f);
         }
     }
 }
@@ -151,8 +177,8 @@ enum Motion {
     /// Rotation about a general unit axis a, by Rodrigues: I + sin q [a]× + (1 − cos q) [a]×².
     Revolute {
         axis: Vector3<f64>,
-        k: Matrix3<f64>,
-        k2: Matrix3<f64>,
+        k: Cols,
+        k2: Cols,
     },
     /// Translation along the unit axis.
     Prismatic { axis: Vector3<f64> },
@@ -175,8 +201,8 @@ impl Motion {
                         let k = a.cross_matrix();
                         Motion::Revolute {
                             axis: a,
-                            k,
-                            k2: k * k,
+                            k: cols(&k),
+                            k2: cols(&(k * k)),
                         }
                     }
                 }
@@ -201,11 +227,10 @@ struct Compiled {
 /// R ← R · rot_k(θ) for the rotation about frame axis k, with (a, b) the next two axes in
 /// cyclic order: e_a ↦ c e_a + s e_b, e_b ↦ −s e_a + c e_b.
 #[inline(always)]
-fn turn_columns<const A: usize, const B: usize>(r: &mut Matrix3<f64>, s: f64, c: f64) {
-    let ra: Vector3<f64> = r.fixed_view::<3, 1>(0, A).into_owned();
-    let rb: Vector3<f64> = r.fixed_view::<3, 1>(0, B).into_owned();
-    r.fixed_view_mut::<3, 1>(0, A).copy_from(&(ra * c + rb * s));
-    r.fixed_view_mut::<3, 1>(0, B).copy_from(&(rb * c - ra * s));
+fn turn_columns<const A: usize, const B: usize>(r: &mut Cols, s: f64, c: f64) {
+    let (ra, rb) = (r[A], r[B]);
+    r[A] = ra * c + rb * s;
+    r[B] = rb * c - ra * s;
 }
 
 /// The message of [`KinematicsError::Singular`] for κ.
@@ -258,11 +283,11 @@ impl SerialChain {
     fn walk(
         &self,
         q: &Joints,
-        mut visit: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>, &Vector3<f64>),
+        mut visit: impl FnMut(usize, &Cols, &Vector3<f64>, &Vector3<f64>),
     ) -> (Matrix3<f64>, Vector3<f64>) {
         // The first joint's fixed transform is its frame: no product with the identity.
         let first = &self.compiled.joints[0].fixed;
-        let mut r = first.rot.unwrap_or_else(Matrix3::identity);
+        let mut r = first.rot.unwrap_or(IDENTITY);
         let mut p = first.trans;
         for (i, j) in self.compiled.joints.iter().enumerate() {
             if i > 0 {
@@ -276,16 +301,18 @@ impl SerialChain {
                         1 => turn_columns::<2, 0>(&mut r, s, c),
                         _ => turn_columns::<0, 1>(&mut r, s, c),
                     }
-                    r.column(axis) * sign
+                    r[axis] * sign
                 }
                 Motion::Revolute { axis, k, k2 } => {
                     let (s, c) = q[i].sin_cos();
-                    let a = r * axis;
-                    r += r * (k * s + k2 * (1.0 - c));
+                    let a = mul_vec(&r, &axis);
+                    let m: Cols =
+                        std::array::from_fn(|n| IDENTITY[n] + k[n] * s + k2[n] * (1.0 - c));
+                    r = mul_cols(&r, &m);
                     a
                 }
                 Motion::Prismatic { axis } => {
-                    let a = r * axis;
+                    let a = mul_vec(&r, &axis);
                     p += a * q[i];
                     a
                 }
@@ -293,7 +320,7 @@ impl SerialChain {
             visit(i, &r, &p, &a);
         }
         self.compiled.tip.apply(&mut r, &mut p);
-        (r, p)
+        (Matrix3::from_columns(&r), p)
     }
 
     /// The tip pose in the base frame (non-finite joint values are refused).
@@ -348,7 +375,7 @@ impl SerialChain {
         }; N_JOINTS];
         let (r, p) = self.walk(q, |i, r, o, a| {
             frames[i] = JointFrame {
-                world_from_joint: pose_of(r, o),
+                world_from_joint: pose_of(&Matrix3::from_columns(r), o),
                 axis_world: *a,
             };
         });
