@@ -315,3 +315,105 @@ fn set_methods_keeps_or_rebuilds() {
     assert_eq!(h.lane_name(1), "dmm");
     assert_eq!(h.lane_name(9), "?");
 }
+
+proptest::proptest! {
+    /// Pixel-column decimation against a brute-force scan: in every column the points
+    /// drawn are at most two, lie in the column, and carry exactly the smallest and the
+    /// largest finite value of the raw samples in it (none where it has none), also
+    /// after the ring wrapped and where columns span many summary blocks.
+    #[test]
+    fn columns_match_a_brute_force_scan(
+        cap in 1usize..700,
+        steps in proptest::collection::vec((0u8..4, -100i32..100, 0u8..20), 1..900),
+        a in -0.2f64..1.2,
+        span in 0.0f64..1.2,
+        columns in 1usize..60,
+    ) {
+        let mut h = History::new(&[Method::Iom], cap);
+        let base = rec(0.0, 0.0);
+        let mut t = 0.0;
+        for &(gap, v, nan) in &steps {
+            // Gaps of 0 (equal times) to 3 steps; now and then a missing value.
+            t += f64::from(gap) * 1e-3;
+            let mut r = base;
+            r.t = t;
+            r.e_track.x = if nan == 0 { f64::NAN } else { f64::from(v) * 0.01 };
+            h.record(0, &r);
+        }
+        let t_end = h.t_end().unwrap();
+        let (t0, t1) = (a * t_end, (a + span) * t_end);
+        let w = h.window(0, t0, t1);
+        let series = [Series::Track(0), Series::ThetaMin, Series::Track(1)];
+        let mut out = vec![vec![[9.0, 9.0]]; 3];
+        w.columns_into(&series, t0, t1, columns, &mut out);
+        let all = h.window(0, f64::NEG_INFINITY, f64::INFINITY);
+        let dt = (t1 - t0) / columns as f64;
+        for (k, &f) in series.iter().enumerate() {
+            let mut drawn = 0;
+            for c in 0..columns {
+                let lo = t0 + c as f64 * dt;
+                let hi = t0 + (c + 1) as f64 * dt;
+                let last = c + 1 == columns;
+                let inside = |t: f64| t >= lo && (t < hi || (last && t <= t1));
+                let vals: Vec<f64> = all.iter().filter(|s| inside(s.t)).filter_map(|s| f.value(s)).collect();
+                let pts: Vec<[f64; 2]> = out[k].iter().copied().filter(|p| inside(p[0])).collect();
+                drawn += pts.len();
+                proptest::prop_assert!(pts.len() <= 2);
+                if vals.is_empty() {
+                    proptest::prop_assert!(pts.is_empty(), "column {c}: {pts:?}");
+                } else {
+                    let min = vals.iter().copied().fold(f64::INFINITY, f64::min);
+                    let max = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let pmin = pts.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+                    let pmax = pts.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+                    proptest::prop_assert_eq!((pmin, pmax), (min, max), "column {}", c);
+                    proptest::prop_assert_eq!(pts.len(), if min == max { pts.len() } else { 2 });
+                }
+            }
+            // Nothing outside [t0, t1], and in time order.
+            proptest::prop_assert_eq!(drawn, out[k].len());
+            proptest::prop_assert!(out[k].windows(2).all(|p| p[0][0] <= p[1][0]));
+        }
+    }
+}
+
+/// Columns and the block summaries: a 60 s window of 60k samples onto 400 columns gives
+/// the same points as scanning sample by sample (the summaries are only a shortcut).
+#[test]
+fn columns_from_blocks_equal_the_raw_scan() {
+    let n = 60_000;
+    let mut h = History::new(&[Method::Iom], n);
+    let base = rec(0.0, 0.0);
+    for k in 0..n + 1234 {
+        let mut r = base;
+        r.t = k as f64 * 1e-3;
+        r.e_track.x = ((k * 7919) % 1000) as f64 * 1e-3 - 0.5;
+        h.record(0, &r);
+    }
+    let (t0, t1) = (h.t_start().unwrap(), h.t_end().unwrap());
+    let w = h.window(0, t0, t1);
+    let mut out = vec![Vec::new()];
+    w.columns_into(&[Series::Track(0)], t0, t1, 400, &mut out);
+    assert!(
+        out[0].len() <= 800 && out[0].len() > 700,
+        "{}",
+        out[0].len()
+    );
+    let dt = (t1 - t0) / 400.0;
+    for c in 0..400 {
+        let (lo, hi) = (t0 + c as f64 * dt, t0 + (c + 1) as f64 * dt);
+        let vals: Vec<f64> = w
+            .iter()
+            .filter(|s| s.t >= lo && (s.t < hi || (c == 399 && s.t <= t1)))
+            .filter_map(|s| Series::Track(0).value(s))
+            .collect();
+        let pts: Vec<f64> = out[0]
+            .iter()
+            .filter(|p| p[0] >= lo && (p[0] < hi || c == 399))
+            .map(|p| p[1])
+            .collect();
+        let min = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(pts.contains(&min) && pts.contains(&max), "column {c}");
+    }
+}

@@ -166,6 +166,121 @@ impl<'a> Window<'a> {
     }
 }
 
+impl Window<'_> {
+    /// Min/max decimation onto pixel columns: [t0, t1] cut into `columns` equal time
+    /// columns (column c is [t0 + c·dt, t0 + (c+1)·dt) with dt = (t1 − t0)/columns, the
+    /// last one closed at t1), each giving the smallest and the largest value of every
+    /// series among the window's samples in it, in time order, as the (t, value) of the
+    /// samples that carry them (one point where one sample is both). A column without a
+    /// value gives nothing; samples outside [t0, t1] are not drawn. `out[i]` (one per
+    /// series, extra vectors are only cleared) is cleared and refilled, its capacity
+    /// reused: a plot decimates into the same buffers frame after frame.
+    ///
+    /// A column spanning several [`BLOCK`]s reads the recording's block summaries for
+    /// the whole blocks inside it, so the cost follows the number of columns, not the
+    /// window's length.
+    pub fn columns_into(
+        &self,
+        series: &[Series],
+        t0: f64,
+        t1: f64,
+        columns: usize,
+        out: &mut [Vec<[f64; 2]>],
+    ) {
+        for o in out.iter_mut() {
+            o.clear();
+        }
+        if columns == 0 || !(t0.is_finite() && t1.is_finite() && t1 >= t0) || self.is_empty() {
+            return;
+        }
+        let dt = (t1 - t0) / columns as f64;
+        let mut i0 = self.first(|t| t >= t0);
+        for c in 0..columns {
+            let i1 = if c + 1 == columns {
+                self.first(|t| t > t1)
+            } else {
+                let b = t0 + (c + 1) as f64 * dt;
+                self.first(|t| t >= b)
+            }
+            .max(i0);
+            if i1 > i0 {
+                self.extrema_into(series, i0, i1, out);
+            }
+            i0 = i1;
+        }
+    }
+
+    /// First logical index in the window whose time fails to be below the boundary
+    /// (`past(t)` true), by binary search: times are in order.
+    fn first(&self, past: impl Fn(f64) -> bool) -> usize {
+        let (mut lo, mut hi) = (self.start, self.end);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if past(self.ring.get(mid).t) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        lo
+    }
+
+    /// Appends the min and max of every series over logical indices [i0, i1).
+    fn extrema_into(&self, series: &[Series], i0: usize, i1: usize, out: &mut [Vec<[f64; 2]>]) {
+        let ring = self.ring;
+        let base = ring.base();
+        let (q0, q1) = (base + i0, base + i1);
+        // Whole blocks only where there are some between the partial ends.
+        let (bf, bl) = (q0.div_ceil(BLOCK), q1 / BLOCK);
+        let use_blocks = !ring.blocks.is_empty() && bl > bf;
+        let raw_end = if use_blocks { bf * BLOCK } else { q1 };
+        let nb = ring.blocks.len();
+        for (o, &f) in out.iter_mut().zip(series) {
+            let mut lo: Option<(usize, f32)> = None;
+            let mut hi: Option<(usize, f32)> = None;
+            let mut take = |l: (usize, f32), h: (usize, f32)| {
+                if lo.is_none_or(|m| l.1 < m.1) {
+                    lo = Some(l);
+                }
+                if hi.is_none_or(|m| h.1 > m.1) {
+                    hi = Some(h);
+                }
+            };
+            let raw = |s0: usize, s1: usize, take: &mut dyn FnMut((usize, f32), (usize, f32))| {
+                if s1 > s0
+                    && let Some(((a, va), (b, vb))) =
+                        scan_series(f, ring.slices(s0 - base, s1 - base))
+                {
+                    take((s0 + a, va), (s0 + b, vb));
+                }
+            };
+            raw(q0, raw_end, &mut take);
+            if use_blocks {
+                if let Some(k) = f.index() {
+                    for b in bf..bl {
+                        let blk = &ring.blocks[b % nb];
+                        let (l, h) = (blk.lo[k], blk.hi[k]);
+                        if l.is_finite() && h.is_finite() {
+                            take(
+                                (b * BLOCK + blk.lo_at[k] as usize, l),
+                                (b * BLOCK + blk.hi_at[k] as usize, h),
+                            );
+                        }
+                    }
+                }
+                raw(bl * BLOCK, q1, &mut take);
+            }
+            if let (Some(a), Some(b)) = (lo, hi) {
+                let (first, second) = if a.0 <= b.0 { (a, b) } else { (b, a) };
+                o.push([ring.get(first.0 - base).t, first.1 as f64]);
+                if second.0 != first.0 {
+                    o.push([ring.get(second.0 - base).t, second.1 as f64]);
+                }
+            }
+        }
+    }
+}
+
 /// (index, value) of the smallest and the largest finite value of `f` over two
 /// consecutive slices; `None` if there is none.
 #[inline]
