@@ -340,3 +340,77 @@ fn plots_panel_height_is_stable() {
     assert!((y1 - y0).abs() < 0.5, "the panel moved from {y0} to {y1}");
     assert!(y0 < 900.0 - 300.0, "default height ~340: {y0}");
 }
+
+/// The value axis' auto-scale does not fight the user: while following, a zoom on one
+/// plot stops that plot's auto-scale (its y range holds while the data slides on, the
+/// other plots keep fitting theirs), and "Reset view" fits it again.
+#[test]
+fn y_zoom_stops_auto_scale_until_reset() {
+    use iom_viz::app::testing::Quantity;
+    let plot_y = |h: &Harness<'static, IomApp>, lane: usize, q: Quantity| {
+        h.state().plots.y_shown(lane, q).expect("plot drawn")
+    };
+    let s = script::free_motion();
+    let methods = [Method::Dmm, Method::Iom];
+    let mut session = Session::new(SessionConfig::default(), &methods, s.q0).unwrap();
+    let mut app = IomApp {
+        history: History::new(&methods, 20_000),
+        ..Default::default()
+    };
+    let mut k = 0usize;
+    let mut run = |app: &mut IomApp, steps: usize| {
+        for _ in 0..steps {
+            session
+                .step_with(&s.sample(k as f64 * 1e-3), &mut app.history)
+                .unwrap();
+            k += 1;
+        }
+    };
+    run(&mut app, 4000);
+    app.plots.window_s = 2.0;
+    let mut h = plots_harness(app);
+    h.run_steps(3);
+    let before = plot_y(&h, 0, Quantity::Tracking);
+    let other = plot_y(&h, 1, Quantity::Tracking);
+    // Zoom on the first plot (DMM's tracking error, top left).
+    h.hover_at(eframe::egui::pos2(200.0, 200.0));
+    h.run_steps(1);
+    h.event(eframe::egui::Event::Zoom(4.0));
+    h.run_steps(2);
+    assert!(!h.state().plots.y_auto(0, Quantity::Tracking));
+    assert!(h.state().plots.y_auto(1, Quantity::Tracking));
+    let zoomed = plot_y(&h, 0, Quantity::Tracking);
+    assert!(
+        zoomed.1 - zoomed.0 < 0.5 * (before.1 - before.0),
+        "{before:?} -> {zoomed:?}"
+    );
+    // The data slides on (5 s later, other samples in the window): the zoom holds, the
+    // other plots re-fit.
+    run(h.state_mut(), 5000);
+    h.run_steps(2);
+    let held = plot_y(&h, 0, Quantity::Tracking);
+    assert!(
+        (held.0 - zoomed.0).abs() < 1e-12 && (held.1 - zoomed.1).abs() < 1e-12,
+        "{zoomed:?} -> {held:?}"
+    );
+    assert!(h.state().plots.y_auto(1, Quantity::Tracking));
+    assert_ne!(
+        plot_y(&h, 1, Quantity::Tracking),
+        other,
+        "IOM's plot re-fits"
+    );
+    let (t0, t1) = h.state().plots.visible.unwrap();
+    assert!(
+        (t1 - 8.999).abs() < 1e-9 && (t1 - t0 - 2.0).abs() < 1e-9,
+        "following"
+    );
+    // "Reset view" gives it its auto-scale back.
+    h.get_by_label("Reset view").click();
+    h.run_steps(2);
+    assert!(h.state().plots.y_auto(0, Quantity::Tracking));
+    let refit = plot_y(&h, 0, Quantity::Tracking);
+    assert!(
+        refit.1 - refit.0 > zoomed.1 - zoomed.0,
+        "{zoomed:?} -> {refit:?}"
+    );
+}

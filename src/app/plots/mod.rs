@@ -18,14 +18,17 @@ mod csv_export;
 mod lines;
 
 use eframe::egui;
-use egui_plot::{Corner, GridInput, Legend, Line, Plot, PlotPoints, uniform_grid_spacer};
+use std::cell::RefCell;
+use std::collections::HashMap;
+
+use egui_plot::{Corner, GridInput, Legend, Plot, PlotPoint, uniform_grid_spacer};
 
 use crate::app::render::palette::{
     PLOT_AXIS_COLORS, PLOT_KAPPA_COLORS, PLOT_MARGIN, PLOT_THETA, PLOT_THRESHOLD,
 };
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
-use crate::session::history::{DEFAULT_MAX_POINTS, History, Series};
-use lines::{Item, lines, series_of, y_range};
+use crate::session::history::{DEFAULT_MAX_POINTS, History, Series, Window};
+use lines::{CachedLine, MeshSlot, series_of, threshold, y_range};
 
 /// egui_plot's smallest grid spacing, points: its `base_step_size` is this many points in
 /// plot units.
@@ -161,7 +164,7 @@ pub struct PlotsPanel {
     pub lanes_shown: Vec<bool>,
     /// Columns shown, in [`Quantity::ALL`] order.
     pub quantities: [bool; 4],
-    /// Points per line at most (min/max decimation).
+    /// Points per line at most (min/max decimation: one pair per pixel column below it).
     pub max_points: usize,
     /// The warning threshold drawn on the margin plot, rad.
     pub warn_below: f64,
@@ -172,6 +175,7 @@ pub struct PlotsPanel {
     /// The time range drawn in the last frame (what the CSV export writes).
     pub visible: Option<(f64, f64)>,
     reset_view: bool,
+    cache: PlotCache,
 }
 
 impl Default for PlotsPanel {
@@ -188,6 +192,7 @@ impl Default for PlotsPanel {
             message: None,
             visible: None,
             reset_view: false,
+            cache: PlotCache::default(),
         }
     }
 }
@@ -341,6 +346,11 @@ impl PlotsPanel {
         let (t0, t1) = self.view_range(history);
         let paused = self.paused();
         let reset = self.reset_view || !paused;
+        if self.reset_view {
+            for p in self.cache.0.values_mut() {
+                p.y_user = false;
+            }
+        }
         // Plots too small for their legend (several lanes in a short panel) get one colour
         // key above the grid instead: the legend would cover the data and spill out.
         let spacing = ui.spacing().item_spacing;
@@ -355,23 +365,32 @@ impl PlotsPanel {
         let avail = ui.available_size();
         let w = ((avail.x - spacing.x * (cols.len() as f32 - 1.0)) / cols.len() as f32).max(120.0);
         let h = plot_h(avail.y);
-        // More than a minimum and a maximum per pixel column cannot be seen.
-        let max_points = self
-            .max_points
-            .min((2.0 * w * ui.pixels_per_point()) as usize);
+        let ppp = ui.pixels_per_point();
         let mut visible = None;
+        let mut reset_next = false;
+        let warn_below = self.warn_below;
+        let max_points = self.max_points;
+        let cache = &mut self.cache.0;
         egui::ScrollArea::vertical().show(ui, |ui| {
             for &lane in &lanes {
-                // Every series of the lane's row in one pass over its window.
-                let wanted: Vec<Series> = cols.iter().flat_map(|&q| series_of(q)).collect();
-                let mut data = history
-                    .window(lane, t0, t1)
-                    .decimated_many(&wanted, max_points)
-                    .into_iter();
+                let win = history.window(lane, t0, t1);
                 ui.horizontal(|ui| {
                     for &q in &cols {
-                        let col: Vec<Vec<[f64; 2]>> =
-                            data.by_ref().take(series_of(q).len()).collect();
+                        let plot_state = cache.entry((lane, q)).or_default();
+                        let styles = series_of(q);
+                        // One min/max pair per pixel column of the plot's data area (its
+                        // width last frame; the whole plot before the first).
+                        let px = if plot_state.data_px > 0.0 {
+                            plot_state.data_px
+                        } else {
+                            w
+                        };
+                        let columns = ((px * ppp) as usize).clamp(1, (max_points / 2).max(1));
+                        plot_state.refresh(history, lane, &win, &styles, t0, t1, columns);
+                        let y_auto = plot_state.y;
+                        let set_y = !plot_state.y_user && reset;
+                        let plot_state = &*plot_state;
+                        let mut plot_resp = None;
                         ui.vertical(|ui| {
                             ui.set_width(w);
                             ui.label(
@@ -387,8 +406,11 @@ impl PlotsPanel {
                                 .height(h)
                                 .link_axis("iom_plots_time", [true, false])
                                 .link_cursor("iom_plots_time", [true, false])
-                                .allow_drag(paused)
-                                .allow_zoom(paused)
+                                // The value axis zooms and pans also while following (its
+                                // auto-scale then stops until a double-click); time only
+                                // while paused.
+                                .allow_drag([paused, true])
+                                .allow_zoom([paused, true])
                                 .allow_scroll(paused)
                                 .allow_boxed_zoom(paused)
                                 .allow_double_click_reset(false)
@@ -399,34 +421,57 @@ impl PlotsPanel {
                             if legends {
                                 plot = plot.legend(Legend::default().position(Corner::LeftTop));
                             }
-                            let items = lines(q, col, self.warn_below);
-                            let (y0, y1) = y_range(&items);
+                            let ctx = ui.ctx().clone();
                             let resp = plot.show(ui, |pui| {
                                 if reset {
                                     pui.set_plot_bounds_x(t0..=t1);
-                                    pui.set_plot_bounds_y(y0..=y1);
                                 }
-                                for it in items {
-                                    match it {
-                                        Item::Line {
-                                            name,
-                                            pts,
-                                            color,
-                                            width,
-                                        } => pui.line(
-                                            Line::new(name, PlotPoints::from(pts))
-                                                .color(color)
-                                                .width(width),
-                                        ),
-                                        Item::HLine(l) => pui.hline(l),
+                                if set_y {
+                                    pui.set_plot_bounds_y(y_auto.0..=y_auto.1);
+                                }
+                                let mut has_margin = false;
+                                for ((series, style), (pts, slot)) in styles
+                                    .iter()
+                                    .zip(plot_state.pts.iter().zip(&plot_state.meshes))
+                                {
+                                    // Lanes without IOM's degenerate set have no margin:
+                                    // no line, no legend entry, no threshold.
+                                    if *series == Series::Margin {
+                                        if pts.is_empty() {
+                                            continue;
+                                        }
+                                        has_margin = true;
                                     }
+                                    pui.add(CachedLine::new(&ctx, *style, pts, slot));
+                                }
+                                if has_margin {
+                                    pui.hline(threshold(warn_below));
                                 }
                             });
-                            if visible.is_none() {
-                                let b = resp.transform.bounds();
-                                visible = Some((b.min()[0], b.max()[0]));
-                            }
+                            plot_resp = Some((
+                                *resp.transform.bounds(),
+                                resp.transform.frame().width(),
+                                resp.response.double_clicked(),
+                            ));
                         });
+                        let Some((b, data_px, double)) = plot_resp else {
+                            continue;
+                        };
+                        let plot_state = cache.entry((lane, q)).or_default();
+                        plot_state.data_px = data_px;
+                        plot_state.y_shown = (b.min()[1], b.max()[1]);
+                        // The user zoomed or panned the value axis: the plot keeps it.
+                        let moved = |a: f64, b: f64| (a - b).abs() > 1e-9 * (1.0 + b.abs());
+                        if set_y && (moved(b.min()[1], y_auto.0) || moved(b.max()[1], y_auto.1)) {
+                            plot_state.y_user = true;
+                        }
+                        if double {
+                            plot_state.y_user = false;
+                            reset_next = paused;
+                        }
+                        if visible.is_none() {
+                            visible = Some((b.min()[0], b.max()[0]));
+                        }
                     }
                 });
             }
@@ -443,7 +488,107 @@ impl PlotsPanel {
         } else {
             Some((t0, t1))
         };
-        self.reset_view = false;
+        self.reset_view = reset_next;
+    }
+
+    /// `false` once the user zoomed or panned the value axis of the plot of `lane` and
+    /// `q` (its auto-scale then stops until a double-click on it or "Reset view").
+    pub fn y_auto(&self, lane: usize, q: Quantity) -> bool {
+        self.cache.0.get(&(lane, q)).is_none_or(|p| !p.y_user)
+    }
+
+    /// The value range the plot of `lane` and `q` showed in the last frame.
+    pub fn y_shown(&self, lane: usize, q: Quantity) -> Option<(f64, f64)> {
+        self.cache.0.get(&(lane, q)).map(|p| p.y_shown)
+    }
+}
+
+/// What a plot's decimated lines were made from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DataKey {
+    len: usize,
+    t_first: f64,
+    t_last: f64,
+    t0: f64,
+    t1: f64,
+    columns: usize,
+    series: usize,
+}
+
+/// One plot's lines, kept from frame to frame: the decimation buffers (reused), the
+/// points egui_plot borrows, their meshes, and the y range that frames them.
+#[derive(Debug, Default)]
+struct PlotState {
+    key: Option<DataKey>,
+    raw: Vec<Vec<[f64; 2]>>,
+    pts: Vec<Vec<PlotPoint>>,
+    meshes: Vec<RefCell<MeshSlot>>,
+    y: (f64, f64),
+    /// Width of the plot's data area last frame, points.
+    data_px: f32,
+    /// The user zoomed or panned the value axis.
+    y_user: bool,
+    /// The value range drawn last frame.
+    y_shown: (f64, f64),
+}
+
+impl PlotState {
+    /// Decimate again only when the lane's samples, the time range or the column count
+    /// changed since the last frame.
+    #[allow(clippy::too_many_arguments)]
+    fn refresh(
+        &mut self,
+        history: &History,
+        lane: usize,
+        win: &Window<'_>,
+        styles: &[(Series, lines::Style)],
+        t0: f64,
+        t1: f64,
+        columns: usize,
+    ) {
+        let key = DataKey {
+            len: history.len(lane),
+            t_first: win.get(0).map_or(f64::NAN, |s| s.t),
+            t_last: history.last(lane).map_or(f64::NAN, |s| s.t),
+            t0,
+            t1,
+            columns,
+            series: styles.len(),
+        };
+        // NaN times (no samples) compare unequal: an empty lane is redone, which is free.
+        if self.key == Some(key) {
+            return;
+        }
+        self.key = Some(key);
+        let n = styles.len();
+        self.raw.resize_with(n, Vec::new);
+        self.pts.resize_with(n, Vec::new);
+        self.meshes.resize_with(n, Default::default);
+        let series: Vec<Series> = styles.iter().map(|(s, _)| *s).collect();
+        win.columns_into(&series, t0, t1, columns, &mut self.raw);
+        for ((raw, pts), slot) in self.raw.iter().zip(&mut self.pts).zip(&self.meshes) {
+            pts.clear();
+            pts.extend(raw.iter().map(|p| PlotPoint::new(p[0], p[1])));
+            slot.borrow_mut().clear();
+        }
+        self.y = y_range(self.pts.iter().map(Vec::as_slice));
+    }
+}
+
+/// Every plot's [`PlotState`], by lane and column. Not part of the panel's value: a clone
+/// starts empty and any two compare equal.
+#[derive(Debug, Default)]
+struct PlotCache(HashMap<(usize, Quantity), PlotState>);
+
+impl Clone for PlotCache {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PartialEq for PlotCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
     }
 }
 
