@@ -2,8 +2,9 @@
 //! one pass, κ by eq 27) against a URDF chain (the SO-100 from assets/robots: pose +
 //! geometric Jacobian from the compiled joint transforms, κ from J_p's minors by
 //! `kappa_by_minors`, and for comparison by the general `kappa_from_jacobian`), in the
-//! same run. The ratio of `urdf_so100/kinematics_kappa` to `baseline/teleop_man` is the
-//! number to read.
+//! same run, and the Teleop-Man's own URDF through the same chain path
+//! (`urdf_teleop_man/kinematics_kappa`: the same arm both ways). The ratios of the two
+//! `kinematics_kappa` rows to `baseline/teleop_man` are the numbers to read.
 
 use std::hint::black_box;
 
@@ -13,9 +14,12 @@ use iom_viz::robot::urdf::{ChainSpec, chain_from_urdf};
 use iom_viz::robot::{Joints, TeleopMan, kappa_from_jacobian};
 
 const SO100: &str = include_str!("../assets/robots/so100/so100.urdf");
+const TELEOP_MAN: &str = include_str!("../assets/robots/teleop_man.urdf");
 
 fn bench(c: &mut Criterion) {
     let chain = chain_from_urdf(SO100, &ChainSpec::default()).expect("SO-100");
+    // The same arm as the closed form, through the URDF path.
+    let tm_chain = chain_from_urdf(TELEOP_MAN, &ChainSpec::default()).expect("Teleop-Man");
     let tm = TeleopMan::default();
     // Regular configurations of both arms (a fixed spread, the same every run).
     let qs: Vec<Joints> = (0..64)
@@ -79,6 +83,14 @@ fn bench(c: &mut Criterion) {
             let q = black_box(&qs[next()]);
             let k = chain.kinematics(q).expect("finite");
             let kappa = kappa_from_jacobian(&k.jacobian, &k.pose.r);
+            (k, kappa)
+        })
+    });
+    g.bench_function("urdf_teleop_man/kinematics_kappa", |b| {
+        b.iter(|| {
+            let q = black_box(&qs[next()]);
+            let k = tm_chain.kinematics(q).expect("finite");
+            let kappa = kappa_at(&k);
             (k, kappa)
         })
     });
