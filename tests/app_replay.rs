@@ -117,6 +117,17 @@ fn a_recorded_run_replays_bit_for_bit_and_its_markers_seek() {
         let sel = app.robot.sim.selected();
         assert_eq!(app.geometry.inputs.r_s, orig[sel][k - 1].r_s);
     }
+    // What the Rerun menu's "Save" writes in replay mode: the recording re-run from its
+    // start to the scrub position, every lane's records in step order, bit for bit.
+    let k = n / 2;
+    h.state_mut().replay_seek(k);
+    let saved = h.state().replay.player.as_ref().unwrap().records_upto(k);
+    assert_eq!(saved.len(), k * orig.len());
+    for (i, r) in saved.iter().enumerate() {
+        let (step, lane) = (i / orig.len(), i % orig.len());
+        assert_eq!(r.r_sd, orig[lane][step].r_sd, "record {i}");
+        assert_eq!(r.t, orig[lane][step].t, "record {i}");
+    }
     let markers = h.state().replay.markers.clone();
     assert!(
         markers

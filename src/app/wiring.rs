@@ -27,7 +27,32 @@ impl IomApp {
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub(super) fn rerun_frame(&mut self, ctx: &eframe::egui::Context) {
         let shell = &mut self.shell;
-        shell.rerun.frame(&self.robot.sim, &mut shell.messages, ctx);
+        #[cfg(all(feature = "recordings", feature = "cli"))]
+        #[cfg(all(feature = "recordings", feature = "cli"))]
+        let lanes = self.robot.sim.methods().len();
+        #[cfg(all(feature = "recordings", feature = "cli"))]
+        let replayed = self.replay.player.as_ref().map(|p| {
+            move || -> Result<Vec<crate::session::StepRecord>, String> {
+                let n = p.position() * lanes;
+                if n > shell::rerun::MAX_REPLAY_RECORDS {
+                    return Err(format!(
+                        "Rerun: the replay so far is {n} step records, more than the app \
+                         saves ({}); `iom-viz replay FILE --rrd OUT.rrd` logs it whole",
+                        shell::rerun::MAX_REPLAY_RECORDS
+                    ));
+                }
+                Ok(p.records_upto(p.position()))
+            }
+        });
+        #[cfg(all(feature = "recordings", feature = "cli"))]
+        let replayed = replayed
+            .as_ref()
+            .map(|f| f as &dyn Fn() -> Result<Vec<crate::session::StepRecord>, String>);
+        #[cfg(not(all(feature = "recordings", feature = "cli")))]
+        let replayed = None;
+        shell
+            .rerun
+            .frame(&self.robot.sim, replayed, &mut shell.messages, ctx);
     }
 
     /// Apply a URL query; errors are reported in the UI (the shell's banner of messages).

@@ -227,6 +227,36 @@ impl Player {
         self.rec.samples() == 0
     }
 
+    /// Every lane's records of the first `target` samples, in step and lane order: the
+    /// recording re-run from its start (the same steps the player takes), for saving a
+    /// replay elsewhere (the Rerun menu). Memory grows with `target` × lanes: the caller
+    /// bounds it.
+    pub fn records_upto(&self, target: usize) -> Vec<crate::session::StepRecord> {
+        let mut sim = self.checkpoints[0].sim.clone();
+        let mut out = Vec::with_capacity(target.min(self.len()) * sim.methods().len());
+        let mut pos = 0;
+        for item in &self.rec.items {
+            if pos >= target {
+                break;
+            }
+            match &item.event {
+                Event::Clutch { .. } => sim.reclutch(),
+                Event::Joints(_) => {}
+                Event::Master(_) => {
+                    let Some((p, r)) = master_of(item) else {
+                        continue;
+                    };
+                    sim.set_master_raw(p, r);
+                    sim.single_step(&mut |_: usize, rec: &crate::session::StepRecord| {
+                        out.push(*rec)
+                    });
+                    pos += 1;
+                }
+            }
+        }
+        out
+    }
+
     /// Checkpoints held.
     pub fn checkpoints(&self) -> usize {
         self.checkpoints.len()

@@ -38,6 +38,10 @@ use crate::rerun_log::{EventLevel, LaneSpec, RerunSink, SinkOptions, StampKind};
 use crate::session::driver::{Drive, Sim};
 use crate::session::{StepRecord, StepSink};
 
+/// Most records a replay's save re-runs into memory (~210 MB of step records; three lanes
+/// for 166 s at 1 kHz): a longer replay is logged by `iom-viz replay --rrd`, which streams.
+pub const MAX_REPLAY_RECORDS: usize = 500_000;
+
 /// The file name the save field starts with (in the working directory).
 pub const DEFAULT_PATH: &str = "iom-viz-session.rrd";
 
@@ -418,7 +422,16 @@ impl RerunMenu {
 
     /// Once per frame, before the simulation advances: follow its timeline, do what the
     /// menu asked for, and move finished jobs' results and viewer notices to `messages`.
-    pub fn frame(&mut self, sim: &Sim, messages: &mut Vec<String>, ctx: &egui::Context) {
+    ///
+    /// `replayed`, while replay mode is on, gives the replay's records so far (the
+    /// recording re-run from its start to the scrub position): "Save" writes those.
+    pub fn frame(
+        &mut self,
+        sim: &Sim,
+        replayed: Option<&dyn Fn() -> Result<Vec<StepRecord>, String>>,
+        messages: &mut Vec<String>,
+        ctx: &egui::Context,
+    ) {
         if self.observe(sim) && self.live.is_some() {
             // A sink's lanes are fixed: the new ones go to a new recording.
             self.stop_stream();
@@ -431,7 +444,7 @@ impl RerunMenu {
         }
         match self.request.take() {
             Some(Request::Save) => {
-                if let Err(e) = self.start_save(sim, ctx) {
+                if let Err(e) = self.start_save(sim, replayed, ctx) {
                     messages.push(e);
                 }
             }
@@ -543,7 +556,12 @@ impl RerunMenu {
         });
     }
 
-    fn start_save(&mut self, sim: &Sim, ctx: &egui::Context) -> Result<(), String> {
+    fn start_save(
+        &mut self,
+        sim: &Sim,
+        replayed: Option<&dyn Fn() -> Result<Vec<StepRecord>, String>>,
+        ctx: &egui::Context,
+    ) -> Result<(), String> {
         let path = check_path(&self.path)?;
         if self.saves.iter().any(|j| j.path == path) {
             return Err(format!(
@@ -552,21 +570,34 @@ impl RerunMenu {
             ));
         }
         let lanes = sim.methods().len();
-        let (source, total) = match sim.drive() {
-            Drive::Script(choice) => (
-                Source::Script {
-                    sim: Box::new(sim.clone()),
-                    label: choice.label(),
-                },
-                sim.steps(),
-            ),
-            Drive::Manual => (
-                Source::Steps {
-                    records: self.capture.ring.iter().copied().collect(),
-                    dropped: self.capture.dropped,
-                },
-                self.capture.steps() as u64,
-            ),
+        let (source, total) = match (replayed, sim.drive()) {
+            (Some(records), _) => {
+                let records = records()?;
+                let steps = (records.len() / lanes.max(1)) as u64;
+                (
+                    Source::Steps {
+                        records,
+                        dropped: 0,
+                    },
+                    steps,
+                )
+            }
+            (None, drive) => match drive {
+                Drive::Script(choice) => (
+                    Source::Script {
+                        sim: Box::new(sim.clone()),
+                        label: choice.label(),
+                    },
+                    sim.steps(),
+                ),
+                Drive::Manual => (
+                    Source::Steps {
+                        records: self.capture.ring.iter().copied().collect(),
+                        dropped: self.capture.dropped,
+                    },
+                    self.capture.steps() as u64,
+                ),
+            },
         };
         if total == 0 {
             return Err("Rerun: nothing to save yet: the session has taken no steps".into());
