@@ -234,25 +234,10 @@ impl Player {
     pub fn records_upto(&self, target: usize) -> Vec<crate::session::StepRecord> {
         let mut sim = self.checkpoints[0].sim.clone();
         let mut out = Vec::with_capacity(target.min(self.len()) * sim.methods().len());
-        let mut pos = 0;
-        for item in &self.rec.items {
-            if pos >= target {
-                break;
-            }
-            match &item.event {
-                Event::Clutch { .. } => sim.reclutch(),
-                Event::Joints(_) => {}
-                Event::Master(_) => {
-                    let Some((p, r)) = master_of(item) else {
-                        continue;
-                    };
-                    sim.set_master_raw(p, r);
-                    sim.single_step(&mut |_: usize, rec: &crate::session::StepRecord| {
-                        out.push(*rec)
-                    });
-                    pos += 1;
-                }
-            }
+        let mut sink = |_: usize, rec: &crate::session::StepRecord| out.push(*rec);
+        let (mut pos, mut cursor) = (0, 0);
+        while pos < target && feed_next(&self.rec.items, &mut cursor, &mut sim, &mut sink) {
+            pos += 1;
         }
         out
     }
@@ -264,31 +249,19 @@ impl Player {
 
     /// Feed items up to and including the next master sample; `false` at the end.
     fn step_one<S: StepSink>(&mut self, sim: &mut Sim, sink: &mut S) -> bool {
-        while let Some(item) = self.rec.items.get(self.cursor) {
-            self.cursor += 1;
-            match &item.event {
-                Event::Clutch { .. } => sim.reclutch(),
-                Event::Joints(_) => {}
-                Event::Master(_) => {
-                    let Some((p, r)) = master_of(item) else {
-                        continue;
-                    };
-                    sim.set_master_raw(p, r);
-                    sim.single_step(sink);
-                    self.pos += 1;
-                    if self.pos.is_multiple_of(CHECKPOINT_EVERY)
-                        && self.checkpoints.len() == self.pos / CHECKPOINT_EVERY
-                    {
-                        self.checkpoints.push(Checkpoint {
-                            sim: sim.clone(),
-                            cursor: self.cursor,
-                        });
-                    }
-                    return true;
-                }
-            }
+        if !feed_next(&self.rec.items, &mut self.cursor, sim, sink) {
+            return false;
         }
-        false
+        self.pos += 1;
+        if self.pos.is_multiple_of(CHECKPOINT_EVERY)
+            && self.checkpoints.len() == self.pos / CHECKPOINT_EVERY
+        {
+            self.checkpoints.push(Checkpoint {
+                sim: sim.clone(),
+                cursor: self.cursor,
+            });
+        }
+        true
     }
 
     /// Put `sim` in the state after `target` samples (clamped to the length), the last
@@ -362,6 +335,28 @@ impl Player {
         }
         taken
     }
+}
+
+/// Feed `items` from `cursor` up to and including the next master sample (clutches
+/// re-clutch, joint states are skipped, an unusable pose is passed over), stepping `sim`
+/// once into `sink`; `false` at the end of the items.
+fn feed_next<S: StepSink>(items: &[Item], cursor: &mut usize, sim: &mut Sim, sink: &mut S) -> bool {
+    while let Some(item) = items.get(*cursor) {
+        *cursor += 1;
+        match &item.event {
+            Event::Clutch { .. } => sim.reclutch(),
+            Event::Joints(_) => {}
+            Event::Master(_) => {
+                let Some((p, r)) = master_of(item) else {
+                    continue;
+                };
+                sim.set_master_raw(p, r);
+                sim.single_step(sink);
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// A manual-drive simulation with its slaves at `q0`, lane `selected` shown.
