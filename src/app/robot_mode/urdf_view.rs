@@ -17,7 +17,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::view::{TRIAD_LEN, floor_grid, triad};
 use crate::app::render::camera::OrbitCamera;
-use crate::app::render::palette::{Emphasis, JOINT_LIMIT_HIT, Layer, WARN, method_color, mix};
+use crate::app::render::palette::{Emphasis, Layer, WARN, method_color, mix};
 use crate::app::render::scene::{MarkerStyle, Scene3d};
 use crate::geometry::Rot;
 use crate::robot::visual::{MeshFiles, Part, RobotVisuals, VisualWarning, link_poses};
@@ -189,26 +189,15 @@ fn limit_marks(s: &mut Scene3d, u: &UrdfScene, q: &Joints) {
     };
     s.set_overlay(true);
     for (j, f) in frames.iter().enumerate().take(N_JOINTS) {
-        let (lo, hi) = u.arm.chain.joints[j].limits;
-        let margin = (q[j] - lo).min(hi - q[j]);
-        let (warn, hit, unit) = super::view::limit_thresholds(u.arm.chain.joints[j].kind);
-        if margin > warn {
-            continue;
+        let joint = &u.arm.chain.joints[j];
+        let (lo, hi) = joint.limits;
+        let (jc, label) = super::view::joint_limit(&joint.name, joint.kind, q[j], lo, hi);
+        // Only the joints near a limit are marked over the meshes.
+        if label.is_some() {
+            let p = f.world_from_joint.p;
+            s.marker(&p, jc, 6.5, MarkerStyle::Disc);
+            super::view::limit_label(s, &p, jc, label);
         }
-        let jc = if margin <= hit { JOINT_LIMIT_HIT } else { WARN };
-        let p = f.world_from_joint.p;
-        s.marker(&p, jc, 6.5, MarkerStyle::Disc);
-        let which = if q[j] - lo < hi - q[j] { "min" } else { "max" };
-        s.label_at(
-            &p,
-            format!(
-                "{} {:.2} {unit} from {which}",
-                u.arm.chain.joints[j].name,
-                margin.max(0.0)
-            ),
-            jc,
-            [-120.0, -56.0],
-        );
     }
     s.set_overlay(false);
 }
@@ -293,24 +282,7 @@ pub fn build(sim: &Sim, u: &UrdfScene, e: &Emphasis) -> Scene3d {
         );
         s.label(&(pose.p + 1.3 * len * kw), "κ", kc);
     }
-    let (p_m, r_m) = sim.master_world();
-    triad(
-        &mut s,
-        &p_m,
-        &r_m,
-        len * 1.25,
-        2.0,
-        false,
-        Some(e.background),
-    );
-    s.marker(&p_m, e.color(Layer::Master), 7.0, MarkerStyle::Ring);
-    s.label_at(&p_m, "R_m (master)", e.color(Layer::Master), [8.0, 18.0]);
-    if let Some(r) = lane.last() {
-        triad(&mut s, &r.p_sd, &r.r_sd, len * 1.1, 2.5, true, None);
-        let tip = r.p_sd + r.r_sd * Vector3::x() * len * 1.1;
-        s.marker(&tip, e.color(Layer::Desired), 4.0, MarkerStyle::Disc);
-        s.label(&tip, "R_sd", e.color(Layer::Desired));
-    }
+    super::view::ghosts(&mut s, sim, lane.last(), e, len);
     s.set_overlay(false);
     s
 }

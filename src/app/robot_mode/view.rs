@@ -195,34 +195,74 @@ fn arm(
         return;
     }
     for j in 0..N_JOINTS {
-        let margin = (q[j] - model.q_min[j]).min(model.q_max[j] - q[j]);
-        let (warn, hit, unit) = limit_thresholds(TeleopMan::JOINT_KINDS[j]);
-        let jc = if margin <= hit {
-            JOINT_LIMIT_HIT
-        } else if margin <= warn {
-            WARN
-        } else {
-            JOINT
-        };
+        let (lo, hi) = (model.q_min[j], model.q_max[j]);
+        let name = format!("q{}", j + 1);
+        let (jc, label) = joint_limit(&name, TeleopMan::JOINT_KINDS[j], q[j], lo, hi);
         let p = g.joint_pos[j];
         let a = g.joint_axis[j];
         let half = if j == 0 { 0.09 } else { 0.06 };
         s.segment(&(p - half * a), &(p + half * a), jc, 4.0);
         s.marker(&p, jc, 6.5, MarkerStyle::Disc);
-        if margin <= warn {
-            let which = if q[j] - model.q_min[j] < model.q_max[j] - q[j] {
-                "min"
-            } else {
-                "max"
-            };
-            // Offset clear of the gizmo, which sits on the wrist when tracking.
-            s.label_at(
-                &p,
-                format!("q{} {:.2} {unit} from {which}", j + 1, margin.max(0.0)),
-                jc,
-                [-120.0, -56.0],
-            );
-        }
+        limit_label(s, &p, jc, label);
+    }
+}
+
+/// A joint's colour by its margin to the nearer limit (within [`limit_thresholds`]:
+/// amber near, red at it, else [`JOINT`]) and, when near, its label: which joint, how far
+/// and from which end.
+pub(super) fn joint_limit(
+    name: &str,
+    kind: JointKind,
+    q: f64,
+    lo: f64,
+    hi: f64,
+) -> (Color32, Option<String>) {
+    let margin = (q - lo).min(hi - q);
+    let (warn, hit, unit) = limit_thresholds(kind);
+    let color = if margin <= hit {
+        JOINT_LIMIT_HIT
+    } else if margin <= warn {
+        WARN
+    } else {
+        JOINT
+    };
+    let which = if q - lo < hi - q { "min" } else { "max" };
+    let label =
+        (margin <= warn).then(|| format!("{name} {:.2} {unit} from {which}", margin.max(0.0)));
+    (color, label)
+}
+
+/// A joint's limit label ([`joint_limit`]) at `p`, offset clear of the gizmo, which sits
+/// on the wrist when tracking.
+pub(super) fn limit_label(
+    s: &mut Scene3d,
+    p: &Vector3<f64>,
+    color: Color32,
+    label: Option<String>,
+) {
+    if let Some(text) = label {
+        s.label_at(p, text, color, [-120.0, -56.0]);
+    }
+}
+
+/// The ghosts of a lane: the master after eq 30 (a faint triad and a ring) and R_sd (a
+/// dashed triad), `len` the triads' length.
+pub(super) fn ghosts(
+    s: &mut Scene3d,
+    sim: &Sim,
+    last: Option<&crate::session::StepRecord>,
+    e: &Emphasis,
+    len: f64,
+) {
+    let (p_m, r_m) = sim.master_world();
+    triad(s, &p_m, &r_m, len * 1.25, 2.0, false, Some(e.background));
+    s.marker(&p_m, e.color(Layer::Master), 7.0, MarkerStyle::Ring);
+    s.label_at(&p_m, "R_m (master)", e.color(Layer::Master), [8.0, 18.0]);
+    if let Some(r) = last {
+        triad(s, &r.p_sd, &r.r_sd, len * 1.1, 2.5, true, None);
+        let tip = r.p_sd + r.r_sd * Vector3::x() * len * 1.1;
+        s.marker(&tip, e.color(Layer::Desired), 4.0, MarkerStyle::Disc);
+        s.label(&tip, "R_sd", e.color(Layer::Desired));
     }
 }
 
@@ -338,26 +378,8 @@ pub fn build(sim: &Sim, e: &Emphasis) -> Scene3d {
         0.035,
     );
     s.label(&(pose.p + 0.2 * kw), "κ", kc);
-    // Ghosts: the master after eq 30, and R_sd (dashed).
-    let (p_m, r_m) = sim.master_world();
     s.set_overlay(true);
-    triad(
-        &mut s,
-        &p_m,
-        &r_m,
-        TRIAD_LEN * 1.25,
-        2.0,
-        false,
-        Some(e.background),
-    );
-    s.marker(&p_m, e.color(Layer::Master), 7.0, MarkerStyle::Ring);
-    s.label_at(&p_m, "R_m (master)", e.color(Layer::Master), [8.0, 18.0]);
-    if let Some(r) = lane.last() {
-        triad(&mut s, &r.p_sd, &r.r_sd, TRIAD_LEN * 1.1, 2.5, true, None);
-        let tip = r.p_sd + r.r_sd * Vector3::x() * TRIAD_LEN * 1.1;
-        s.marker(&tip, e.color(Layer::Desired), 4.0, MarkerStyle::Disc);
-        s.label(&tip, "R_sd", e.color(Layer::Desired));
-    }
+    ghosts(&mut s, sim, lane.last(), e, TRIAD_LEN);
     s.set_overlay(false);
     s
 }
@@ -389,35 +411,15 @@ fn chain_arm(
     if ghost {
         return;
     }
-    let margins = model.limit_margin(q);
-    let (names, q_min, kinds) = (model.joint_names(), model.q_min(), model.joint_kinds());
+    let (names, kinds) = (model.joint_names(), model.joint_kinds());
+    let (q_min, q_max) = (model.q_min(), model.q_max());
     for (j, f) in frames.iter().enumerate() {
-        let margin = margins[j];
-        let (warn, hit, unit) = limit_thresholds(kinds[j]);
-        let jc = if margin <= hit {
-            JOINT_LIMIT_HIT
-        } else if margin <= warn {
-            WARN
-        } else {
-            JOINT
-        };
+        let (jc, label) = joint_limit(&names[j], kinds[j], q[j], q_min[j], q_max[j]);
         let p = f.world_from_joint.p;
         let a = f.axis_world;
         s.segment(&(p - 0.04 * a), &(p + 0.04 * a), jc, 4.0);
         s.marker(&p, jc, 6.5, MarkerStyle::Disc);
-        if margin <= warn {
-            let which = if (q[j] - q_min[j]).abs() <= margin {
-                "min"
-            } else {
-                "max"
-            };
-            s.label_at(
-                &p,
-                format!("{} {:.2} {unit} from {which}", names[j], margin.max(0.0)),
-                jc,
-                [-120.0, -56.0],
-            );
-        }
+        limit_label(s, &p, jc, label);
     }
 }
 
