@@ -175,13 +175,7 @@ impl IomApp {
     /// Keep the context on the chosen theme (a stored or `theme=` choice arrives before
     /// the first frame has a context).
     pub(super) fn follow_theme(&mut self, ctx: &eframe::egui::Context) {
-        use eframe::egui::ThemePreference;
-        let want = match self.shell.theme {
-            super::shell::theme::Theme::Dark => ThemePreference::Dark,
-            super::shell::theme::Theme::Light => ThemePreference::Light,
-            super::shell::theme::Theme::System => ThemePreference::System,
-        };
-        if ctx.options(|o| o.theme_preference) != want {
+        if ctx.options(|o| o.theme_preference) != self.shell.theme.preference() {
             self.shell.theme.apply(ctx);
         }
     }

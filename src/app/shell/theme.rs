@@ -48,13 +48,18 @@ impl Theme {
         }
     }
 
-    /// Make `ctx` follow it.
-    pub fn apply(self, ctx: &egui::Context) {
-        ctx.set_theme(match self {
+    /// egui's preference for it.
+    pub fn preference(self) -> egui::ThemePreference {
+        match self {
             Theme::Dark => egui::ThemePreference::Dark,
             Theme::Light => egui::ThemePreference::Light,
             Theme::System => egui::ThemePreference::System,
-        });
+        }
+    }
+
+    /// Make `ctx` follow it.
+    pub fn apply(self, ctx: &egui::Context) {
+        ctx.set_theme(self.preference());
     }
 }
 
