@@ -33,8 +33,9 @@ if [ -x "$WASM_OPT" ] && [ "${WASM_OPT_LEVEL:-Oz}" != "none" ]; then
 else
   echo "note: wasm-opt not found at $WASM_OPT (npm ci --prefix web/tools); bundle not optimised"
 fi
-cp web/index.html "$OUT/"
 raw=$(stat -c %s "$OUT/iom-viz_bg.wasm")
+# The page shows the download's progress against the module's real size.
+sed "s/__IOM_WASM_BYTES__/${raw}/" web/index.html > "$OUT/index.html"
 gz=$(gzip -9 -c "$OUT/iom-viz_bg.wasm" | wc -c)
 total_gz=$(cat "$OUT"/* | gzip -9 -c | wc -c)
 echo "bundle: $OUT  wasm raw ${raw} B, wasm gzip ${gz} B, whole bundle gzip ${total_gz} B"

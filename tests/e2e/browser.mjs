@@ -14,7 +14,7 @@
 // it drives and draws (every mesh decoded: 60,682 triangles, no placeholder), and the arm's
 // part of the view is not blank (target/e2e/browser-urdf.png).
 import { spawn } from "node:child_process";
-import { cpSync, mkdirSync, writeFileSync } from "node:fs";
+import { cpSync, mkdirSync, statSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -258,6 +258,15 @@ try {
     throw e;
   }
   console.log(`ready after ${Date.now() - t0} ms`);
+  // The loading indicator: the module came through the page's progress-reporting download,
+  // whole, and the page says when its first frame was drawn.
+  const wasmBytes = statSync(join(webDir, "iom-viz_bg.wasm")).size;
+  const loaded = Number(await page.getAttribute("body", "data-iom-loaded-bytes") || 0);
+  check(loaded === wasmBytes, `loading indicator counted the whole module (${loaded} of ${wasmBytes} B)`);
+  const downloadMs = Number(await page.getAttribute("body", "data-iom-download-ms") || -1);
+  const firstFrameMs = Number(await page.getAttribute("body", "data-iom-first-frame-ms") || -1);
+  check(firstFrameMs > 0, `time to first frame reported (${firstFrameMs} ms after navigation, download ${downloadMs} ms)`);
+  console.log(`time to first frame: ${firstFrameMs} ms after navigation (module download ${downloadMs} ms)`);
   // The loading text goes once the app runs (it may be a frame after the ready hook).
   await waitInPage(page, "loading text removed", () => document.getElementById("loading_text") === null, null, 30000);
   check((await page.title()) === "iom-viz (ready)", "document.title says ready");

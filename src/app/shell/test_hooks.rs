@@ -39,11 +39,22 @@ pub fn after_frame(app: &IomApp) {
     }
 }
 
-/// Tell the page (and tests) that the first frames are drawn: sets `document.title`,
-/// `data-iom-ready="1"` and `data-iom-method` (the method in use) on `<body>`.
+/// Tell the page (and tests) that the first frames are drawn: removes the page's loading
+/// indicator, sets `document.title`, `data-iom-ready="1"`, `data-iom-method` (the method in
+/// use) and `data-iom-first-frame-ms` (milliseconds since the page's navigation started,
+/// `performance.now()`) on `<body>`.
 pub fn signal_ready(method: &str) {
     if let Some(d) = document() {
+        if let Some(el) = d.get_element_by_id("loading") {
+            el.remove();
+        }
         d.set_title("iom-viz (ready)");
+        let now_ms = web_sys::window()
+            .and_then(|w| w.performance())
+            .map(|p| p.now());
+        if let (Some(b), Some(ms)) = (d.body(), now_ms) {
+            let _ = b.set_attribute("data-iom-first-frame-ms", &format!("{ms:.0}"));
+        }
         if let Some(b) = d.body() {
             let _ = b.set_attribute("data-iom-method", method);
             let _ = b.set_attribute("data-iom-ready", "1");

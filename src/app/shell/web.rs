@@ -15,6 +15,9 @@ fn set_status(text: &str, is_error: bool) {
         el.set_text_content(Some(text));
         if is_error {
             let _ = el.set_attribute("class", "error");
+            if let Some(bar) = document().and_then(|d| d.get_element_by_id("loading_bar")) {
+                bar.remove();
+            }
         }
     }
 }
@@ -43,11 +46,9 @@ pub fn start() {
             )
             .await;
         match result {
-            Ok(()) => {
-                if let Some(el) = document().and_then(|d| d.get_element_by_id("loading_text")) {
-                    el.remove();
-                }
-            }
+            // The page's indicator stays until the first frames are drawn
+            // (`test_hooks::signal_ready` removes it).
+            Ok(()) => set_status("Starting iom-viz…", false),
             Err(e) => {
                 let msg = format!("iom-viz failed to start: {e:?}");
                 log::error!("{msg}");
