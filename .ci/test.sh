@@ -88,10 +88,9 @@ step "core builds for wasm32 (no default features)"
 cargo check --lib --no-default-features --target wasm32-unknown-unknown
 
 step "web bundle (web/build.sh)"
-# wasm-opt (binaryen's JS build) needs ~8 min on 2 cores; CI checks the unoptimised bundle,
-# which is already under the 3 MB gzip goal (docs/benchmarks.md). Releases use the default
-# (Oz).
-WASM_OPT_LEVEL="${WASM_OPT_LEVEL:-none}" bash web/build.sh
+# The bundle as released (no wasm-opt: it gains nothing after the size-optimised build,
+# docs/benchmarks.md#web-bundle).
+bash web/build.sh
 
 step "browser end-to-end (headless chromium, WebGL2 via SwiftShader)"
 # The live-pose scenario runs target/debug/iom-viz (serve, master-sim), which `cargo test`

@@ -1,7 +1,7 @@
 //! CPU cost of the live plots: recording into the [`History`], min/max
 //! decimation of one line, and a whole headless frame of the plots panel with three lanes
 //! (DMM, EPDM-x, IOM: 3 × 3 plots, 3 × 11 lines) for a 10 s and a 60 s window, laid out
-//! and tessellated by egui. Read every number against `baseline/empty_frame` measured in
+//! and tessellated by egui, over unchanged data and while following a running session. Read every number against `baseline/empty_frame` measured in
 //! the same run. Run: `cargo bench --bench plots`, then
 //! `python3 benches/table.py plots baseline/empty_frame`.
 
@@ -88,6 +88,39 @@ fn benches(c: &mut Criterion) {
             frame(&ctx, &mut draw);
         }
         g.bench_function(name, |b| b.iter(|| frame(&ctx, &mut draw)));
+    }
+    // Following a running session: 16 steps of every lane per frame (1 kHz at 60 frames/s),
+    // so the window slides and every plot's data change each frame. The steps alone are
+    // `session/step_16`, to subtract.
+    let mut live = h.clone();
+    let mut t_live = history::DEFAULT_CAPACITY as f64 * 1e-3;
+    let mut step16 = |hist: &mut History| {
+        for _ in 0..16 {
+            t_live += 1e-3;
+            let mut sample = s.sample(t_live % s.duration());
+            sample.t = t_live;
+            session.step_with(&sample, hist).unwrap();
+        }
+    };
+    let mut spare = h.clone();
+    g.bench_function("session/step_16", |b| b.iter(|| step16(&mut spare)));
+    {
+        let ctx = egui::Context::default();
+        let mut p = PlotsPanel::default();
+        p.window_s = 10.0;
+        for _ in 0..3 {
+            frame(&ctx, |ui| {
+                egui::CentralPanel::default().show_inside(ui, |ui| p.ui(ui, &live));
+            });
+        }
+        g.bench_function("frame/plots_3_lanes_10s_following", |b| {
+            b.iter(|| {
+                step16(&mut live);
+                frame(&ctx, |ui| {
+                    egui::CentralPanel::default().show_inside(ui, |ui| p.ui(ui, &live));
+                })
+            })
+        });
     }
     g.finish();
 }

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Build the web bundle into target/web/: index.html, iom-viz.js (wasm-bindgen glue),
 # iom-viz_bg.wasm. Installs the wasm32 target and wasm-bindgen-cli (version locked to
-# Cargo.lock's wasm-bindgen) if missing; runs wasm-opt from npm's binaryen when present
-# (web/tools, installed by `npm ci --prefix web/tools`), never Debian's binaryen 108
-# (it produces a module that fails to load).
-#   WEB_PROFILE=web-release (default, size-optimised) | release; WASM_OPT_LEVEL=Oz (default) | O2 | none
+# Cargo.lock's wasm-bindgen) if missing. The module's name section (function names for
+# stack traces, 1.1 MB) is removed unless WASM_KEEP_NAMES=1. wasm-opt from npm's binaryen
+# (web/tools, `npm ci --prefix web/tools`; never Debian's binaryen 108, whose output fails
+# to load) runs only when asked: after the size-optimised, LTO'd build it took the module
+# from 2.705 to 2.714 MB gzip in ~4-8 min (docs/benchmarks.md#web-bundle).
+#   WEB_PROFILE=web-release (default, size-optimised) | release
+#   WASM_OPT_LEVEL=none (default) | Oz | O2
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PROFILE="${WEB_PROFILE:-web-release}"
@@ -23,15 +26,19 @@ cargo build --target wasm32-unknown-unknown --profile "$PROFILE" \
 WASM=target/wasm32-unknown-unknown/$PROFILE/iom-viz.wasm
 
 rm -rf "$OUT" && mkdir -p "$OUT"
-wasm-bindgen "$WASM" --out-dir "$OUT" --target web --no-typescript --out-name iom-viz
+NAMES=(--remove-name-section)
+[ "${WASM_KEEP_NAMES:-0}" = 1 ] && NAMES=()
+wasm-bindgen "$WASM" --out-dir "$OUT" --target web --no-typescript --out-name iom-viz \
+  "${NAMES[@]}" --remove-producers-section
 WASM_OPT=web/tools/node_modules/.bin/wasm-opt
-if [ -x "$WASM_OPT" ] && [ "${WASM_OPT_LEVEL:-Oz}" != "none" ]; then
-  "$WASM_OPT" "-${WASM_OPT_LEVEL:-Oz}" --enable-bulk-memory --enable-nontrapping-float-to-int \
+LEVEL="${WASM_OPT_LEVEL:-none}"
+if [ "$LEVEL" != none ] && [ ! -x "$WASM_OPT" ]; then
+  echo "note: wasm-opt not found at $WASM_OPT (npm ci --prefix web/tools); bundle not optimised"
+elif [ "$LEVEL" != none ]; then
+  "$WASM_OPT" "-$LEVEL" --enable-bulk-memory --enable-nontrapping-float-to-int \
     --enable-sign-ext --enable-mutable-globals --enable-reference-types --enable-multivalue \
     "$OUT/iom-viz_bg.wasm" -o "$OUT/iom-viz_bg.opt.wasm"
   mv "$OUT/iom-viz_bg.opt.wasm" "$OUT/iom-viz_bg.wasm"
-else
-  echo "note: wasm-opt not found at $WASM_OPT (npm ci --prefix web/tools); bundle not optimised"
 fi
 raw=$(stat -c %s "$OUT/iom-viz_bg.wasm")
 # The page shows the download's progress against the module's real size.

@@ -28,7 +28,7 @@ use crate::app::render::palette::{
 };
 use crate::geometry::fop::DEFAULT_WARN_BELOW;
 use crate::session::history::{DEFAULT_MAX_POINTS, History, Series, Window};
-use lines::{CachedLine, MeshSlot, series_of, threshold, y_range};
+use lines::{CachedLine, Columns, MeshSlot, series_of, threshold, y_range};
 
 /// egui_plot's smallest grid spacing, points: its `base_step_size` is this many points in
 /// plot units.
@@ -386,7 +386,11 @@ impl PlotsPanel {
                             w
                         };
                         let columns = ((px * ppp) as usize).clamp(1, (max_points / 2).max(1));
-                        plot_state.refresh(history, lane, &win, &styles, t0, t1, columns);
+                        if paused {
+                            plot_state.refresh(history, lane, &win, &styles, t0, t1, columns);
+                        } else {
+                            plot_state.follow(history, lane, &styles, t0, t1, columns);
+                        }
                         let y_auto = plot_state.y;
                         let set_y = !plot_state.y_user && reset;
                         let plot_state = &*plot_state;
@@ -442,7 +446,13 @@ impl PlotsPanel {
                                         }
                                         has_margin = true;
                                     }
-                                    pui.add(CachedLine::new(&ctx, *style, pts, slot));
+                                    pui.add(CachedLine::new(
+                                        &ctx,
+                                        *style,
+                                        pts,
+                                        plot_state.columns,
+                                        slot,
+                                    ));
                                 }
                                 if has_margin {
                                     pui.hline(threshold(warn_below));
@@ -522,6 +532,10 @@ struct PlotState {
     key: Option<DataKey>,
     raw: Vec<Vec<[f64; 2]>>,
     pts: Vec<Vec<PlotPoint>>,
+    /// The columns `pts` were decimated onto.
+    columns: Option<Columns>,
+    /// While following: what `pts` hold, to extend them (see [`PlotState::follow`]).
+    grid: Option<Grid>,
     meshes: Vec<RefCell<MeshSlot>>,
     y: (f64, f64),
     /// Width of the plot's data area last frame, points.
@@ -560,17 +574,124 @@ impl PlotState {
             return;
         }
         self.key = Some(key);
+        self.grid = None;
         let n = styles.len();
         self.raw.resize_with(n, Vec::new);
         self.pts.resize_with(n, Vec::new);
         self.meshes.resize_with(n, Default::default);
         let series: Vec<Series> = styles.iter().map(|(s, _)| *s).collect();
         win.columns_into(&series, t0, t1, columns, &mut self.raw);
+        self.columns = (t1 > t0 && columns > 0).then(|| Columns {
+            t0,
+            dt: (t1 - t0) / columns as f64,
+            count: columns,
+        });
         for ((raw, pts), slot) in self.raw.iter().zip(&mut self.pts).zip(&self.meshes) {
             pts.clear();
             pts.extend(raw.iter().map(|p| PlotPoint::new(p[0], p[1])));
             slot.borrow_mut().clear();
         }
+        self.y = y_range(self.pts.iter().map(Vec::as_slice));
+    }
+}
+
+/// What a following plot's points hold: columns [k0, k_last] of the time grid of
+/// spacing `dt` (column k is [k·dt, (k + 1)·dt)), decimated from the lane's run of samples
+/// `epoch` after `pushed` of them, for `series` series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Grid {
+    epoch: u64,
+    pushed: usize,
+    dt: f64,
+    k0: i64,
+    k_last: i64,
+    series: usize,
+}
+
+impl PlotState {
+    /// Decimate a following plot onto a time grid fixed in absolute time (column k is
+    /// [k·dt, (k + 1)·dt), dt = (t1 − t0)/columns), so that as the window slides the
+    /// columns already decimated stay as they are: only the columns from the newest one
+    /// decimated before (it may have been partial) to the window's end are decimated
+    /// again, and the ones that left the window are dropped. The samples in a column are
+    /// the same as a fresh decimation of the grid's columns would take, except in the
+    /// oldest column, which keeps the samples it had when it was decimated: a sliver of
+    /// at most one column left of t0, where the plot's frame clips it anyway. Starts
+    /// over when the lane's samples were not just extended (cleared, restarted, another
+    /// run), the spacing changed (window length, width) or the series did.
+    fn follow(
+        &mut self,
+        history: &History,
+        lane: usize,
+        styles: &[(Series, lines::Style)],
+        t0: f64,
+        t1: f64,
+        columns: usize,
+    ) {
+        self.key = None;
+        let (Some((epoch, pushed)), true) = (
+            history.progress(lane),
+            columns > 0 && t1 > t0 && t0.is_finite() && t1.is_finite(),
+        ) else {
+            self.grid = None;
+            self.columns = None;
+            for p in &mut self.pts {
+                p.clear();
+            }
+            return;
+        };
+        let dt = (t1 - t0) / columns as f64;
+        let k0 = (t0 / dt).floor() as i64;
+        let k1 = (t1 / dt).floor() as i64 + 1;
+        let n = styles.len();
+        let from = match self.grid {
+            Some(g)
+                if g.epoch == epoch
+                    && g.series == n
+                    && pushed >= g.pushed
+                    && (g.dt - dt).abs() <= 1e-9 * dt
+                    && g.k_last >= k0
+                    && g.k_last < k1 =>
+            {
+                if pushed == g.pushed && g.k0 == k0 {
+                    return;
+                }
+                g.k_last
+            }
+            _ => k0,
+        };
+        let (t_from, t_front) = (from as f64 * dt, k0 as f64 * dt);
+        self.raw.resize_with(n, Vec::new);
+        self.pts.resize_with(n, Vec::new);
+        self.meshes.resize_with(n, Default::default);
+        for pts in &mut self.pts {
+            if from == k0 {
+                pts.clear();
+            } else {
+                pts.retain(|p| p.x >= t_front && p.x < t_from);
+            }
+        }
+        let series: Vec<Series> = styles.iter().map(|(s, _)| *s).collect();
+        let t_end = k1 as f64 * dt;
+        let win = history.window(lane, t_from, t_end);
+        win.columns_into(&series, t_from, t_end, (k1 - from) as usize, &mut self.raw);
+        for ((raw, pts), slot) in self.raw.iter().zip(&mut self.pts).zip(&self.meshes) {
+            pts.extend(raw.iter().map(|p| PlotPoint::new(p[0], p[1])));
+            slot.borrow_mut().clear();
+        }
+        self.grid = Some(Grid {
+            epoch,
+            pushed,
+            dt,
+            k0,
+            k_last: k1 - 1,
+            series: n,
+        });
+        self.columns = Some(Columns {
+            t0: t_front,
+            dt,
+            count: (k1 - k0) as usize,
+        });
         self.y = y_range(self.pts.iter().map(Vec::as_slice));
     }
 }
@@ -595,6 +716,75 @@ impl PartialEq for PlotCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::{EpdmAxis, Method};
+    use crate::session::script;
+    use crate::session::{Session, SessionConfig};
+
+    /// A following plot extends its columns frame after frame; at every frame its points
+    /// equal a fresh decimation of the same grid columns, and a history that restarts
+    /// (another epoch) is decimated afresh.
+    #[test]
+    fn following_extends_its_columns_as_a_fresh_decimation_would() {
+        let methods = [Method::Epdm(EpdmAxis::X), Method::Iom];
+        let s = script::free_motion();
+        let mut session = Session::new(SessionConfig::default(), &methods, s.q0).unwrap();
+        let mut h = History::new(&methods, 100_000);
+        let styles = series_of(Quantity::Bias);
+        let (window, columns) = (2.0, 437);
+        let mut t = 0.0;
+        let mut step = |h: &mut History| {
+            t += 1e-3;
+            let mut sample = s.sample(t % s.duration());
+            sample.t = t;
+            session.step_with(&sample, h).unwrap();
+        };
+        let mut live = PlotState::default();
+        let mut extended = 0;
+        for frame in 0..400 {
+            // 1 kHz, 16 or 17 steps a frame, and a pause of 0.3 s once.
+            let steps = if frame == 200 { 300 } else { 16 + frame % 2 };
+            for _ in 0..steps {
+                step(&mut h);
+            }
+            let t1 = h.t_end().unwrap();
+            let t0 = t1 - window;
+            let before = live.grid;
+            live.follow(&h, 1, &styles, t0, t1, columns);
+            if before.is_some_and(|g| g.k0 < live.grid.unwrap().k_last) {
+                extended += 1;
+            }
+            let mut fresh = PlotState::default();
+            fresh.follow(&h, 1, &styles, t0, t1, columns);
+            assert_eq!(live.columns, fresh.columns, "frame {frame}");
+            for (a, b) in live.pts.iter().zip(&fresh.pts) {
+                let (a, b): (Vec<_>, Vec<_>) = (
+                    a.iter().map(|p| (p.x, p.y)).collect(),
+                    b.iter().map(|p| (p.x, p.y)).collect(),
+                );
+                assert_eq!(a, b, "frame {frame}");
+            }
+            assert_eq!(live.y, fresh.y);
+            // Every point inside the grid's columns, in time order.
+            let c = live.columns.unwrap();
+            for pts in &live.pts {
+                assert!(pts.windows(2).all(|w| w[0].x <= w[1].x));
+                assert!(
+                    pts.iter()
+                        .all(|p| p.x >= c.t0 && p.x <= c.t0 + c.count as f64 * c.dt)
+                );
+            }
+        }
+        assert!(extended > 300, "extended {extended} of 400 frames");
+        // A restarted run: a new epoch, decimated afresh (no old points kept).
+        h.clear();
+        for _ in 0..50 {
+            step(&mut h);
+        }
+        let t1 = h.t_end().unwrap();
+        live.follow(&h, 1, &styles, t1 - window, t1, columns);
+        assert!(live.pts.iter().flatten().all(|p| p.x >= t1 - window - 1e-9));
+        assert!(live.pts[0].len() <= 2 * 50);
+    }
 
     #[test]
     fn time_labels_are_1_2_5_steps_far_enough_apart() {

@@ -136,6 +136,17 @@ impl History {
             .reduce(f64::min)
     }
 
+    /// Where a lane's samples stand: (the epoch of its run of samples, unique in the
+    /// process and new at every clear or restart, and the samples pushed in that run).
+    /// A reader that saw (e, n) before and sees (e, m ≥ n) now knows the lane only grew
+    /// (its oldest samples may have left the ring); any other change means start over.
+    /// `None` for an unknown lane.
+    pub fn progress(&self, lane: usize) -> Option<(u64, usize)> {
+        self.lanes
+            .get(lane)
+            .map(|l| (l.ring.epoch.0, l.ring.pushed))
+    }
+
     /// The newest sample of a lane.
     pub fn last(&self, lane: usize) -> Option<&Sample> {
         self.lanes.get(lane).and_then(|l| l.ring.last())

@@ -17,6 +17,31 @@ pub(super) struct Ring {
     pub(super) blocks: Vec<Block>,
     /// The block being filled.
     pub(super) cur: Block,
+    /// Which run of samples the ring holds: new at creation and at every clear.
+    pub(super) epoch: Epoch,
+}
+
+/// A process-wide unique number for a ring's run of samples since its creation or its
+/// last clear: with [`Ring::pushed`] it says whether a reader's earlier view of the ring
+/// is a prefix of what it holds now (same epoch, more pushed), so that a plot can extend
+/// what it decimated instead of starting over. A clone shares its original's epoch.
+///
+/// Not part of the ring's value: two rings with the same samples compare equal whatever
+/// their epochs.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Epoch(pub(super) u64);
+
+impl Epoch {
+    fn next() -> Self {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        Epoch(NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl PartialEq for Epoch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// Samples per summary block of the decimation pyramid.
@@ -88,6 +113,7 @@ impl Ring {
         pushed: 0,
         blocks: Vec::new(),
         cur: Block::EMPTY,
+        epoch: Epoch(0),
     };
 
     pub(super) fn new(cap: usize) -> Self {
@@ -98,6 +124,7 @@ impl Ring {
             pushed: 0,
             blocks: vec![Block::EMPTY; cap / BLOCK + 2],
             cur: Block::EMPTY,
+            epoch: Epoch::next(),
         }
     }
 
@@ -139,6 +166,7 @@ impl Ring {
         self.buf.clear();
         self.head = 0;
         self.pushed = 0;
+        self.epoch = Epoch::next();
     }
 
     /// Sequence number of the sample at logical index 0.
