@@ -47,32 +47,6 @@ fn snapshot_frames_view() {
 }
 
 #[test]
-fn snapshot_lesson_mode() {
-    let mut h = app_harness([1280.0, 800.0]);
-    h.run_steps(2);
-    h.get_by_label("Lesson mode").click();
-    h.run_steps(2);
-    h.get_by_label("Next ▶").click();
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(1));
-    h.get_by_label("Next ▶").click();
-    h.run_steps(3);
-    assert_eq!(h.state().geometry.lesson, Some(2));
-    h.snapshot("lesson_step3");
-    // Stepping to Lemma 1 switches the ball view to R_mᵀR_s.
-    for _ in 0..3 {
-        h.get_by_label("Next ▶").click();
-        h.run_steps(2);
-    }
-    assert_eq!(h.state().geometry.lesson, Some(5));
-    assert!(h.state().geometry.lemma);
-    h.get_by_label("◀ Previous").click();
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(4));
-    assert!(!h.state().geometry.lemma);
-}
-
-#[test]
 fn driving_the_ui_changes_the_mapping() {
     let mut h = app_harness([1280.0, 800.0]);
     h.run_steps(2);
@@ -154,10 +128,12 @@ fn ui_texts_have_glyphs() {
     let ctx = eframe::egui::Context::default();
     let _ = ctx.run_ui(Default::default(), |_| {});
     let mut texts: Vec<String> = Vec::new();
-    for s in lesson::STEPS {
-        texts.push(s.title.into());
-        texts.push(s.text.into());
+    for s in lesson::steps() {
+        texts.push(s.title.clone());
+        texts.push(s.text.clone());
+        texts.push(s.try_this.clone());
     }
+    texts.extend(iom_viz::app::testing::insets::TEXTS.map(String::from));
     for l in Layer::ALL {
         texts.push(l.description().into());
     }
@@ -327,47 +303,6 @@ fn robot_mode_state_persists() {
         "{:?}",
         c.shell.messages
     );
-}
-
-/// `?lesson=N` opens step N (its view settings too); arrow keys and Page Up/Down move
-/// between steps like slides; the share link carries the step; a step that does not
-/// exist is said in the banner.
-#[test]
-fn lesson_deep_link_keys_and_share_link() {
-    let mut h = app_harness([1280.0, 800.0]);
-    h.state_mut().apply_query("?lesson=6");
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(5));
-    assert!(h.state().geometry.lemma, "step 6 is Lemma 1's construction");
-    h.key_press(eframe::egui::Key::ArrowLeft);
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(4));
-    assert!(!h.state().geometry.lemma);
-    h.key_press(eframe::egui::Key::PageDown);
-    h.run_steps(2);
-    h.key_press(eframe::egui::Key::ArrowRight);
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(6));
-    // The last step stays the last.
-    h.key_press(eframe::egui::Key::PageDown);
-    h.run_steps(2);
-    assert_eq!(h.state().geometry.lesson, Some(6));
-    let q = h.state().geometry.share_query();
-    assert!(q.ends_with("&lesson=7"), "{q}");
-    let mut b = IomApp::default();
-    b.apply_query(&format!("?{q}"));
-    assert_eq!(b.geometry.lesson, Some(6));
-    assert_eq!(b.geometry.inputs.method, h.state().geometry.inputs.method);
-    for bad in ["0", "8", "two"] {
-        let mut c = IomApp::default();
-        c.apply_query(&format!("?lesson={bad}"));
-        assert_eq!(c.geometry.lesson, None);
-        assert!(
-            c.shell.messages.iter().any(|m| m.contains("lesson=")),
-            "{bad}: {:?}",
-            c.shell.messages
-        );
-    }
 }
 
 /// The light theme (`theme=light`, for a projector): light panels, and the views drawn

@@ -208,16 +208,18 @@ impl IomApp {
             }
             .ui(ui)
         });
-        if self.geometry.lesson.is_some() {
+        if let Some(step) = self.geometry.lesson {
+            let mut event = None;
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| {
-                let g = &mut self.geometry;
-                LessonPanel {
-                    step: &mut g.lesson,
-                    lemma: &mut g.lemma,
+                event = LessonPanel {
+                    step,
+                    tour: &mut self.geometry.tour,
                 }
-                .ui(ui)
+                .ui(ui);
             });
+            self.lesson_event(event);
         }
+        self.follow_lesson_robot();
         self.plots_and_tuning(ui);
         let mut lanes = None;
         egui::Panel::left("iom_inputs")
@@ -266,6 +268,10 @@ impl IomApp {
                     Readouts {
                         inputs: &g.inputs,
                         derived: &g.derived,
+                        sweep_theta: g.sweep_theta(),
+                        right_angle: g
+                            .lesson_step()
+                            .is_some_and(|s| s.shows(geometry_mode::lesson::Extra::RightAngle)),
                     }
                     .ui(ui)
                 });

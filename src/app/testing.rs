@@ -6,9 +6,9 @@
 //! through `egui_kittest`, with the renderer [`install`]ed) and to check what it shows, and
 //! for the benchmarks to build its scenes. It changes whenever the app does.
 
-pub use super::geometry_mode::model::{Derived, Inputs, KappaSource};
+pub use super::geometry_mode::model::{Derived, Inputs, KappaSource, foot_check};
 pub use super::geometry_mode::readouts::rotation_text;
-pub use super::geometry_mode::{ball_view, frames_view, lesson};
+pub use super::geometry_mode::{ball_view, frames_view, insets, lesson};
 pub use super::net::ClientState;
 #[cfg(native_net)]
 pub use super::net::embedded::EngineKind;

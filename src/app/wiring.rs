@@ -114,19 +114,48 @@ impl IomApp {
                 )),
             },
             PanelParam::Lesson(value) => {
-                let steps = geometry_mode::lesson::STEPS.len();
+                let steps = geometry_mode::lesson::steps().len();
                 match value.parse::<usize>() {
-                    Ok(n) if (1..=steps).contains(&n) => {
-                        let g = &mut self.geometry;
-                        g.lesson = Some(n - 1);
-                        geometry_mode::lesson::apply_step(&mut g.lesson, &mut g.lemma);
-                    }
+                    Ok(n) if (1..=steps).contains(&n) => self.geometry.enter_lesson_step(n - 1),
                     _ => self
                         .shell
                         .messages
                         .push(format!("URL: lesson={value}: expected a step 1 to {steps}")),
                 }
             }
+        }
+    }
+
+    /// What the lesson panel asked for: a step's scene, the end of the lesson, the guided
+    /// drag's R_s.
+    pub(super) fn lesson_event(&mut self, event: Option<geometry_mode::lesson::LessonEvent>) {
+        use geometry_mode::lesson::LessonEvent;
+        match event {
+            Some(LessonEvent::Enter(i)) => self.geometry.enter_lesson_step(i),
+            Some(LessonEvent::End) => self.geometry.lesson = None,
+            Some(LessonEvent::Guide) => self.geometry.follow_guide(),
+            None => {}
+        }
+    }
+
+    /// Robot mode follows the lesson: a step with the robot extra switches it on with the
+    /// step's script playing; leaving that step (or the lesson) goes back to geometry mode.
+    pub(super) fn follow_lesson_robot(&mut self) {
+        let script = self.geometry.lesson_step().and_then(|s| s.robot.as_deref());
+        match (script, self.geometry.tour.robot_on) {
+            (Some(script), false) => {
+                let p = self.robot.apply_params(&[("robot", script.to_string())]);
+                self.shell
+                    .messages
+                    .extend(p.errors.into_iter().map(|e| format!("lesson: {e}")));
+                self.mode = Mode::Robot;
+                self.geometry.tour.robot_on = true;
+            }
+            (None, true) => {
+                self.mode = Mode::Geometry;
+                self.geometry.tour.robot_on = false;
+            }
+            _ => {}
         }
     }
 

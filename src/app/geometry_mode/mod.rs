@@ -9,6 +9,7 @@
 pub mod ball_view;
 pub mod controls;
 pub mod frames_view;
+pub mod insets;
 pub mod lesson;
 pub mod model;
 pub mod readouts;
@@ -72,6 +73,8 @@ pub struct GeometryMode {
     pub lemma: bool,
     /// Lesson mode: the current step.
     pub lesson: Option<usize>,
+    /// The lesson's sweep, guided drag and scene.
+    pub tour: lesson::Tour,
     /// Camera of the ball view.
     pub ball_cam: OrbitCamera,
     /// Camera of the frames view.
@@ -99,6 +102,7 @@ impl GeometryMode {
             opts,
             lemma: false,
             lesson: None,
+            tour: lesson::Tour::default(),
             ball_cam: View::Ball.default_camera(),
             frames_cam: View::Frames.default_camera(),
             gizmo_target: GizmoTarget::Master,
@@ -145,21 +149,66 @@ impl GeometryMode {
         Settings::from_inputs(&self.inputs, self.lemma, self.lesson)
     }
 
-    /// Apply the current lesson step's view settings.
-    pub fn apply_lesson_step(&mut self) {
-        lesson::apply_step(&mut self.lesson, &mut self.lemma);
+    /// Enter lesson step `i` (clamped to the last): its scene (inputs, the ball view's
+    /// camera, Lemma 1's view), the frames view's camera at home, the sweep from the
+    /// start and the guided drag at 0. Entering a step again resets what the reader
+    /// dragged.
+    pub fn enter_lesson_step(&mut self, i: usize) {
+        let i = i.min(lesson::steps().len() - 1);
+        let st = lesson::step(i);
+        self.lesson = Some(i);
+        self.lemma = st.lemma;
+        self.last_theta = None;
+        self.set_inputs(st.inputs);
+        st.camera.apply(&mut self.ball_cam);
+        self.frames_cam = View::Frames.default_camera();
+        self.tour = lesson::Tour {
+            scene: Some(st.inputs),
+            robot_on: self.tour.robot_on,
+            ..lesson::Tour::default()
+        };
+    }
+
+    /// The current lesson step, if the lesson is on.
+    pub fn lesson_step(&self) -> Option<&'static lesson::Step> {
+        self.lesson.map(lesson::step)
+    }
+
+    /// Whether the current lesson step shows `x`.
+    fn shows(&self, x: lesson::Extra) -> bool {
+        self.lesson_step().is_some_and(|s| s.shows(x))
+    }
+
+    /// The guided drag moved: R_s from the scene's R_s toward the degenerate set.
+    pub fn follow_guide(&mut self) {
+        let scene = self.tour.scene.unwrap_or(self.inputs);
+        let scene = Inputs {
+            r_m: self.inputs.r_m,
+            kappa: self.inputs.kappa,
+            ..scene
+        };
+        self.inputs.r_s = lesson::guided_slave(&scene, self.tour.guide);
+        self.recompute();
+    }
+
+    /// Where the θ sweep's marker is, while the current step shows it.
+    pub fn sweep_theta(&self) -> Option<f64> {
+        self.tour
+            .sweep
+            .theta
+            .filter(|_| self.shows(lesson::Extra::Sweep))
     }
 
     /// What the views stress: the current lesson step's layers, on the views' background.
     pub fn emphasis(&self, ui: &egui::Ui) -> Emphasis {
-        let bg = palette::view_background(ui);
-        match self.lesson {
-            Some(i) => Emphasis {
-                highlight: Some(
-                    lesson::STEPS[i.min(lesson::STEPS.len() - 1)]
-                        .layers
-                        .to_vec(),
-                ),
+        self.emphasis_on(palette::view_background(ui))
+    }
+
+    /// [`GeometryMode::emphasis`] on the background `bg`.
+    pub fn emphasis_on(&self, bg: egui::Color32) -> Emphasis {
+        match self.lesson_step() {
+            Some(s) => Emphasis {
+                highlight: Some(s.layers.clone()),
                 background: bg,
             },
             None => Emphasis::normal(bg),
@@ -197,8 +246,34 @@ impl GeometryMode {
         } else {
             "Angle-axis ball B_π"
         };
-        let scene = ball_view::build(&self.derived, self.lemma, &e);
+        let mut scene = ball_view::build(&self.derived, self.lemma, &e);
+        self.tour.drawn.sweep = false;
+        if self.shows(lesson::Extra::Sweep) && !self.lemma {
+            let now = ui.input(|i| i.time);
+            if self.tour.sweep.advance(now, self.derived.fop.theta_min) {
+                ui.ctx().request_repaint();
+            }
+            if let Some(theta) = self.tour.sweep.theta {
+                let g = lesson::sweep_point(&self.inputs, &self.derived.kappa, theta);
+                let at = crate::geometry::so3::log(&g);
+                let c = e.color(palette::Layer::Fop);
+                scene.set_overlay(true);
+                scene.marker(&at, c, 8.0, render::MarkerStyle::Ring);
+                scene.label_at(&at, format!("γ(θ), θ = {:.2}", theta), c, [9.0, -9.0]);
+                scene.set_overlay(false);
+                self.tour.drawn.sweep = true;
+            }
+        }
         self.view_panel(ui, rect, View::Ball, title, scene, &e, has_renderer);
+        self.tour.drawn.inset = self.shows(lesson::Extra::Inset);
+        if self.tour.drawn.inset {
+            let view = view_area(rect);
+            let r = egui::Rect::from_min_size(
+                view.left_bottom() + egui::vec2(8.0, -insets::SIZE.y - 8.0),
+                insets::SIZE,
+            );
+            insets::euclid(ui, r, &self.derived, &e);
+        }
     }
 
     /// The frames view with its header in `rect`; with `gizmo` its gizmo edits the
@@ -213,6 +288,15 @@ impl GeometryMode {
         let e = self.emphasis(ui);
         let scene = frames_view::build(&self.inputs, &self.derived, &e);
         self.view_panel(ui, rect, View::Frames, "Frames", scene, &e, has_renderer);
+        self.tour.drawn.right_angle = self.shows(lesson::Extra::RightAngle);
+        if self.tour.drawn.right_angle {
+            let view = view_area(rect);
+            let r = egui::Rect::from_min_size(
+                view.right_top() + egui::vec2(-insets::SIZE.x - 8.0, 8.0),
+                insets::SIZE,
+            );
+            insets::tangent(ui, r, &self.derived, &e);
+        }
         if gizmo && has_renderer {
             let view = view_area(rect);
             let cam = self.frames_cam;

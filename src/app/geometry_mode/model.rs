@@ -96,6 +96,9 @@ pub struct Derived {
     pub master_to_desired: f64,
     /// d∠(R_s, γ(θ)) sampled on θ ∈ [−π, π] (for the plot).
     pub distance_profile: Vec<[f64; 2]>,
+    /// log(R_sᵀR⊥)·κ: the derivative of ½d∠(R_s, γ(θ))² at θ_min, zero at the foot
+    /// of perpendicular (eq 11) where it is unique (the right angle at R⊥).
+    pub foot_check: f64,
 }
 
 /// Samples of γ (a full turn) and of the shorter curves.
@@ -168,6 +171,7 @@ impl Derived {
             degenerate,
             master_to_desired: so3::distance(&r_m, &out.r_sd),
             distance_profile,
+            foot_check: foot_check(&r_s, &fop.r_perp, &kappa),
         }
     }
 
@@ -175,6 +179,14 @@ impl Derived {
     pub fn warn(&self) -> bool {
         self.fop.status != Degeneracy::Regular
     }
+}
+
+/// log(R_sᵀR⊥)·κ. With ω(θ) = log(γ(θ)ᵀR_s), d∠(R_s, γ(θ)) = |ω| (eq 4) and
+/// d(½|ω|²)/dθ = −ω·κ, since the inverse Jacobian of log leaves ω itself unchanged; and
+/// log(R_sᵀR⊥) = −ω(θ_min). So the value is that derivative at R⊥, zero where θ_min
+/// minimises d (eq 11) and the tangent κ of γ is at a right angle to log(R⊥ᵀR_s).
+pub fn foot_check(r_s: &Rot, r_perp: &Rot, kappa: &Axis) -> f64 {
+    so3::log(&(r_s.inverse() * r_perp)).dot(&kappa.into_inner())
 }
 
 /// The settings that persist between runs (eframe storage) and travel in URLs.

@@ -3,11 +3,12 @@
 //! and the distance from R_s along γ (eq 9) with θ_min marked.
 
 use eframe::egui;
-use egui_plot::{Line, Plot, PlotPoints, VLine};
+use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
 
 use super::model::{Derived, Inputs};
 use crate::app::render::palette::{self, Layer};
 use crate::geometry::Degeneracy;
+use crate::geometry::fop;
 use crate::geometry::so3::{self, Rot};
 
 /// Text of one rotation as quaternion, rotation vector and matrix.
@@ -47,16 +48,21 @@ pub struct Readouts<'a> {
     pub inputs: &'a Inputs,
     /// The mapping and the geometry derived from `inputs`.
     pub derived: &'a Derived,
+    /// The lesson's θ sweep: where its marker is on the d(θ) plot.
+    pub sweep_theta: Option<f64>,
+    /// The lesson's right angle at R⊥: show the readout log(R_sᵀR⊥)·κ.
+    pub right_angle: bool,
 }
 
 impl Readouts<'_> {
     /// Draw the panel.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
-        readouts_ui(self.inputs, self.derived, ui);
+        readouts_ui(self, ui);
     }
 }
 
-fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
+fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
+    let (inputs, d) = (r.inputs, r.derived);
     ui.heading("Readouts");
     ui.label(format!("method: {}", inputs.method.name()));
     egui::Grid::new("readouts")
@@ -81,6 +87,15 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
             );
             ui.label(deg(d.fop.degenerate_margin));
             ui.end_row();
+            if r.right_angle {
+                ui.colored_label(
+                    palette::themed(ui, Layer::Perpendicular.color()),
+                    "log(R_s^T R_perp)·κ",
+                )
+                .on_hover_text("zero at the foot of perpendicular: the right angle at R_perp");
+                ui.label(format!("{:+.2e}", d.foot_check));
+                ui.end_row();
+            }
         });
     match d.fop.status {
         Degeneracy::Regular => {
@@ -136,5 +151,10 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         .show(ui, |p| {
             p.line(Line::new("d", pts).color(curve));
             p.vline(VLine::new("θ_min", d.fop.theta_min).color(fop));
+            if let Some(t) = r.sweep_theta {
+                let g = fop::on_curve(&inputs.r_m, &d.kappa, t);
+                let at = [t, so3::distance(&inputs.r_s, &g)];
+                p.points(Points::new("γ(θ)", vec![at]).radius(5.0).color(fop));
+            }
         });
 }

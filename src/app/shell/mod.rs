@@ -76,9 +76,10 @@ impl TopBar<'_> {
             let geometry = &mut *self.geometry;
             let mut on = geometry.lesson.is_some();
             if ui.toggle_value(&mut on, "Lesson mode").changed() {
-                geometry.lesson = on.then_some(0);
                 if on {
-                    geometry.apply_lesson_step();
+                    geometry.enter_lesson_step(0);
+                } else {
+                    geometry.lesson = None;
                 }
             }
             ui.checkbox(&mut geometry.lemma, "Lemma 1 construction");

@@ -23,7 +23,7 @@ pub fn restore(
             Ok((inputs, lemma, step)) => {
                 geometry.inputs = inputs;
                 geometry.lemma = lemma;
-                geometry.lesson = step.filter(|&s| s < lesson::STEPS.len());
+                geometry.lesson = step.filter(|&s| s < lesson::steps().len());
             }
             Err(e) => messages.push(format!("{e} - using defaults")),
         }

@@ -13,6 +13,11 @@ pub fn after_frame(app: &IomApp) {
     if frames == 2 {
         signal_ready(app.geometry.inputs.method.name());
     }
+    if let Some(step) = app.geometry.lesson
+        && (frames == 2 || frames.is_multiple_of(10))
+    {
+        signal_lesson(step + 1, app.geometry.derived.foot_check);
+    }
     if app.mode == Mode::Robot && frames.is_multiple_of(10) {
         let sim = &app.robot.sim;
         signal_sim(
@@ -83,5 +88,14 @@ pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, 
             &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
         );
         let _ = b.set_attribute("data-iom-frames", &frames.to_string());
+    }
+}
+
+/// Tell tests which lesson step is shown and its right-angle readout:
+/// `data-iom-lesson` = "step,value" (1-based step; log(R_sᵀR⊥)·κ in exponent form) on
+/// `<body>`.
+pub fn signal_lesson(step: usize, foot_check: f64) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute("data-iom-lesson", &format!("{step},{foot_check:e}"));
     }
 }
