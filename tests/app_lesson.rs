@@ -181,7 +181,7 @@ fn right_angle_readout_stays_zero_while_the_gizmo_drags() {
     let r_m0 = app.geometry.inputs.r_m;
     let mut h = view_harness(app, [640.0, 560.0], IomApp::frames_view_ui);
     h.run_steps(2);
-    assert!(h.state().geometry.tour.drawn.right_angle);
+    assert!(h.state().geometry.shows(Extra::RightAngle));
     let c = egui::pos2(320.0, 292.0);
     let r = 85.0;
     let p0 = c + egui::vec2(r, 0.0);
@@ -232,10 +232,11 @@ fn guided_drag_reaches_the_degenerate_set() {
     assert!(h.query_by_label_contains("DEGENERATE").is_some());
 }
 
-/// The robot step switches to robot mode with its script playing; the slave's distance to
-/// the master's curve γ shrinks as the closed loop runs; the next step goes back.
+/// The robot step switches to robot mode: the slaves start at home, the master turned
+/// away from them; the closed loop brings R_s onto the master's curve γ (its distance to γ,
+/// eq 9, falls to a small fraction); Reset step runs it again; the next step goes back.
 #[test]
-fn robot_step_plays_its_script() {
+fn robot_step_converges_onto_the_curve() {
     let i = lesson::steps()
         .iter()
         .position(|s| s.shows(Extra::Robot))
@@ -244,9 +245,24 @@ fn robot_step_plays_its_script() {
     h.state_mut().apply_query(&format!("?lesson={}", i + 1));
     h.run_steps(2);
     assert_eq!(h.state().mode, Mode::Robot);
-    let t0 = h.state().robot.sim.time();
-    h.run_steps(SETTLE);
-    assert!(h.state().robot.sim.time() > t0, "the script plays");
+    let mut ds = Vec::new();
+    for _ in 0..(2 * SETTLE) {
+        h.step();
+        ds.push(h.state().geometry.derived.fop.distance);
+    }
+    let (peak, end) = (ds.iter().copied().fold(0.0, f64::max), ds[ds.len() - 1]);
+    assert!(
+        peak > 0.2 && end < 0.05 * peak,
+        "d(R_s, γ) over time: {ds:?}"
+    );
+    let d0 = peak;
+    h.get_by_label("Reset step").click();
+    let mut again: f64 = 0.0;
+    for _ in 0..8 {
+        h.step();
+        again = again.max(h.state().geometry.derived.fop.distance);
+    }
+    assert!(again > 0.5 * d0, "{again} after reset, {d0} at the start");
     h.key_press(Key::ArrowRight);
     h.run_steps(2);
     assert_eq!(h.state().mode, Mode::Geometry);

@@ -259,16 +259,21 @@ impl IomApp {
         if let Some((method, side_by_side)) = lanes {
             self.set_robot_lanes(method, side_by_side);
         }
+        let mut drawn = geometry_mode::lesson::Drawn::default();
+        let emphasis = self.geometry.emphasis(ui);
         egui::Panel::right("iom_readouts")
             .resizable(true)
             .default_size(290.0)
             .show_inside(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let g = &self.geometry;
-                    Readouts {
+                    drawn = Readouts {
                         inputs: &g.inputs,
                         derived: &g.derived,
                         sweep_theta: g.sweep_theta(),
+                        compact: g.lesson.is_some(),
+                        inset: g.shows(geometry_mode::lesson::Extra::Inset),
+                        emphasis,
                         right_angle: g
                             .lesson_step()
                             .is_some_and(|s| s.shows(geometry_mode::lesson::Extra::RightAngle)),
@@ -276,6 +281,8 @@ impl IomApp {
                     .ui(ui)
                 });
             });
+        self.geometry.tour.drawn.right_angle = drawn.right_angle;
+        self.geometry.tour.drawn.inset = drawn.inset;
         egui::CentralPanel::default().show_inside(ui, |ui| match self.mode {
             Mode::Robot => self.robot_views(ui),
             Mode::Geometry => self.geometry.views(ui, self.shell.has_renderer),

@@ -13,6 +13,7 @@
 //! - natively, the simulation's steps and timeline go to the "Rerun" menu
 //!   (`shell::rerun`), whose results go to the banner.
 
+use super::geometry_mode::lesson;
 use super::geometry_mode::model::{self, Inputs, KappaSource};
 use super::net::MasterPose;
 use super::shell::query::PanelParam;
@@ -131,7 +132,14 @@ impl IomApp {
     pub(super) fn lesson_event(&mut self, event: Option<geometry_mode::lesson::LessonEvent>) {
         use geometry_mode::lesson::LessonEvent;
         match event {
-            Some(LessonEvent::Enter(i)) => self.geometry.enter_lesson_step(i),
+            Some(LessonEvent::Enter(i)) => {
+                // Entering the robot step again starts its run again.
+                let again = self.geometry.lesson == Some(i);
+                self.geometry.enter_lesson_step(i);
+                if again && self.mode == Mode::Robot {
+                    self.geometry.tour.robot_on = false;
+                }
+            }
             Some(LessonEvent::End) => self.geometry.lesson = None,
             Some(LessonEvent::Guide) => self.geometry.follow_guide(),
             None => {}
@@ -148,14 +156,39 @@ impl IomApp {
                 self.shell
                     .messages
                     .extend(p.errors.into_iter().map(|e| format!("lesson: {e}")));
+                if script == "manual" {
+                    // The slaves start at home; the master is turned away from them once
+                    // the first step has clutched (below).
+                    self.robot.sim.reset();
+                    self.robot.sim.paused = false;
+                    self.geometry.tour.turn_pending = true;
+                    // Slowed down: the loop converges in well under a second at speed 1.
+                    if self.geometry.tour.speed_before.is_none() {
+                        self.geometry.tour.speed_before = Some(self.robot.sim.speed());
+                    }
+                    self.robot.sim.set_speed(lesson::ROBOT_SPEED);
+                }
                 self.mode = Mode::Robot;
                 self.geometry.tour.robot_on = true;
             }
             (None, true) => {
                 self.mode = Mode::Geometry;
                 self.geometry.tour.robot_on = false;
+                if let Some(s) = self.geometry.tour.speed_before.take() {
+                    self.robot.sim.set_speed(s);
+                }
             }
             _ => {}
+        }
+        // The master turned by the step's R_m from the clutched home pose, so that the
+        // closed loop has somewhere to converge to.
+        if self.geometry.tour.turn_pending && self.robot.sim.steps() > 0 {
+            self.geometry.tour.turn_pending = false;
+            if let Some(st) = self.geometry.lesson_step() {
+                let sim = &mut self.robot.sim;
+                let (p, r) = sim.master_world();
+                sim.set_master_world(p, r * st.inputs.r_m);
+            }
         }
     }
 

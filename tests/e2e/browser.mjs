@@ -226,6 +226,29 @@ async function urdfScenario(browser) {
   await page.close();
 }
 
+async function lessonScenario(browser) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  await page.goto(`http://127.0.0.1:${port}/?lesson=4`, { timeout: 10000 });
+  const shown = await waitInPage(page, "lesson step 4 reported", () => {
+    const v = document.body.getAttribute("data-iom-lesson");
+    return v && v.startsWith("4,");
+  }, null, 90000);
+  if (!shown) {
+    await page.screenshot({ path: join(outDir, "browser-lesson-failed.png") });
+    await page.close();
+    return;
+  }
+  await page.screenshot({ path: join(outDir, "browser-lesson.png") });
+  const [step, value] = (await page.getAttribute("body", "data-iom-lesson")).split(",");
+  check(step === "4", `?lesson=4 opens step 4 (${step})`);
+  const v = Number(value);
+  check(Number.isFinite(v) && Math.abs(v) <= 1e-9, `right-angle readout log(R_s^T R_perp)·κ = ${value}, |·| <= 1e-9`);
+  check(errors.length === 0, `lesson: no page errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  await page.close();
+}
+
 const port = await freePort();
 const webDir = process.env.IOM_WEB_DIR || join(root, "target", "web");
 cpSync(join(root, "assets", "robots", "so100"), join(webDir, "robots", "so100"), { recursive: true });
@@ -279,6 +302,7 @@ try {
   await liveScenario(browser);
   await scriptScenario(browser);
   await urdfScenario(browser);
+  await lessonScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);

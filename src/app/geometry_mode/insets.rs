@@ -1,4 +1,4 @@
-//! The lesson's 2D insets, painted over a corner of a 3D view:
+//! The lesson's 2D insets, painted in the readouts beside the 3D views:
 //!
 //! - [`euclid`]: Fig. 4's Euclidean picture, a point, a line and the foot of the
 //!   perpendicular with its right-angle mark, placed with the scene's θ_min (eq 11) and
@@ -16,7 +16,7 @@ use crate::app::render::palette::{self, Emphasis, Layer};
 use crate::geometry::so3;
 
 /// Size of each inset, points.
-pub const SIZE: Vec2 = vec2(250.0, 170.0);
+pub const SIZE: Vec2 = vec2(300.0, 160.0);
 
 /// |cos| of the angle under which the tangent inset draws the right-angle mark (the
 /// readout itself stays below 1e-9 away from the degenerate set).
@@ -124,10 +124,15 @@ pub fn euclid(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) {
     );
     let slave = col(ui, e, Layer::Slave);
     p.circle_filled(point, 5.0, slave);
+    let right = point.x < inner.center().x;
     label(
         &p,
-        point + vec2(7.0, 0.0),
-        egui::Align2::LEFT_CENTER,
+        point + vec2(if right { 7.0 } else { -7.0 }, 0.0),
+        if right {
+            egui::Align2::LEFT_CENTER
+        } else {
+            egui::Align2::RIGHT_CENTER
+        },
         &format!("{}, d = {:.2}", TEXTS[2], d.fop.distance),
         slave,
     );
@@ -135,17 +140,17 @@ pub fn euclid(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) {
 
 /// The tangent space at R⊥, in `rect`: κ along the horizontal, log(R⊥ᵀR_s) at its true
 /// angle to κ in the plane the two span, the right-angle mark where the angle is one, and
-/// the readout. Returns the readout (log(R_sᵀR⊥)·κ).
-pub fn tangent(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) -> f64 {
+/// the readout log(R_sᵀR⊥)·κ.
+pub fn tangent(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) {
     let p = frame(ui, rect, TEXTS[5]);
     let k = d.kappa.into_inner();
     let v = so3::log(&(d.fop.r_perp.inverse() * so3::exp(&d.log_s)));
     let (along, across) = (v.dot(&k), (v - k * v.dot(&k)).norm());
-    let origin = pos2(rect.center().x - 40.0, rect.max.y - 52.0);
-    let len = 70.0;
+    let origin = pos2(rect.min.x + 60.0, rect.max.y - 60.0);
+    let len = 66.0;
     let curve = col(ui, e, Layer::Curve);
     p.line_segment(
-        [origin - vec2(len, 0.0), origin],
+        [origin - vec2(40.0, 0.0), origin],
         Stroke::new(1.5, curve.gamma_multiply(0.6)),
     );
     p.arrow(origin, vec2(len, 0.0), Stroke::new(2.5, curve));
@@ -161,10 +166,10 @@ pub fn tangent(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) -> f64 {
     let cos = if n > 0.0 { along / n } else { 0.0 };
     if n > 0.0 {
         let dir = vec2(along as f32, -(across as f32)) / n as f32;
-        p.arrow(origin, dir * (len - 10.0), Stroke::new(2.5, perp));
+        p.arrow(origin, dir * (len - 16.0), Stroke::new(2.5, perp));
         label(
             &p,
-            origin + dir * (len - 6.0),
+            origin + dir * (len - 12.0) + vec2(4.0, 0.0),
             egui::Align2::LEFT_BOTTOM,
             TEXTS[7],
             perp,
@@ -198,5 +203,4 @@ pub fn tangent(ui: &egui::Ui, rect: Rect, d: &Derived, e: &Emphasis) -> f64 {
         &format!("angle = {angle:.4}°"),
         text,
     );
-    d.foot_check
 }

@@ -78,8 +78,10 @@ pub const LAYER_NAMES: [(Layer, &str); 13] = [
     (Layer::Boundary, "boundary"),
 ];
 
-/// The robot-mode scripts a step may play (the `robot=` names of the URL).
-pub const SCRIPTS: [&str; 5] = ["fig6", "fig7", "fig9-1", "fig9-2", "fig9-3"];
+/// What a robot step may drive the master with: `manual` (the master held at the home pose
+/// turned by the step's R_m, the slaves starting at home) or a script (the `robot=` names
+/// of the URL).
+pub const SCRIPTS: [&str; 6] = ["manual", "fig6", "fig7", "fig9-1", "fig9-2", "fig9-3"];
 
 /// Where the ball view's camera stands.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -411,6 +413,10 @@ pub fn step(i: usize) -> &'static Step {
     &s[i.min(s.len() - 1)]
 }
 
+/// Simulated seconds per second in a manual robot step, slow enough to watch the closed
+/// loop converge.
+pub const ROBOT_SPEED: f64 = 0.1;
+
 /// How long the θ sweep takes from θ = −π to θ_min at the slowest, seconds.
 pub const SWEEP_SECONDS: f64 = 4.0;
 
@@ -455,6 +461,12 @@ pub struct Tour {
     pub scene: Option<Inputs>,
     /// Robot mode was switched on by a step (and goes off when the lesson leaves it).
     pub robot_on: bool,
+    /// A manual robot step waits for the simulation's first step (the clutch) to turn the
+    /// master.
+    pub turn_pending: bool,
+    /// The simulation's speed before a manual robot step slowed it to [`ROBOT_SPEED`]
+    /// (given back when the lesson leaves the step).
+    pub speed_before: Option<f64>,
     /// The extras the views drew in the last frame (what the reader sees; tests check it).
     pub drawn: Drawn,
 }

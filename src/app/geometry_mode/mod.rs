@@ -175,7 +175,7 @@ impl GeometryMode {
     }
 
     /// Whether the current lesson step shows `x`.
-    fn shows(&self, x: lesson::Extra) -> bool {
+    pub fn shows(&self, x: lesson::Extra) -> bool {
         self.lesson_step().is_some_and(|s| s.shows(x))
     }
 
@@ -265,15 +265,6 @@ impl GeometryMode {
             }
         }
         self.view_panel(ui, rect, View::Ball, title, scene, &e, has_renderer);
-        self.tour.drawn.inset = self.shows(lesson::Extra::Inset);
-        if self.tour.drawn.inset {
-            let view = view_area(rect);
-            let r = egui::Rect::from_min_size(
-                view.left_bottom() + egui::vec2(8.0, -insets::SIZE.y - 8.0),
-                insets::SIZE,
-            );
-            insets::euclid(ui, r, &self.derived, &e);
-        }
     }
 
     /// The frames view with its header in `rect`; with `gizmo` its gizmo edits the
@@ -288,15 +279,6 @@ impl GeometryMode {
         let e = self.emphasis(ui);
         let scene = frames_view::build(&self.inputs, &self.derived, &e);
         self.view_panel(ui, rect, View::Frames, "Frames", scene, &e, has_renderer);
-        self.tour.drawn.right_angle = self.shows(lesson::Extra::RightAngle);
-        if self.tour.drawn.right_angle {
-            let view = view_area(rect);
-            let r = egui::Rect::from_min_size(
-                view.right_top() + egui::vec2(-insets::SIZE.x - 8.0, 8.0),
-                insets::SIZE,
-            );
-            insets::tangent(ui, r, &self.derived, &e);
-        }
         if gizmo && has_renderer {
             let view = view_area(rect);
             let cam = self.frames_cam;

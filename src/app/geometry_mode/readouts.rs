@@ -5,7 +5,10 @@
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
 
+use super::insets;
+use super::lesson::Drawn;
 use super::model::{Derived, Inputs};
+use crate::app::render::palette::Emphasis;
 use crate::app::render::palette::{self, Layer};
 use crate::geometry::Degeneracy;
 use crate::geometry::fop;
@@ -52,12 +55,23 @@ pub struct Readouts<'a> {
     pub sweep_theta: Option<f64>,
     /// The lesson's right angle at R⊥: show the readout log(R_sᵀR⊥)·κ.
     pub right_angle: bool,
+    /// The lesson's Fig. 4 inset: the Euclidean picture of this case.
+    pub inset: bool,
+    /// The rotations' matrices folded at first (the lesson: more room for the views).
+    pub compact: bool,
+    /// The views' emphasis (the insets dim what the views dim).
+    pub emphasis: Emphasis,
 }
 
 impl Readouts<'_> {
-    /// Draw the panel.
-    pub fn ui(&mut self, ui: &mut egui::Ui) {
+    /// Draw the panel; which of the lesson's insets it drew.
+    pub fn ui(&mut self, ui: &mut egui::Ui) -> Drawn {
         readouts_ui(self, ui);
+        Drawn {
+            sweep: false,
+            right_angle: self.right_angle,
+            inset: self.inset,
+        }
     }
 }
 
@@ -114,17 +128,31 @@ fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
             );
         }
     }
+    for (on, paint) in [
+        (
+            r.right_angle,
+            insets::tangent as fn(&egui::Ui, egui::Rect, &Derived, &Emphasis),
+        ),
+        (r.inset, insets::euclid),
+    ] {
+        if on {
+            let size = egui::vec2(ui.available_width().min(insets::SIZE.x), insets::SIZE.y);
+            let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+            paint(ui, rect, d, &r.emphasis);
+        }
+    }
     ui.separator();
-    for (name, r, l) in [
+    for (name, rot, l) in [
         ("R_m", inputs.r_m, Layer::Master),
         ("R_s", inputs.r_s, Layer::Slave),
         ("R_sd", d.out.r_sd, Layer::Desired),
     ] {
-        let text = rotation_text(name, &r);
+        let text = rotation_text(name, &rot);
         egui::CollapsingHeader::new(
             egui::RichText::new(name).color(palette::themed(ui, l.color())),
         )
-        .default_open(name == "R_sd")
+        .id_salt((name, r.compact))
+        .default_open(name == "R_sd" && !r.compact)
         .show(ui, |ui| {
             ui.add(
                 egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
