@@ -345,6 +345,34 @@ fn snapshot_every_step_light() {
     snapshot_every_step("light");
 }
 
+/// `iom-viz --lesson FILE` refuses a bad file with its typed error before opening a window.
+#[test]
+fn native_lesson_flag_reports_a_bad_file() {
+    let dir = std::env::temp_dir().join(format!("iom-viz-lesson-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, lesson::BUILTIN.replacen("\"slave\"", "\"salve\"", 1)).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_iom-viz"))
+        .arg("--lesson")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("lesson step 1: unknown layer \"salve\""),
+        "{err}"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_iom-viz"))
+        .arg("--lesson")
+        .arg(dir.join("missing.toml"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 fn rotvec() -> impl Strategy<Value = nalgebra::Vector3<f64>> {
     (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, 0.0f64..PI).prop_filter_map(
         "non-zero axis",

@@ -201,6 +201,7 @@ fn start_options_load_the_arm_with_its_package_path() {
         app.apply_start(&iom_viz::app::NativeStart {
             urdf: Some(urdf.display().to_string()),
             package_paths,
+            ..Default::default()
         });
         assert_eq!(app.mode, Mode::Robot);
         let mut h = view_harness(app, [320.0, 280.0], IomApp::robot_view_ui);

@@ -444,6 +444,9 @@ pub struct NativeStart {
     /// Folders that `package://NAME/…` mesh URIs are resolved against (besides the URDF's
     /// own folder and its parents).
     pub package_paths: Vec<String>,
+    /// A lesson file replacing the built-in lesson (read and checked before the window
+    /// opens).
+    pub lesson: Option<String>,
 }
 
 /// Open the app natively (`cargo run --release` with no subcommand).
@@ -455,6 +458,11 @@ pub fn run_native() -> Result<(), String> {
 /// [`run_native`] with a URDF arm and package paths.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_native_with(start: NativeStart) -> Result<(), String> {
+    if let Some(path) = &start.lesson {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let steps = geometry_mode::lesson::parse(&text).map_err(|e| format!("{path}: {e}"))?;
+        geometry_mode::lesson::install(steps);
+    }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])

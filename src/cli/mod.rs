@@ -40,6 +40,10 @@ pub struct Cli {
     /// against (repeatable; the URDF's own folder and its parents are always tried).
     #[arg(long = "package-path")]
     pub package_paths: Vec<std::path::PathBuf>,
+    /// The app (no subcommand): a lesson file in the format of `assets/lesson.toml`,
+    /// instead of the built-in lesson (docs/teaching.md).
+    #[arg(long)]
+    pub lesson: Option<std::path::PathBuf>,
 }
 
 /// Subcommands.
@@ -163,9 +167,11 @@ pub fn run_map(args: &MapArgs) -> anyhow::Result<ExitCode> {
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    if cli.command.is_some() && (cli.urdf.is_some() || !cli.package_paths.is_empty()) {
+    if cli.command.is_some()
+        && (cli.urdf.is_some() || !cli.package_paths.is_empty() || cli.lesson.is_some())
+    {
         eprintln!(
-            "iom-viz: --urdf and --package-path are for the app (no subcommand); \
+            "iom-viz: --urdf, --package-path and --lesson are for the app (no subcommand); \
              `serve` and `replay` take --robot"
         );
         return ExitCode::from(2);
@@ -188,6 +194,7 @@ pub fn main() -> ExitCode {
         #[cfg(feature = "app")]
         None => crate::app::run_native_with(crate::app::NativeStart {
             urdf: cli.urdf.as_ref().map(|p| p.display().to_string()),
+            lesson: cli.lesson.as_ref().map(|p| p.display().to_string()),
             package_paths: cli
                 .package_paths
                 .iter()
