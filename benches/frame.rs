@@ -47,8 +47,9 @@ fn benches(c: &mut Criterion) {
         // callbacks, lay out their labels and run the gizmo (the GPU work itself is not
         // measured: there is no GPU here).
         app.shell.has_renderer = true;
-        app.geometry.lesson = lesson_step;
-        app.geometry.apply_lesson_step();
+        if let Some(i) = lesson_step {
+            app.geometry.enter_lesson_step(i);
+        }
         // Warm up fonts and layout caches like a running app.
         for _ in 0..3 {
             frame(&ctx, |ui| app.ui(ui));
