@@ -219,7 +219,11 @@ impl GeometryMode {
     /// area); the gizmo edits the inputs.
     pub fn views(&mut self, ui: &mut egui::Ui, has_renderer: bool) {
         let avail = ui.available_rect_before_wrap();
-        let side_by_side = avail.width() >= avail.height() * 0.9;
+        // The lesson folds the readouts' matrices, which widens this area: side by side
+        // only where each view stays at least square there, since a tall view crops the
+        // ball at the step's camera distance.
+        let ratio = if self.lesson.is_some() { 2.0 } else { 0.9 };
+        let side_by_side = avail.width() >= avail.height() * ratio;
         let (a, b) = if side_by_side {
             let mid = avail.center().x;
             (
