@@ -208,16 +208,18 @@ impl IomApp {
             }
             .ui(ui)
         });
-        if self.geometry.lesson.is_some() {
+        if let Some(step) = self.geometry.lesson {
+            let mut event = None;
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| {
-                let g = &mut self.geometry;
-                LessonPanel {
-                    step: &mut g.lesson,
-                    lemma: &mut g.lemma,
+                event = LessonPanel {
+                    step,
+                    tour: &mut self.geometry.tour,
                 }
-                .ui(ui)
+                .ui(ui);
             });
+            self.lesson_event(event);
         }
+        self.follow_lesson_robot();
         self.plots_and_tuning(ui);
         let mut lanes = None;
         egui::Panel::left("iom_inputs")
@@ -257,19 +259,30 @@ impl IomApp {
         if let Some((method, side_by_side)) = lanes {
             self.set_robot_lanes(method, side_by_side);
         }
+        let mut drawn = geometry_mode::lesson::Drawn::default();
+        let emphasis = self.geometry.emphasis(ui);
         egui::Panel::right("iom_readouts")
             .resizable(true)
             .default_size(290.0)
             .show_inside(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let g = &self.geometry;
-                    Readouts {
+                    drawn = Readouts {
                         inputs: &g.inputs,
                         derived: &g.derived,
+                        sweep_theta: g.sweep_theta(),
+                        compact: g.lesson.is_some(),
+                        inset: g.shows(geometry_mode::lesson::Extra::Inset),
+                        emphasis,
+                        right_angle: g
+                            .lesson_step()
+                            .is_some_and(|s| s.shows(geometry_mode::lesson::Extra::RightAngle)),
                     }
                     .ui(ui)
                 });
             });
+        self.geometry.tour.drawn.right_angle = drawn.right_angle;
+        self.geometry.tour.drawn.inset = drawn.inset;
         egui::CentralPanel::default().show_inside(ui, |ui| match self.mode {
             Mode::Robot => self.robot_views(ui),
             Mode::Geometry => self.geometry.views(ui, self.shell.has_renderer),
@@ -431,6 +444,9 @@ pub struct NativeStart {
     /// Folders that `package://NAME/…` mesh URIs are resolved against (besides the URDF's
     /// own folder and its parents).
     pub package_paths: Vec<String>,
+    /// A lesson file replacing the built-in lesson (read and checked before the window
+    /// opens).
+    pub lesson: Option<String>,
 }
 
 /// Open the app natively (`cargo run --release` with no subcommand).
@@ -442,6 +458,11 @@ pub fn run_native() -> Result<(), String> {
 /// [`run_native`] with a URDF arm and package paths.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_native_with(start: NativeStart) -> Result<(), String> {
+    if let Some(path) = &start.lesson {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let steps = geometry_mode::lesson::parse(&text).map_err(|e| format!("{path}: {e}"))?;
+        geometry_mode::lesson::install(steps);
+    }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])

@@ -3,11 +3,15 @@
 //! and the distance from R_s along γ (eq 9) with θ_min marked.
 
 use eframe::egui;
-use egui_plot::{Line, Plot, PlotPoints, VLine};
+use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
 
+use super::insets;
+use super::lesson::Drawn;
 use super::model::{Derived, Inputs};
+use crate::app::render::palette::Emphasis;
 use crate::app::render::palette::{self, Layer};
 use crate::geometry::Degeneracy;
+use crate::geometry::fop;
 use crate::geometry::so3::{self, Rot};
 
 /// Text of one rotation as quaternion, rotation vector and matrix.
@@ -47,16 +51,32 @@ pub struct Readouts<'a> {
     pub inputs: &'a Inputs,
     /// The mapping and the geometry derived from `inputs`.
     pub derived: &'a Derived,
+    /// The lesson's θ sweep: where its marker is on the d(θ) plot.
+    pub sweep_theta: Option<f64>,
+    /// The lesson's right angle at R⊥: show the readout log(R_sᵀR⊥)·κ.
+    pub right_angle: bool,
+    /// The lesson's Fig. 4 inset: the Euclidean picture of this case.
+    pub inset: bool,
+    /// The rotations' matrices folded at first (the lesson: more room for the views).
+    pub compact: bool,
+    /// The views' emphasis (the insets dim what the views dim).
+    pub emphasis: Emphasis,
 }
 
 impl Readouts<'_> {
-    /// Draw the panel.
-    pub fn ui(&mut self, ui: &mut egui::Ui) {
-        readouts_ui(self.inputs, self.derived, ui);
+    /// Draw the panel; which of the lesson's insets it drew.
+    pub fn ui(&mut self, ui: &mut egui::Ui) -> Drawn {
+        readouts_ui(self, ui);
+        Drawn {
+            sweep: false,
+            right_angle: self.right_angle,
+            inset: self.inset,
+        }
     }
 }
 
-fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
+fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
+    let (inputs, d) = (r.inputs, r.derived);
     ui.heading("Readouts");
     ui.label(format!("method: {}", inputs.method.name()));
     egui::Grid::new("readouts")
@@ -81,6 +101,15 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
             );
             ui.label(deg(d.fop.degenerate_margin));
             ui.end_row();
+            if r.right_angle {
+                ui.colored_label(
+                    palette::themed(ui, Layer::Perpendicular.color()),
+                    "log(R_s^T R_perp)·κ",
+                )
+                .on_hover_text("zero at the foot of perpendicular: the right angle at R_perp");
+                ui.label(format!("{:+.2e}", d.foot_check));
+                ui.end_row();
+            }
         });
     match d.fop.status {
         Degeneracy::Regular => {
@@ -99,17 +128,31 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
             );
         }
     }
+    for (on, paint) in [
+        (
+            r.right_angle,
+            insets::tangent as fn(&egui::Ui, egui::Rect, &Derived, &Emphasis),
+        ),
+        (r.inset, insets::euclid),
+    ] {
+        if on {
+            let size = egui::vec2(ui.available_width().min(insets::SIZE.x), insets::SIZE.y);
+            let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+            paint(ui, rect, d, &r.emphasis);
+        }
+    }
     ui.separator();
-    for (name, r, l) in [
+    for (name, rot, l) in [
         ("R_m", inputs.r_m, Layer::Master),
         ("R_s", inputs.r_s, Layer::Slave),
         ("R_sd", d.out.r_sd, Layer::Desired),
     ] {
-        let text = rotation_text(name, &r);
+        let text = rotation_text(name, &rot);
         egui::CollapsingHeader::new(
             egui::RichText::new(name).color(palette::themed(ui, l.color())),
         )
-        .default_open(name == "R_sd")
+        .id_salt((name, r.compact))
+        .default_open(name == "R_sd" && !r.compact)
         .show(ui, |ui| {
             ui.add(
                 egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
@@ -136,5 +179,10 @@ fn readouts_ui(inputs: &Inputs, d: &Derived, ui: &mut egui::Ui) {
         .show(ui, |p| {
             p.line(Line::new("d", pts).color(curve));
             p.vline(VLine::new("θ_min", d.fop.theta_min).color(fop));
+            if let Some(t) = r.sweep_theta {
+                let g = fop::on_curve(&inputs.r_m, &d.kappa, t);
+                let at = [t, so3::distance(&inputs.r_s, &g)];
+                p.points(Points::new("γ(θ)", vec![at]).radius(5.0).color(fop));
+            }
         });
 }
