@@ -220,7 +220,18 @@ fn envelope_into(
     }
     let base = mesh.vertices.len() as u32;
     let mut n_cols = 0u32;
-    let hw = 0.5 * width;
+    // egui's own line widths: a core of width − feather, faded out over the feather on
+    // each side (so the line covers its width on average); a line thinner than the
+    // feather is all fringe, its colour thinned in proportion.
+    let (inner, outer, color) = if width > feather {
+        (0.5 * (width - feather), 0.5 * (width + feather), color)
+    } else {
+        (
+            0.0,
+            feather,
+            color.gamma_multiply(width / feather.max(f32::MIN_POSITIVE)),
+        )
+    };
     // The band's screen y range per column: (top, bottom), top < bottom on screen.
     let mut push = |mesh: &mut Mesh, c: usize, lo: f64, hi: f64| {
         let x = transform.position_from_point_x(cols.t0 + (c as f64 + 0.5) * cols.dt);
@@ -228,12 +239,12 @@ fn envelope_into(
             transform.position_from_point_y(hi),
             transform.position_from_point_y(lo),
         );
-        let (top, bottom) = (ya.min(yb) - hw, ya.max(yb) + hw);
+        let (top, bottom) = (ya.min(yb), ya.max(yb));
         for (y, col) in [
-            (top - feather, egui::Color32::TRANSPARENT),
-            (top, color),
-            (bottom, color),
-            (bottom + feather, egui::Color32::TRANSPARENT),
+            (top - outer, egui::Color32::TRANSPARENT),
+            (top - inner, color),
+            (bottom + inner, color),
+            (bottom + outer, egui::Color32::TRANSPARENT),
         ] {
             mesh.colored_vertex(egui::pos2(x, y), col);
         }
@@ -397,7 +408,8 @@ mod tests {
     }
 
     /// The band covers every point of its column and the segment from the column before
-    /// (thickened by half the width), no more than that, and has four vertices a column.
+    /// (thickened as egui thickens a line: a core of width − feather, a fringe of the
+    /// feather), no more than that, and has four vertices a column.
     #[test]
     fn envelope_covers_the_points_and_joins_the_columns() {
         let cols = Columns {
@@ -423,8 +435,9 @@ mod tests {
             let x = tr.position_from_point_x((c as f64 + 0.5) * 0.01);
             assert!(v.iter().all(|v| (v.pos.x - x).abs() < 1e-3));
             let (top, bottom) = (v[1].pos.y, v[2].pos.y);
-            assert_eq!(v[0].pos.y, top - feather);
-            assert_eq!(v[3].pos.y, bottom + feather);
+            // egui's widths: a core of width − feather, a fringe out to width + feather.
+            assert!((v[0].pos.y - (top - feather)).abs() < 1e-3);
+            assert!((v[3].pos.y - (bottom + feather)).abs() < 1e-3);
             assert_eq!(
                 (v[0].color, v[1].color),
                 (egui::Color32::TRANSPARENT, egui::Color32::RED)
@@ -440,11 +453,11 @@ mod tests {
             let lo = ys.iter().copied().fold(f32::INFINITY, f32::min);
             let hi = ys.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             assert!(
-                (top - (lo - 0.75)).abs() < 1e-3,
+                (top - (lo - 0.25)).abs() < 1e-3,
                 "column {c}: {top} vs {lo}"
             );
             assert!(
-                (bottom - (hi + 0.75)).abs() < 1e-3,
+                (bottom - (hi + 0.25)).abs() < 1e-3,
                 "column {c}: {bottom} vs {hi}"
             );
         }
