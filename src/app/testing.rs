@@ -13,8 +13,9 @@ pub use super::net::ClientState;
 #[cfg(native_net)]
 pub use super::net::embedded::EngineKind;
 pub use super::plots::{PlotsPanel, Quantity};
+pub use super::render::gpu::{ShownLabel, ViewLabels, shown_labels};
 pub use super::render::palette::{Emphasis, Layer, for_light, missing_glyphs};
-pub use super::render::{camera, install};
+pub use super::render::{camera, install, label_layout};
 #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
 pub use super::replay::markers::EntryKind as MarkerKind;
 pub use super::robot_mode::GIZMO_SIZE;

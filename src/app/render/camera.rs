@@ -1,4 +1,5 @@
-//! A reusable orbit camera (z up): drag to rotate, scroll to zoom, reset.
+//! A reusable orbit camera (z up): drag (or one finger) to rotate, scroll or pinch to
+//! zoom, reset.
 //!
 //! Right-handed world, wgpu clip space (depth 0..1). Used by every 3D view.
 
@@ -77,16 +78,32 @@ impl OrbitCamera {
         self.clip_from_view(aspect) * self.view_from_world()
     }
 
-    /// Update from a drag/scroll response on the view's rect; returns `true` if moved.
+    /// Update from a drag/scroll/pinch response on the view's rect; returns `true` if
+    /// moved. One finger orbits as the mouse does (the browser turns the first touch into
+    /// the primary pointer); a pinch over the view zooms and, while two fingers are down,
+    /// does not orbit (the first finger's pointer drag is part of the pinch). Ctrl+scroll
+    /// and trackpad pinch zoom too (egui reports them as a zoom factor).
     pub fn handle(&mut self, ui: &egui::Ui, response: &egui::Response) -> bool {
         let mut moved = false;
-        if response.dragged_by(egui::PointerButton::Primary)
-            || response.dragged_by(egui::PointerButton::Secondary)
+        let touch = ui.input(|i| i.multi_touch());
+        if touch.is_none()
+            && (response.dragged_by(egui::PointerButton::Primary)
+                || response.dragged_by(egui::PointerButton::Secondary))
         {
             let d = response.drag_delta();
             self.yaw -= d.x * 0.008;
             self.pitch = (self.pitch + d.y * 0.008).clamp(-1.55, 1.55);
             moved = d != egui::Vec2::ZERO;
+        }
+        let zoom = match touch {
+            Some(t) if response.rect.contains(t.start_pos) => t.zoom_delta,
+            Some(_) => 1.0,
+            None if response.hovered() => ui.input(|i| i.zoom_delta()),
+            None => 1.0,
+        };
+        if zoom.is_finite() && zoom > 0.0 && zoom != 1.0 {
+            self.distance = (self.distance / zoom).clamp(1.0, 100.0);
+            moved = true;
         }
         if response.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);

@@ -1,5 +1,5 @@
-//! The transform gizmo of the frames view and the robot view: one drag helper, and the
-//! conversions between this app's types (nalgebra, the orbit camera) and
+//! The transform gizmo of the frames view and the robot view: one drag helper (mouse or
+//! touch), and the conversions between this app's types (nalgebra, the orbit camera) and
 //! transform-gizmo-egui's (mint).
 
 use eframe::egui;
@@ -47,8 +47,30 @@ pub fn drag(
         ..Default::default()
     });
     let sub = ui.new_child(egui::UiBuilder::new().max_rect(view));
+    if touch_press(&sub, view) {
+        // A touch lands without hovering first: the press frame is the gizmo's only
+        // chance to pick a handle, and its hover test (a widget under the pointer, hit
+        // tested against the last frame) cannot have seen this position yet. Run that
+        // frame's pick with the finger's position, then draw as usual.
+        let pos = sub.input(|i| i.pointer.hover_pos()).unwrap_or_default();
+        let _ = gizmo.update(
+            GizmoInteraction {
+                cursor_pos: (pos.x, pos.y),
+                hovered: true,
+                drag_started: true,
+                dragging: true,
+            },
+            &[transform(p, r)],
+        );
+    }
     let (_, out) = gizmo.interact(&sub, &[transform(p, r)])?;
     out.first().and_then(pose)
+}
+
+/// True on the frame a finger comes down inside `view`, on top of everything else there.
+fn touch_press(ui: &egui::Ui, view: egui::Rect) -> bool {
+    ui.input(|i| i.any_touches() && i.pointer.button_pressed(egui::PointerButton::Primary))
+        && ui.rect_contains_pointer(view)
 }
 
 /// A camera matrix in the gizmo's row-major f64 form.

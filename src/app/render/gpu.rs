@@ -18,6 +18,7 @@ use eframe::egui_wgpu::{self, wgpu};
 use nalgebra::Matrix4;
 
 use super::camera::{self, OrbitCamera};
+use super::label_layout::{self, LabelBox, Placement};
 use super::scene::{LineVertex, Scene3d, TriVertex};
 
 #[repr(C)]
@@ -434,8 +435,90 @@ fn to_cols(m: &Matrix4<f32>) -> [[f32; 4]; 4] {
     out
 }
 
-/// Paint `scene` into `rect` as seen by `cam`, then its labels. `id` keys the view's
-/// GPU target. Returns the clip-from-world matrix used (for gizmos and picking).
+/// Space between a label's text and the edge of its background, points.
+const LABEL_PAD: f32 = 2.0;
+/// Strokes at least this wide (pixels) are what labels keep off, besides the markers of
+/// their anchors.
+const OBSTACLE_MIN_WIDTH: f32 = 3.0;
+/// The most stroke samples a view hands the label layout (it costs labels × samples).
+const MAX_STROKE_SAMPLES: usize = 1500;
+/// Screen distance between stroke samples along a segment, points.
+const STROKE_SAMPLE_STEP: f32 = 10.0;
+/// Size of the square around an anchor that other labels keep off, points.
+const ANCHOR_MARK: f32 = 10.0;
+
+/// One label a view drew this frame: its text, what it asked for and where it went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShownLabel {
+    /// The text.
+    pub text: String,
+    /// The anchor on screen, the label's size and its requested offset.
+    pub request: LabelBox,
+    /// Where [`label_layout::layout`] put it.
+    pub placement: Placement,
+}
+
+/// The labels one view drew in its last frame, for tests and tooling: read them with
+/// [`shown_labels`]. Labels whose anchor was behind the camera are left out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewLabels {
+    /// The view's 3D area.
+    pub view: egui::Rect,
+    /// The labels in the scene's order.
+    pub labels: Vec<ShownLabel>,
+    /// True when the layout had to stack the labels (no room near their anchors).
+    pub stacked: bool,
+}
+
+fn labels_key(id: egui::Id) -> egui::Id {
+    id.with("iom_labels")
+}
+
+/// The labels the view painted with `id` (the id given to [`show`]) drew last frame.
+pub fn shown_labels(ctx: &egui::Context, id: egui::Id) -> Option<Arc<ViewLabels>> {
+    ctx.data(|d| d.get_temp(labels_key(id)))
+}
+
+/// What labels keep off: the markers of every label's anchor, and samples along the
+/// wide strokes (curves, links, markers) as the camera sees them.
+fn label_obstacles(
+    strokes: &[([f32; 3], [f32; 3], f32)],
+    boxes: &[LabelBox],
+    m: &Matrix4<f32>,
+    rect: egui::Rect,
+) -> Vec<egui::Rect> {
+    let mut out: Vec<egui::Rect> = boxes
+        .iter()
+        .map(|b| egui::Rect::from_center_size(b.anchor, egui::Vec2::splat(ANCHOR_MARK)))
+        .collect();
+    let near = rect.expand(20.0);
+    for &(a, b, width) in strokes {
+        let (Some(pa), Some(pb)) = (camera::project(m, rect, a), camera::project(m, rect, b))
+        else {
+            continue;
+        };
+        let n = ((pb - pa).length() / STROKE_SAMPLE_STEP)
+            .ceil()
+            .clamp(0.0, 64.0) as usize;
+        for k in 0..=n {
+            if out.len() >= MAX_STROKE_SAMPLES {
+                return out;
+            }
+            let p = pa + (pb - pa) * (k as f32 / n.max(1) as f32);
+            if near.contains(p) {
+                out.push(egui::Rect::from_center_size(
+                    p,
+                    egui::Vec2::splat(width.max(4.0)),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Paint `scene` into `rect` as seen by `cam`, then its labels, placed by
+/// [`label_layout::layout`] (inside `rect`, never overlapping; a leader line where a label
+/// moved away from its anchor; see [`shown_labels`]). `id` keys the view's GPU target. Returns the clip-from-world matrix used (for gizmos and picking).
 pub fn show(
     ui: &mut egui::Ui,
     rect: egui::Rect,
@@ -457,6 +540,7 @@ pub fn show(
     let h = (rect.height() * ppp).round().max(1.0) as u32;
     let m = cam.clip_from_world(rect.width() / rect.height().max(1.0));
     let [r, g, b, _] = background.to_array();
+    let stroke_samples: Vec<_> = scene.wide_strokes(OBSTACLE_MIN_WIDTH).collect();
     let cb = SceneCallback {
         id: id.value(),
         size: [w, h],
@@ -476,38 +560,54 @@ pub fn show(
     let painter = ui.painter_at(rect);
     painter.add(egui_wgpu::Callback::new_paint_callback(rect, cb));
     let font = egui::FontId::proportional(13.0);
-    // Greedy placement: try the requested offset, then below / left / below-left, and
-    // keep the first spot that overlaps no label placed before.
-    let mut placed: Vec<egui::Rect> = Vec::new();
+    let mut projected = Vec::with_capacity(scene.labels.len());
+    let mut boxes = Vec::with_capacity(scene.labels.len());
     for l in &scene.labels {
         let Some(anchor) = camera::project(&m, rect, l.pos) else {
             continue;
         };
         let galley = painter.layout_no_wrap(l.text.clone(), font.clone(), l.color);
-        let size = galley.size();
-        let at = |dx: f32, dy: f32| {
-            egui::Rect::from_min_size(anchor + egui::vec2(dx, dy - size.y), size).expand(2.0)
-        };
-        let (dx, dy) = (l.offset[0], l.offset[1]);
-        let candidates = [
-            at(dx, dy),
-            at(dx, dy + size.y + 10.0),
-            at(-dx - size.x, dy),
-            at(-dx - size.x, dy + size.y + 10.0),
-            at(dx, dy - size.y - 6.0),
-            at(-dx - size.x, dy - size.y - 6.0),
-            at(dx, dy + 2.0 * size.y + 14.0),
-        ];
-        let free = |c: &egui::Rect| !placed.iter().any(|p| p.intersects(*c));
-        let r = candidates
-            .iter()
-            .copied()
-            .find(|c| free(c) && rect.contains_rect(*c))
-            .or_else(|| candidates.iter().copied().find(free))
-            .unwrap_or(candidates[0]);
-        placed.push(r);
-        painter.rect_filled(r, 3.0, background.gamma_multiply(0.75));
-        painter.galley(r.min + egui::vec2(2.0, 2.0), galley, l.color);
+        // The text's bottom-left corner sits at the requested offset, inside a
+        // LABEL_PAD-wide background.
+        boxes.push(LabelBox {
+            anchor,
+            size: galley.size() + egui::Vec2::splat(2.0 * LABEL_PAD),
+            offset: egui::vec2(l.offset[0] - LABEL_PAD, l.offset[1] + LABEL_PAD),
+        });
+        projected.push((l, galley));
     }
+    let obstacles = label_obstacles(&stroke_samples, &boxes, &m, rect);
+    let layout = label_layout::layout(&boxes, &obstacles, rect, &label_layout::Params::default());
+    for p in &layout.placements {
+        if let Some([a, b]) = p.leader() {
+            painter.line_segment([a, b], egui::Stroke::new(1.0, Color32::GRAY));
+        }
+    }
+    for ((l, galley), p) in projected.iter().zip(&layout.placements) {
+        let Some(r) = p.rect() else { continue };
+        painter.rect_filled(r, 3.0, background.gamma_multiply(0.75));
+        painter.galley(
+            r.min + egui::Vec2::splat(LABEL_PAD),
+            galley.clone(),
+            l.color,
+        );
+    }
+    let shown = ViewLabels {
+        view: rect,
+        labels: projected
+            .iter()
+            .map(|(l, _)| l.text.clone())
+            .zip(boxes)
+            .zip(layout.placements.iter().copied())
+            .map(|((text, request), placement)| ShownLabel {
+                text,
+                request,
+                placement,
+            })
+            .collect(),
+        stacked: layout.stacked,
+    };
+    ui.ctx()
+        .data_mut(|d| d.insert_temp(labels_key(id), Arc::new(shown)));
     m
 }

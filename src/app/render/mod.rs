@@ -1,10 +1,12 @@
 //! Everything the app draws with: the 3D renderer (a CPU [`Scene3d`] per view, painted by
-//! the wgpu pipeline of [`gpu`]), the orbit [`camera`], the conversions to the transform
-//! gizmo ([`gizmo`]) and the [`palette`] that holds every colour of the app.
+//! the wgpu pipeline of [`gpu`], its labels placed by [`label_layout`]), the orbit
+//! [`camera`], the conversions to the transform gizmo ([`gizmo`]) and the [`palette`]
+//! that holds every colour of the app.
 
 pub mod camera;
 pub mod gizmo;
 pub mod gpu;
+pub mod label_layout;
 pub mod palette;
 pub mod scene;
 

@@ -244,6 +244,18 @@ impl Scene3d {
             }));
     }
 
+    /// The segments drawn at least `min_width_px` wide, as (end, end, width in pixels);
+    /// a marker is a segment with equal ends. Labels keep off them where they can.
+    pub(super) fn wide_strokes(
+        &self,
+        min_width_px: f32,
+    ) -> impl Iterator<Item = ([f32; 3], [f32; 3], f32)> + '_ {
+        self.lines
+            .chunks_exact(6)
+            .filter(move |q| q[0].params[2] >= min_width_px)
+            .map(|q| (q[0].a, q[0].b, q[0].params[2]))
+    }
+
     /// Number of triangle vertices so far (3 per triangle).
     pub fn triangle_vertices(&self) -> usize {
         self.tris.len()
