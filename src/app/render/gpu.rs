@@ -578,9 +578,9 @@ pub fn show(
     }
     let obstacles = label_obstacles(&stroke_samples, &boxes, &m, rect);
     let layout = label_layout::layout(&boxes, &obstacles, rect, &label_layout::Params::default());
-    for p in &layout.placements {
+    for ((l, _), p) in projected.iter().zip(&layout.placements) {
         if let Some([a, b]) = p.leader() {
-            painter.line_segment([a, b], egui::Stroke::new(1.0, Color32::GRAY));
+            painter.line_segment([a, b], egui::Stroke::new(1.0, l.color.gamma_multiply(0.7)));
         }
     }
     for ((l, galley), p) in projected.iter().zip(&layout.placements) {
