@@ -226,6 +226,64 @@ async function urdfScenario(browser) {
   await page.close();
 }
 
+// Touch on a touch-screen page (playwright's hasTouch, fingers sent through CDP's
+// Input.dispatchTouchEvent): one finger dragged over the ball view orbits its camera, two
+// fingers spread over it zoom in; read back through data-iom-cam ("yaw,pitch,distance").
+async function touchScenario(browser) {
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, hasTouch: true });
+  const page = await context.newPage();
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  await page.goto(`http://127.0.0.1:${port}/`, { timeout: 10000 });
+  const ready = await waitInPage(page, "the camera hook", () => document.body.getAttribute("data-iom-cam") !== null, null, 90000);
+  if (!ready) {
+    await page.screenshot({ path: join(outDir, "browser-touch-failed.png") });
+    await context.close();
+    return;
+  }
+  const cam = async () => (await page.getAttribute("body", "data-iom-cam")).split(",").map(Number);
+  const cdp = await context.newCDPSession(page);
+  const touch = (type, points) => cdp.send("Input.dispatchTouchEvent", {
+    type, touchPoints: points.map(([x, y], id) => ({ x, y, id })),
+  });
+  // Frames are slow under SwiftShader: give each finger step time to become a frame.
+  const pause = () => page.waitForTimeout(120);
+  // The ball view is the upper middle of the window at 1280 x 800 (about x 360..810,
+  // y 80..420); the frames view and its gizmo are below it.
+  const [x0, y0] = [480, 330];
+  const before = await cam();
+  await touch("touchStart", [[x0, y0]]);
+  await pause();
+  for (let k = 1; k <= 8; k++) {
+    await touch("touchMove", [[x0 + 15 * k, y0 - 3 * k]]);
+    await pause();
+  }
+  await touch("touchEnd", []);
+  await waitInPage(page, "the camera to orbit", ([yaw]) =>
+    Number(document.body.getAttribute("data-iom-cam").split(",")[0]) !== yaw, [before[0]], 30000);
+  const orbited = await cam();
+  check(orbited[0] < before[0] - 0.3 && orbited[2] === before[2],
+    `one finger orbits the ball view (yaw ${before[0]} -> ${orbited[0]}, distance ${before[2]} -> ${orbited[2]})`);
+  const [cx, cy] = [585, 250];
+  const at = (d) => [[cx - d / 2, cy], [cx + d / 2, cy]];
+  await touch("touchStart", at(80));
+  await pause();
+  for (let k = 1; k <= 8; k++) {
+    await touch("touchMove", at(80 + 20 * k));
+    await pause();
+  }
+  await touch("touchEnd", []);
+  await waitInPage(page, "the camera to zoom", ([d]) =>
+    Number(document.body.getAttribute("data-iom-cam").split(",")[2]) !== d, [orbited[2]], 30000);
+  const zoomed = await cam();
+  check(zoomed[2] < orbited[2] / 1.5,
+    `two fingers spread zoom the ball view in (distance ${orbited[2]} -> ${zoomed[2]})`);
+  await page.screenshot({ path: join(outDir, "browser-touch.png") });
+  check(errors.length === 0, `touch: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  await context.close();
+}
+
 const port = await freePort();
 const webDir = process.env.IOM_WEB_DIR || join(root, "target", "web");
 cpSync(join(root, "assets", "robots", "so100"), join(webDir, "robots", "so100"), { recursive: true });
@@ -279,6 +337,7 @@ try {
   await liveScenario(browser);
   await scriptScenario(browser);
   await urdfScenario(browser);
+  await touchScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);

@@ -4,8 +4,9 @@
 //! into an offscreen colour + depth target of the rect's pixel size (depth-tested, lines
 //! as screen-space quads with an analytic anti-aliased edge, see `shader.wgsl`), and
 //! `paint` blits that target into egui's render pass. Labels are egui text projected from
-//! 3D. Rendering offscreen keeps the renderer independent of egui's own pass settings (no
-//! depth buffer or MSAA needed there), on native Vulkan, lavapipe and WebGL2 alike.
+//! 3D and placed by [`super::label_layout`]. Rendering offscreen keeps the renderer
+//! independent of egui's own pass settings (no depth buffer or MSAA needed there), on
+//! native Vulkan, lavapipe and WebGL2 alike.
 //!
 //! Every view keeps its own target, keyed by an id, so several views can share a frame.
 
@@ -518,7 +519,8 @@ fn label_obstacles(
 
 /// Paint `scene` into `rect` as seen by `cam`, then its labels, placed by
 /// [`label_layout::layout`] (inside `rect`, never overlapping; a leader line where a label
-/// moved away from its anchor; see [`shown_labels`]). `id` keys the view's GPU target. Returns the clip-from-world matrix used (for gizmos and picking).
+/// moved away from its anchor; see [`shown_labels`]). `id` keys the view's GPU target.
+/// Returns the clip-from-world matrix used (for gizmos and picking).
 pub fn show(
     ui: &mut egui::Ui,
     rect: egui::Rect,

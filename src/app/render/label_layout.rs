@@ -202,6 +202,16 @@ pub fn layout(labels: &[LabelBox], obstacles: &[Rect], view: Rect, params: &Para
     for &i in &live {
         let l = &labels[i];
         let nominal = l.nominal();
+        // Only the obstacles some candidate can touch (views hand over many stroke
+        // samples; each label reaches few of them).
+        let reach = candidates(l, gap)
+            .map(|c| clamp_into(c, &inner))
+            .fold(Rect::NOTHING, |a, c| a.union(c));
+        let near: Vec<Rect> = obstacles
+            .iter()
+            .filter(|o| overlap_area(o, &reach) > 0.0)
+            .copied()
+            .collect();
         let best = candidates(l, gap)
             .map(|spot| {
                 let c = clamp_into(spot, &inner);
@@ -209,7 +219,7 @@ pub fn layout(labels: &[LabelBox], obstacles: &[Rect], view: Rect, params: &Para
                     .iter()
                     .map(|p| overlap_area(&c, &p.expand(gap)))
                     .sum();
-                let hidden: f32 = obstacles.iter().map(|o| overlap_area(&c, o)).sum();
+                let hidden: f32 = near.iter().map(|o| overlap_area(&c, o)).sum();
                 // Another spot around the anchor is cheap; being pushed in from the
                 // edge (onto the anchor, off the side it was meant for) is not.
                 let moved =
@@ -448,6 +458,27 @@ mod tests {
             }
         }
         Ok(())
+    }
+
+    #[test]
+    fn the_raster_check_sees_overlaps_and_escapes() {
+        let p = Params::default();
+        let at = |x: f32, y: f32| Placement::Placed {
+            rect: Rect::from_min_size(pos2(x, y), vec2(40.0, 16.0)),
+            leader: None,
+        };
+        let of = |placements| Layout {
+            placements,
+            stacked: false,
+        };
+        assert!(valid_by_raster(&of(vec![at(100.0, 100.0), at(142.0, 100.0)]), view(), &p).is_ok());
+        assert!(
+            valid_by_raster(&of(vec![at(100.0, 100.0), at(139.9, 100.0)]), view(), &p).is_err()
+        );
+        assert!(
+            valid_by_raster(&of(vec![at(100.0, 100.0), at(120.0, 110.0)]), view(), &p).is_err()
+        );
+        assert!(valid_by_raster(&of(vec![at(12.0, 100.0)]), view(), &p).is_err());
     }
 
     #[test]

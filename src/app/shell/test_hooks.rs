@@ -1,13 +1,20 @@
 //! What the page tells its tests (`tests/e2e/browser.mjs`), as `data-iom-*` attributes
 //! on `<body>` and the document title.
 
+use std::cell::Cell;
+
 use super::web::document;
 use crate::app::robot_mode::drive_query_name;
 use crate::app::{IomApp, Mode};
 
-/// The hooks after a frame: ready after the second frame; every 10th frame (plenty for a
-/// test, and it keeps DOM writes off the hot path) what robot mode and the network client
-/// are doing.
+thread_local! {
+    /// The ball view's camera (yaw, pitch, distance) as last written to the page.
+    static LAST_CAMERA: Cell<Option<[f32; 3]>> = const { Cell::new(None) };
+}
+
+/// The hooks after a frame: ready after the second frame; the ball view's camera whenever
+/// it moved; every 10th frame (plenty for a test, and it keeps DOM writes off the hot
+/// path) what robot mode and the network client are doing.
 pub fn after_frame(app: &IomApp) {
     let frames = app.shell.frames;
     if frames == 2 {
@@ -29,6 +36,13 @@ pub fn after_frame(app: &IomApp) {
         && let Some(u) = app.robot.driven_urdf()
     {
         signal_urdf(&u.arm.chain.name, u.triangles(), u.placeholders());
+    }
+    // The camera is said as soon as it changes: a page in geometry mode draws frames only
+    // on input, so a touch gesture may end before a 10th frame.
+    let c = &app.geometry.ball_cam;
+    let cam = [c.yaw, c.pitch, c.distance];
+    if LAST_CAMERA.with(|last| last.replace(Some(cam))) != Some(cam) {
+        signal_camera(c.yaw, c.pitch, c.distance);
     }
     if app.net.state != crate::app::net::ClientState::Off && frames.is_multiple_of(10) {
         signal_live(
@@ -83,5 +97,16 @@ pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, 
             &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
         );
         let _ = b.set_attribute("data-iom-frames", &frames.to_string());
+    }
+}
+
+/// Tell tests where the ball view's orbit camera is: `data-iom-cam` = "yaw,pitch,distance"
+/// (radians, radians, world units) on `<body>`, so that touch and pinch can be checked.
+pub fn signal_camera(yaw: f32, pitch: f32, distance: f32) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute(
+            "data-iom-cam",
+            &format!("{yaw:.4},{pitch:.4},{distance:.4}"),
+        );
     }
 }
