@@ -346,6 +346,9 @@ fn candidates(l: &LabelBox, gap: f32) -> impl Iterator<Item = Rect> + '_ {
     })
 }
 
+/// The most grid steps along one side of the view that step 3 searches.
+const MAX_GRID: usize = 512;
+
 /// The spot on a `step` grid over `inner` nearest to `l`'s requested one that `free`
 /// accepts (ties: the first in row-major order).
 fn nearest_free(
@@ -360,8 +363,10 @@ fn nearest_free(
         4.0
     };
     let want = clamp_into(l.nominal(), inner).min;
+    // At most MAX_GRID steps a side, whatever the view's size: the search stays bounded.
     let axis = |lo: f32, hi: f32| {
-        let n = ((hi - lo) / step).floor().max(0.0) as usize;
+        let step = step.max((hi - lo) / MAX_GRID as f32);
+        let n = ((hi - lo) / step).floor().clamp(0.0, MAX_GRID as f32) as usize;
         (0..=n)
             .map(move |k| lo + k as f32 * step)
             .chain(std::iter::once(hi))
@@ -479,6 +484,26 @@ mod tests {
             valid_by_raster(&of(vec![at(100.0, 100.0), at(120.0, 110.0)]), view(), &p).is_err()
         );
         assert!(valid_by_raster(&of(vec![at(12.0, 100.0)]), view(), &p).is_err());
+    }
+
+    #[test]
+    fn a_huge_crowded_view_stays_bounded() {
+        // A 10⁶-point view with a grid step of half a point: the free-spot search is
+        // capped, and still finds room.
+        let v = Rect::from_min_size(pos2(0.0, 0.0), vec2(1e6, 1e6));
+        let p = Params {
+            grid_step: 0.5,
+            ..Params::default()
+        };
+        let labels: Vec<_> = (0..40).map(|_| label(5e5, 5e5, 60.0, 16.0)).collect();
+        let out = layout(&labels, &[], v, &p);
+        assert_eq!(out.dropped(), 0);
+        let rects: Vec<_> = out.rects().map(|(_, r)| r).collect();
+        for (i, a) in rects.iter().enumerate() {
+            for b in &rects[i + 1..] {
+                assert_eq!(overlap_area(a, b), 0.0);
+            }
+        }
     }
 
     #[test]
