@@ -13,7 +13,7 @@ pub mod app;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod experiment;
-#[cfg(all(feature = "recordings", not(target_arch = "wasm32")))]
+#[cfg(feature = "mcap-native")]
 pub mod formats;
 pub mod geometry;
 pub mod net;

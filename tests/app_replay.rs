@@ -2,7 +2,10 @@
 //! "Record" a scripted robot-mode run, "Stop" (it opens in replay mode), scrub forwards and
 //! back, and compare every lane's replayed R_sd with an independent run of the same
 //! script stepped here; the markers are listed and a click on one seeks there; a truncated
-//! file opens its readable prefix and the banner says so.
+//! file opens its readable prefix and the banner says so. The web's paths: a recording
+//! opened from its bytes replays as the file does, one recorded in memory as the file one,
+//! the keys scrub, and the settings read from the metadata without the command line are
+//! `iom-viz replay`'s.
 #![cfg(all(feature = "app", feature = "recordings", feature = "cli"))]
 
 #[path = "app_support/mod.rs"]
@@ -11,6 +14,7 @@ mod app_support;
 use std::path::PathBuf;
 
 use app_support::app_harness;
+use eframe::egui;
 use egui_kittest::kittest::Queryable;
 use iom_viz::geometry::{Rot, so3};
 use iom_viz::robot::Configuration;
@@ -32,6 +36,17 @@ fn record_and_open(
     egui_kittest::Harness<'static, iom_viz::app::testing::IomApp>,
     PathBuf,
 ) {
+    record_and_open_to(dir, false)
+}
+
+/// [`record_and_open`], recording into memory when `in_memory` (the web's way).
+fn record_and_open_to(
+    dir: &std::path::Path,
+    in_memory: bool,
+) -> (
+    egui_kittest::Harness<'static, iom_viz::app::testing::IomApp>,
+    PathBuf,
+) {
     let path = dir.join("run.mcap");
     let mut h = app_harness([1400.0, 1000.0]);
     h.run_steps(1);
@@ -43,6 +58,7 @@ fn record_and_open(
             .sim
             .set_drive(Drive::Script(ScriptChoice::Rotations(Configuration::Three)));
         app.replay.record_path = path.display().to_string();
+        app.replay.record_in_memory = in_memory;
     }
     h.run_steps(1);
     h.get_by_label("⏺ Record").click();
@@ -247,4 +263,176 @@ fn replay_mode_snapshot() {
     h.state_mut().plots.open = true;
     h.run_steps(3);
     h.snapshot("app_replay_mode");
+}
+
+/// Every lane's last step record, for comparing two replays bit for bit.
+fn lanes_last(app: &iom_viz::app::testing::IomApp) -> Vec<StepRecord> {
+    app.robot
+        .sim
+        .session()
+        .lanes()
+        .iter()
+        .map(|l| *l.last().expect("a step was taken"))
+        .collect()
+}
+
+#[test]
+fn a_recording_opened_from_its_bytes_replays_as_the_file_does() {
+    let dir = out_dir("bytes");
+    let (mut h, path) = record_and_open(&dir);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut h2 = app_harness([1400.0, 1000.0]);
+    h2.run_steps(1);
+    assert!(
+        h2.state_mut().open_recording_bytes("run.mcap", &bytes),
+        "{:?}",
+        h2.state().shell.messages
+    );
+    h2.run_steps(1);
+    let (a, b) = (h.state(), h2.state());
+    let (pa, pb) = (a.replay.player.as_ref().unwrap(), b.replay.player.as_ref().unwrap());
+    assert_eq!(pa.rec.items, pb.rec.items);
+    assert_eq!(pa.rec.settings, pb.rec.settings);
+    assert_eq!(a.robot.sim.methods(), b.robot.sim.methods());
+    let n = pa.len();
+    assert_eq!(pb.len(), n);
+    for k in [1, 999, 1_001, n / 2, n, 3] {
+        h.state_mut().replay_seek(k);
+        h2.state_mut().replay_seek(k);
+        let (la, lb) = (lanes_last(h.state()), lanes_last(h2.state()));
+        assert_eq!(la.len(), 3);
+        for (lane, (ra, rb)) in la.iter().zip(&lb).enumerate() {
+            assert_eq!(ra.t, rb.t, "lane {lane} at {k}");
+            assert_eq!(ra.r_sd, rb.r_sd, "lane {lane} at {k}: R_sd bit for bit");
+            assert_eq!(ra.p_sd, rb.p_sd, "lane {lane} at {k}: p_sd bit for bit");
+            assert_eq!(ra.q, rb.q, "lane {lane} at {k}: joints bit for bit");
+        }
+    }
+    // The keys scrub (no text field has the keyboard): one sample, one second, the ends.
+    h2.state_mut().replay_seek(10);
+    let pos = |h: &egui_kittest::Harness<'static, iom_viz::app::testing::IomApp>| {
+        h.state().replay.player.as_ref().unwrap().position()
+    };
+    for (key, want) in [
+        (egui::Key::ArrowRight, 11),
+        (egui::Key::ArrowLeft, 10),
+        (egui::Key::PageDown, 1_010),
+        (egui::Key::PageUp, 10),
+        (egui::Key::End, n),
+        (egui::Key::Home, 0),
+    ] {
+        h2.key_press(key);
+        h2.run_steps(2);
+        assert_eq!(pos(&h2), want, "{key:?}");
+    }
+}
+
+#[test]
+fn bad_bytes_are_said_and_a_truncated_copy_opens_its_prefix() {
+    let dir = out_dir("bad-bytes");
+    let (h, path) = record_and_open(&dir);
+    let full = h.state().replay.player.as_ref().unwrap().len();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut h2 = app_harness([1000.0, 700.0]);
+    h2.run_steps(1);
+    for (name, bad) in [
+        ("empty.mcap", &b""[..]),
+        ("junk.mcap", &b"not an mcap at all, just text"[..]),
+        ("head.mcap", &bytes[..40]),
+    ] {
+        h2.state_mut().shell.messages.clear();
+        assert!(!h2.state_mut().open_recording_bytes(name, bad), "{name}");
+        assert!(!h2.state().replay.active(), "{name}");
+        let m = &h2.state().shell.messages;
+        assert!(
+            m.iter().any(|m| m.starts_with("Open:") && m.contains(name)),
+            "{name}: {m:?}"
+        );
+    }
+    h2.state_mut().shell.messages.clear();
+    assert!(h2
+        .state_mut()
+        .open_recording_bytes("cut.mcap", &bytes[..bytes.len() / 2]));
+    let app = h2.state();
+    let len = app.replay.player.as_ref().unwrap().len();
+    assert!(len > 0 && len < full, "{len} of {full}");
+    assert!(
+        app.shell.messages.iter().any(|m| m.contains("only the first")),
+        "{:?}",
+        app.shell.messages
+    );
+}
+
+#[test]
+fn a_run_recorded_in_memory_replays_bit_for_bit() {
+    let dir = out_dir("memory");
+    let (mut h, path) = record_and_open_to(&dir, true);
+    assert!(!path.exists(), "nothing written to the file system");
+    let orig = original(h.state());
+    let n = orig[0].len();
+    assert_eq!(h.state().replay.player.as_ref().unwrap().len(), n);
+    for k in [1, 1_500, n] {
+        h.state_mut().replay_seek(k);
+        for (lane, r) in lanes_last(h.state()).iter().enumerate() {
+            assert_eq!(r.r_sd, orig[lane][k - 1].r_sd, "lane {lane} at {k}");
+            assert_eq!(r.t, orig[lane][k - 1].t, "lane {lane} at {k}");
+        }
+    }
+}
+
+#[test]
+fn settings_from_the_metadata_alone_are_the_command_line_s() {
+    use iom_viz::app::testing::replay_settings_from_meta;
+    use iom_viz::cli::replay::EngineArgs;
+    use iom_viz::geometry::Method;
+    let cases = [
+        EngineArgs::default(),
+        EngineArgs {
+            engine: Some("ideal".into()),
+            kappa: Some("0,0.6,0.8".into()),
+            no_bias: true,
+            q5_joint: Some("wrist".into()),
+            stale_ms: Some(40.0),
+            ..EngineArgs::default()
+        },
+        EngineArgs {
+            methods: vec![Method::Dmm, "epdm-x".parse().unwrap()],
+            start: Some("config2".into()),
+            controller: Some("hierarchical_qp".into()),
+            joint_names: Some((1..=5).map(|j| format!("j{j}")).collect()),
+            ..EngineArgs::default()
+        },
+        EngineArgs {
+            engine: Some("ideal".into()),
+            start: Some("config3".into()),
+            ..EngineArgs::default()
+        },
+    ];
+    for args in &cases {
+        let meta = args.meta();
+        let cli = EngineArgs::default().settings(Some(&meta)).unwrap();
+        assert_eq!(
+            replay_settings_from_meta(Some(&meta)).unwrap(),
+            cli,
+            "{meta:?}"
+        );
+    }
+    assert_eq!(
+        replay_settings_from_meta(None).unwrap(),
+        EngineArgs::default().settings(None).unwrap()
+    );
+    // And the app's own recording's metadata.
+    let dir = out_dir("settings");
+    let (h, _) = record_and_open(&dir);
+    let meta = h.state().replay.player.as_ref().unwrap().rec.meta.clone();
+    assert_eq!(
+        replay_settings_from_meta(meta.as_ref()).unwrap(),
+        EngineArgs::default().settings(meta.as_ref()).unwrap()
+    );
+    // A URDF arm's recording needs its file: refused with a reason.
+    let mut meta = EngineArgs::default().meta();
+    meta.extra
+        .insert("robot_urdf".into(), "/arms/so100.urdf".into());
+    let e = replay_settings_from_meta(Some(&meta)).unwrap_err();
+    assert!(e.contains("URDF"), "{e}");
 }

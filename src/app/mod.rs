@@ -11,7 +11,7 @@
 //!   and its 3D scene;
 //! - `plots` over the session's history, and `tuning`: the live plots and the session's
 //!   tuning;
-//! - `replay` (native): Record, Open and replay mode over a recording;
+//! - `replay`: Record, Open and replay mode over a recording (native and web);
 //! - `net`: the network panel (rosbridge client, embedded server natively);
 //! - `render`: the 3D renderer, camera, gizmo conversions and the palette of every
 //!   colour; `labels`: what the UI calls the methods;
@@ -25,7 +25,6 @@ mod labels;
 mod net;
 mod plots;
 mod render;
-#[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
 mod replay;
 mod robot_mode;
 mod shell;
@@ -77,8 +76,7 @@ pub struct IomApp {
     pub tuning: TuningPanel,
     /// The network panel (rosbridge client; embedded server natively).
     pub net: NetPanel,
-    /// Recording and replaying (native).
-    #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
+    /// Recording and replaying.
     pub replay: replay::ReplayMode,
 }
 
@@ -100,7 +98,6 @@ impl IomApp {
             plots: PlotsPanel::default(),
             tuning: TuningPanel::default(),
             net: NetPanel::default(),
-            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
             replay: replay::ReplayMode::default(),
         }
     }
@@ -183,7 +180,6 @@ impl IomApp {
         self.follow_theme(ui.ctx());
         #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
         self.rerun_frame(ui.ctx());
-        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
         self.replay_requests(ui.ctx());
         let live = self.net_frame(ui);
         if self.mode == Mode::Robot {
@@ -203,7 +199,6 @@ impl IomApp {
                 theme: &mut self.shell.theme,
                 #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
                 rerun: &mut self.shell.rerun,
-                #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
                 replay: &mut self.replay,
             }
             .ui(ui)
@@ -225,11 +220,6 @@ impl IomApp {
             .default_size(250.0)
             .show_inside(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| match self.mode {
-                    #[cfg(all(
-                        feature = "recordings",
-                        feature = "cli",
-                        not(target_arch = "wasm32")
-                    ))]
                     Mode::Robot if self.replay.active() => {
                         lanes = self.replay.panel_ui(&mut self.robot, ui);
                     }
@@ -304,7 +294,6 @@ impl IomApp {
         if let Some(model) = self.robot.take_model_change() {
             self.set_robot_model(model);
         }
-        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
         if self.replay_frame(ui) {
             self.sync_geometry_from_sim();
             return;
@@ -313,7 +302,6 @@ impl IomApp {
         let tap = &mut self.shell.rerun;
         #[cfg(not(all(feature = "rerun", not(target_arch = "wasm32"))))]
         let tap = &mut ();
-        #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
         {
             if let Some(r) = self.replay.recorder.as_mut() {
                 r.before_frame(&self.robot.sim);
@@ -327,8 +315,6 @@ impl IomApp {
                 r.after_frame(&self.robot.sim);
             }
         }
-        #[cfg(not(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32"))))]
-        self.robot.frame(ui, &mut self.history, tap);
         self.sync_geometry_from_sim();
     }
 

@@ -15,8 +15,8 @@ pub use super::net::embedded::EngineKind;
 pub use super::plots::{PlotsPanel, Quantity};
 pub use super::render::palette::{Emphasis, Layer, for_light, missing_glyphs};
 pub use super::render::{camera, install};
-#[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
 pub use super::replay::markers::EntryKind as MarkerKind;
+pub use super::replay::model::settings_from_meta as replay_settings_from_meta;
 pub use super::robot_mode::GIZMO_SIZE;
 pub use super::robot_mode::urdf_load;
 pub use super::robot_mode::urdf_view;

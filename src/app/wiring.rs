@@ -8,8 +8,7 @@
 //! - the applied tuning configures the simulation, the history's lanes and the margin
 //!   plot's threshold;
 //! - the URL query, split once ([`shell::query`]), reaches every part that takes a key;
-//! - natively, a recording replayed takes the simulation's place and follows the tuning
-//!   (`replay`);
+//! - a recording replayed takes the simulation's place and follows the tuning (`replay`);
 //! - natively, the simulation's steps and timeline go to the "Rerun" menu
 //!   (`shell::rerun`), whose results go to the banner.
 
@@ -27,10 +26,7 @@ impl IomApp {
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub(super) fn rerun_frame(&mut self, ctx: &eframe::egui::Context) {
         let shell = &mut self.shell;
-        #[cfg(all(feature = "recordings", feature = "cli"))]
-        #[cfg(all(feature = "recordings", feature = "cli"))]
         let lanes = self.robot.sim.methods().len();
-        #[cfg(all(feature = "recordings", feature = "cli"))]
         let replayed = self.replay.player.as_ref().map(|p| {
             move || -> Result<Vec<crate::session::StepRecord>, String> {
                 let n = p.position() * lanes;
@@ -44,12 +40,9 @@ impl IomApp {
                 Ok(p.records_upto(p.position()))
             }
         });
-        #[cfg(all(feature = "recordings", feature = "cli"))]
         let replayed = replayed
             .as_ref()
             .map(|f| f as &dyn Fn() -> Result<Vec<crate::session::StepRecord>, String>);
-        #[cfg(not(all(feature = "recordings", feature = "cli")))]
-        let replayed = None;
         shell
             .rerun
             .frame(&self.robot.sim, replayed, &mut shell.messages, ctx);
@@ -84,7 +77,8 @@ impl IomApp {
     }
 
     /// `plots=1` (open the plots), `plots=demo` (open them with the demo run), `tuning=1`,
-    /// `lesson=N`, `urdf=URL` (robot mode with that arm, loaded on the next frame); other
+    /// `lesson=N`, `urdf=URL` (robot mode with that arm, loaded on the next frame),
+    /// `rec=URL` (that recording in replay mode, fetched from the next frame); other
     /// values are reported.
     fn apply_panel_param(&mut self, panel: PanelParam<'_>) {
         match panel {
@@ -106,6 +100,10 @@ impl IomApp {
                 self.mode = Mode::Robot;
                 self.robot
                     .request_urdf(&crate::url_query::percent_decode(value));
+            }
+            PanelParam::Rec(value) => {
+                self.mode = Mode::Robot;
+                self.replay.url_request = Some(crate::url_query::percent_decode(value));
             }
             PanelParam::Theme(value) => match super::shell::theme::Theme::from_name(value) {
                 Some(t) => self.shell.theme = t,
@@ -141,7 +139,6 @@ impl IomApp {
                 self.robot.method = first;
             }
             self.robot.side_by_side = methods.len() > 1;
-            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
             if self.replay.active() {
                 self.retune_replay();
                 self.plots.warn_below = t.fop.warn_below;

@@ -8,23 +8,29 @@
 //! - [`input`]: opens any of them by looking at what the path is.
 //! - [`output`]: replay rows as JSON Lines or CSV for scripts.
 //!
-//! Native only (the `recordings` feature).
+//! Our MCAP needs the `mcap-native` feature and builds for wasm32 (the web app opens and
+//! records it); the rest is native only (the `recordings` feature).
 
+#[cfg(native_recordings)]
 pub mod input;
 pub mod mcap_native;
+#[cfg(native_recordings)]
 pub mod output;
-#[cfg(native_net)]
+#[cfg(all(native_net, native_recordings))]
 pub mod recorder;
+#[cfg(native_recordings)]
 pub mod ros2;
 
 /// Hamilton [w, x, y, z] of a rotation as it is stored (no sign chosen: written out and read
 /// back it is the same quaternion to the bit).
+#[cfg(native_recordings)]
 pub(crate) fn wxyz(r: &crate::geometry::Rot) -> [f64; 4] {
     let c = r.coords;
     [c[3], c[0], c[1], c[2]]
 }
 
 /// Wall-clock time, ns since the Unix epoch: the log time of what is recorded.
+#[cfg(native_recordings)]
 pub(crate) fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)

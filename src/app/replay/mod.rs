@@ -1,9 +1,11 @@
-//! Recordings in the native app: **Record** (the running robot-mode session to our MCAP,
-//! [`record`]), **Open** (a path, or a file dropped on the window) and replay mode: the
-//! recording re-run through robot mode's simulation ([`model`]), with a timeline (play,
-//! pause, speed, scrub, step) and a marker list ([`markers`]) drawn by [`panel`]. The
-//! robot view, the geometry views, the plots and the side-by-side lanes follow the scrub
-//! position; changing the methods or the tuning re-runs the recording at once.
+//! Recordings in the app: **Record** (the running robot-mode session to our MCAP,
+//! [`record`]: natively to a file, in the browser in memory and then downloaded), **Open**
+//! (natively a path; a file dropped on the window; in the browser `?rec=URL`) and replay
+//! mode: the recording re-run through robot mode's simulation ([`model`]), with a timeline
+//! (play, pause, speed, scrub, step; the arrow keys, Page Up/Down and Home/End scrub too)
+//! and a marker list ([`markers`]) drawn by [`panel`]. The robot view, the geometry views,
+//! the plots and the side-by-side lanes follow the scrub position; changing the methods or
+//! the tuning re-runs the recording at once.
 
 pub mod markers;
 pub mod model;
@@ -25,6 +27,8 @@ pub const DEFAULT_RECORD_PATH: &str = "iom-viz-recording.mcap";
 pub struct Requests {
     /// Open this file in replay mode.
     pub open: Option<PathBuf>,
+    /// Open these bytes (a name for them, the MCAP): a file dropped on the web page.
+    pub open_bytes: Option<(String, Vec<u8>)>,
     /// Start recording.
     pub record: bool,
     /// Stop recording (and open the file when `open_after`).
@@ -35,6 +39,10 @@ pub struct Requests {
     pub seek: Option<usize>,
 }
 
+/// A `?rec=` download's result, handed from the fetch to the next frame.
+#[cfg(target_arch = "wasm32")]
+type Fetched = std::rc::Rc<std::cell::RefCell<Option<Result<(String, Vec<u8>), String>>>>;
+
 /// The state of recording and replaying.
 #[derive(Debug)]
 pub struct ReplayMode {
@@ -44,6 +52,15 @@ pub struct ReplayMode {
     pub record_path: String,
     /// Open the recording in replay mode when it stops.
     pub open_after: bool,
+    /// Record into memory instead of the "Record to" file (the browser's way: the MCAP is
+    /// downloaded when it stops).
+    pub record_in_memory: bool,
+    /// A recording to open from a URL (`?rec=`; natively a path), started on the next frame.
+    pub url_request: Option<String>,
+    /// The URL being downloaded.
+    pub fetching: Option<String>,
+    #[cfg(target_arch = "wasm32")]
+    fetched: Fetched,
     /// The "Open" field shown.
     pub open_shown: bool,
     /// The recording in progress.
@@ -64,6 +81,11 @@ impl Default for ReplayMode {
             open_path: String::new(),
             record_path: DEFAULT_RECORD_PATH.into(),
             open_after: true,
+            record_in_memory: cfg!(target_arch = "wasm32"),
+            url_request: None,
+            fetching: None,
+            #[cfg(target_arch = "wasm32")]
+            fetched: Fetched::default(),
             open_shown: false,
             recorder: None,
             player: None,
@@ -83,6 +105,35 @@ impl ReplayMode {
     /// Read a recording (see [`Recording::load`]).
     pub fn load(path: &std::path::Path) -> Result<Recording, String> {
         Recording::load(path)
+    }
+
+    /// Start downloading the recording at `url` (browser); [`ReplayMode::take_fetched`]
+    /// hands it over when it has arrived.
+    #[cfg(target_arch = "wasm32")]
+    pub fn fetch(&mut self, url: &str, ctx: &eframe::egui::Context) {
+        self.fetching = Some(url.to_string());
+        let slot = self.fetched.clone();
+        let ctx = ctx.clone();
+        let url = url.to_string();
+        wasm_bindgen_futures::spawn_local(async move {
+            let r = crate::app::shell::web::fetch_bytes(&url).await;
+            *slot.borrow_mut() = Some(r.map(|b| (url, b)));
+            ctx.request_repaint();
+        });
+    }
+
+    /// A download started by [`ReplayMode::fetch`] that finished since the last call.
+    pub fn take_fetched(&mut self) -> Option<Result<(String, Vec<u8>), String>> {
+        #[cfg(target_arch = "wasm32")]
+        {
+            let r = self.fetched.borrow_mut().take();
+            if r.is_some() {
+                self.fetching = None;
+            }
+            r
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        None
     }
 }
 

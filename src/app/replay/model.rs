@@ -11,13 +11,15 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::formats::input::Input;
+use crate::formats::mcap_native::{NativeMessage, NativeReader, topics};
 use crate::geometry::{Method, Rot};
-use crate::recording::replay::ReplaySettings;
+use crate::net::engine::SimKappaSource;
+use crate::recording::replay::{EngineKind, ReplaySettings};
 use crate::recording::{Event, Item, RecordingMeta};
-use crate::robot::Joints;
+use crate::robot::{Configuration, ControllerKind, Joints, RobotModel};
+use crate::session::clock::StepTiming;
 use crate::session::driver::Sim;
-use crate::session::{SessionConfig, SessionError, StepSink};
+use crate::session::{KappaMode, SessionConfig, SessionError, StepSink};
 
 /// The most items a recording may have to be opened in the app (≈ 2.7 h at 1 kHz, about
 /// 1 GB in memory); a longer one is refused with a message (`iom-viz replay` streams any
@@ -76,60 +78,232 @@ fn parse_q0(text: &str) -> Option<Joints> {
         .then(|| Joints::from_row_slice(&a))
 }
 
+/// The engine settings a recording asks for: as `iom-viz replay` derives them where the
+/// command line is built in, else by [`settings_from_meta`] (the same rules for the
+/// Teleop-Man; tests/app_replay.rs checks that the two agree).
+fn settings_of(meta: Option<&RecordingMeta>) -> Result<ReplaySettings, String> {
+    #[cfg(all(native_recordings, feature = "cli"))]
+    let s = crate::cli::replay::EngineArgs::default()
+        .settings(meta)
+        .map_err(|e| e.to_string());
+    #[cfg(not(all(native_recordings, feature = "cli")))]
+    let s = settings_from_meta(meta);
+    let mut s = s?;
+    if let Some(q0) = meta
+        .and_then(|m| m.extra.get(Q0_KEY))
+        .and_then(|t| parse_q0(t))
+    {
+        s.q0 = q0;
+    }
+    Ok(s)
+}
+
+/// The engine settings of `iom-viz replay` without flags, for the built-in Teleop-Man,
+/// from a recording's metadata alone (the browser has no command line and no URDF file to
+/// read): the engine, methods, start configuration, joint names, a fixed κ, the
+/// controller, the stale timeout and whether eq 30 is applied. A recording of a URDF arm
+/// is refused.
+pub fn settings_from_meta(meta: Option<&RecordingMeta>) -> Result<ReplaySettings, String> {
+    let extra = |k: &str| meta.and_then(|m| m.extra.get(k)).cloned();
+    let engine = meta
+        .map(|m| m.engine.clone())
+        .filter(|e| !e.is_empty())
+        .unwrap_or_else(|| "session".into());
+    let engine = if engine == "ideal" {
+        EngineKind::Ideal
+    } else {
+        EngineKind::Session
+    };
+    let from_meta: Vec<Method> = meta
+        .map(|m| m.methods.iter().filter_map(|n| n.parse().ok()).collect())
+        .unwrap_or_default();
+    let methods = if from_meta.is_empty() {
+        vec![Method::Iom]
+    } else {
+        from_meta
+    };
+    if let Some(urdf) = extra("robot_urdf").filter(|u| u != "teleop-man") {
+        return Err(format!(
+            "a recording of the URDF arm {urdf}: its replay needs the URDF file \
+             (the native app or `iom-viz replay` opens it)"
+        ));
+    }
+    let model = RobotModel::default();
+    let q0 = match extra("start").as_deref().unwrap_or("home") {
+        "home" => model.home(),
+        "config1" => Configuration::One.joints(),
+        "config2" => Configuration::Two.joints(),
+        "config3" => Configuration::Three.joints(),
+        other => return Err(format!("unknown start {other:?}")),
+    };
+    let names: Vec<String> = extra("joint_names")
+        .map(|s| s.split(',').map(String::from).collect())
+        .unwrap_or_else(|| model.joint_names().to_vec());
+    let joint_names: [String; 5] = names
+        .try_into()
+        .map_err(|v: Vec<String>| format!("five joint names needed, got {}", v.len()))?;
+    let fixed = match extra("kappa_fixed") {
+        Some(text) => {
+            let v: Vec<f64> = text
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("kappa {text:?}: {e}"))?;
+            let a: [f64; 3] = v
+                .try_into()
+                .map_err(|_| format!("kappa {text:?}: three numbers x,y,z needed"))?;
+            Some(crate::geometry::so3::axis_from("kappa", a).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    let no_bias = extra("no_bias").is_some_and(|v| v == "true");
+    let stale_ms: f64 = extra("stale_ms")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100.0);
+    if !(stale_ms.is_finite() && stale_ms > 0.0) {
+        return Err("the stale timeout must be > 0".into());
+    }
+    let mut s = ReplaySettings {
+        engine,
+        methods,
+        q0,
+        joint_names,
+        ..ReplaySettings::default()
+    };
+    s.session.kappa = fixed.map_or(KappaMode::FromJoints, KappaMode::Fixed);
+    s.session.controller = s.session.controller.sized_for(&model);
+    s.session.model = model;
+    if let Some(name) = extra("controller").filter(|_| engine == EngineKind::Session) {
+        s.session.controller.kind = ControllerKind::from_name(&name)
+            .ok_or_else(|| format!("unknown controller {name:?}"))?;
+    }
+    s.ideal.bias_compensation = !no_bias;
+    s.ideal.kappa = match fixed {
+        Some(k) => SimKappaSource::Fixed(k),
+        None => SimKappaSource::FromQ5 {
+            joint: extra("q5_joint").unwrap_or_else(|| "q5".into()),
+            q5: 0.0,
+        },
+    };
+    s.timing = StepTiming {
+        nominal_dt_s: s.session.controller.dt,
+        stale_timeout_s: stale_ms * 1e-3,
+        ..StepTiming::default()
+    };
+    if no_bias && engine == EngineKind::Session {
+        return Err("no bias compensation is only for the ideal engine".into());
+    }
+    Ok(s)
+}
+
+/// The items of `stream` up to its first error (said in the second value), at most
+/// [`MAX_ITEMS`].
+fn collect_items<E: std::fmt::Display>(
+    shown: &str,
+    stream: impl Iterator<Item = Result<Item, E>>,
+) -> Result<(Vec<Item>, Option<String>), String> {
+    let mut items = Vec::new();
+    for r in stream {
+        match r {
+            Ok(i) => {
+                if items.len() == MAX_ITEMS {
+                    return Err(format!(
+                        "{shown}: more than {MAX_ITEMS} items, too long to open in the \
+                         app; `iom-viz replay` streams any length"
+                    ));
+                }
+                items.push(i);
+            }
+            Err(e) => {
+                let t = format!(
+                    "{shown}: only the first {} items could be read ({e}); they are replayed",
+                    items.len()
+                );
+                return Ok((items, Some(t)));
+            }
+        }
+    }
+    Ok((items, None))
+}
+
 impl Recording {
     /// Read `path` (our MCAP, a rosbag2 MCAP or `.db3`, a bag folder): the items up to the
     /// first read error (kept in [`Recording::truncated`]), at most [`MAX_ITEMS`], and
     /// the settings from its metadata.
+    #[cfg(all(native_recordings, feature = "cli"))]
     pub fn load(path: &Path) -> Result<Self, String> {
-        let shown = path.display();
-        let input = Input::open(path, None, None).map_err(|e| format!("{shown}: {e}"))?;
-        let meta = input.meta.clone();
-        let mut settings = crate::cli::replay::EngineArgs::default()
-            .settings(meta.as_ref())
+        let shown = path.display().to_string();
+        let input = crate::formats::input::Input::open(path, None, None)
             .map_err(|e| format!("{shown}: {e}"))?;
-        if let Some(q0) = meta
-            .as_ref()
-            .and_then(|m| m.extra.get(Q0_KEY))
-            .and_then(|t| parse_q0(t))
-        {
-            settings.q0 = q0;
-        }
-        let mut items = Vec::new();
-        let mut truncated = None;
+        let meta = input.meta.clone();
+        let settings = settings_of(meta.as_ref()).map_err(|e| format!("{shown}: {e}"))?;
         let stream = input.items().map_err(|e| format!("{shown}: {e}"))?;
-        for r in stream {
-            match r {
-                Ok(i) => {
-                    if items.len() == MAX_ITEMS {
-                        return Err(format!(
-                            "{shown}: more than {MAX_ITEMS} items, too long to open in the \
-                             app; `iom-viz replay` streams any length"
-                        ));
-                    }
-                    items.push(i);
-                }
-                Err(e) => {
-                    truncated = Some(format!(
-                        "{shown}: only the first {} items could be read ({e}); they are replayed",
-                        items.len()
-                    ));
-                    break;
-                }
-            }
+        let (items, truncated) = collect_items(&shown, stream)?;
+        Ok(Self::new(path.to_path_buf(), items, meta, settings, truncated))
+    }
+
+    /// Read `path`, one of our MCAP recordings (builds without the other formats).
+    #[cfg(not(all(native_recordings, feature = "cli")))]
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let shown = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
+        Self::from_bytes(&shown, &bytes)
+    }
+
+    /// Read one of our MCAP recordings from its bytes (a file dropped on the web page, a
+    /// `?rec=` download, the web's own recording), `name` naming it in messages: as
+    /// [`Recording::load`] reads the file. A file that is not an MCAP, or whose first record
+    /// is already unreadable, is an error; one cut short opens its readable prefix; one
+    /// without master samples on `/iom/master_pose` (a ROS 2 bag) is refused.
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
+        let mut reader = NativeReader::new(Path::new(name), std::io::Cursor::new(bytes));
+        // The metadata record comes before the first message.
+        let first = reader.next_message();
+        let meta = reader.meta().cloned();
+        let first = match first {
+            Some(Err(e)) => return Err(e.to_string()),
+            f => f,
+        };
+        let settings = settings_of(meta.as_ref()).map_err(|e| format!("{name}: {e}"))?;
+        let stream = first.into_iter().chain(reader).filter_map(|m| match m {
+            Ok(NativeMessage::Item(i)) => Some(Ok(i)),
+            Ok(_) => None,
+            Err(e) => Some(Err(e)),
+        });
+        let (items, truncated) = collect_items(name, stream)?;
+        if !items.iter().any(|i| matches!(i.event, Event::Master(_))) {
+            return Err(match truncated {
+                Some(t) => t,
+                None => format!(
+                    "{name}: no master samples on {} (not one of our recordings; ROS 2 bags \
+                     open in the native app)",
+                    topics::MASTER_POSE
+                ),
+            });
         }
+        Ok(Self::new(PathBuf::from(name), items, meta, settings, truncated))
+    }
+
+    fn new(
+        path: PathBuf,
+        items: Vec<Item>,
+        meta: Option<RecordingMeta>,
+        settings: ReplaySettings,
+        truncated: Option<String>,
+    ) -> Self {
         let masters = items
             .iter()
             .enumerate()
             .filter_map(|(i, it)| master_of(it).map(|_| i))
             .collect();
-        Ok(Self {
-            path: path.to_path_buf(),
+        Self {
+            path,
             items,
             masters,
             meta,
             settings,
             truncated,
-        })
+        }
     }
 
     /// The number of usable master samples (the timeline's length).

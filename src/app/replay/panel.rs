@@ -45,7 +45,9 @@ impl ReplayMode {
                 ));
                 if ui
                     .button("⏹ Stop")
-                    .on_hover_text("close the recording (and open it in replay mode)")
+                    .on_hover_text(
+                        "close the recording (downloaded when in memory; opened in replay mode)",
+                    )
                     .clicked()
                 {
                     self.requests.stop = true;
@@ -57,8 +59,13 @@ impl ReplayMode {
                     .add_enabled(enabled, egui::Button::new("⏺ Record"))
                     .on_hover_text(format!(
                         "restart robot mode's run and record it (master input, every lane's \
-                         outputs) to {}",
-                        self.record_path
+                         outputs) to {}{}",
+                        self.record_path,
+                        if self.record_in_memory {
+                            " (in memory, downloaded on Stop)"
+                        } else {
+                            ""
+                        }
                     ))
                     .clicked()
                 {
@@ -66,19 +73,30 @@ impl ReplayMode {
                 }
             }
         }
+        if let Some(url) = &self.fetching {
+            ui.label(format!("loading {url} …"));
+        }
         ui.menu_button("Open", |ui| {
-            ui.label("Recording (.mcap, .db3 or a rosbag2 folder; or drop it on the window)");
-            ui.add(
-                egui::TextEdit::singleline(&mut self.open_path)
-                    .hint_text("path")
-                    .desired_width(320.0),
-            );
-            if ui.button("Open recording").clicked() && !self.open_path.trim().is_empty() {
-                self.requests.open = Some(self.open_path.trim().into());
-                ui.close();
+            if cfg!(target_arch = "wasm32") {
+                ui.label("Drop one of our .mcap recordings on the page, or open ?rec=URL");
+            } else {
+                ui.label("Recording (.mcap, .db3 or a rosbag2 folder; or drop it on the window)");
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.open_path)
+                        .hint_text("path")
+                        .desired_width(320.0),
+                );
+                if ui.button("Open recording").clicked() && !self.open_path.trim().is_empty() {
+                    self.requests.open = Some(self.open_path.trim().into());
+                    ui.close();
+                }
             }
             ui.separator();
-            ui.label("Record to");
+            if self.record_in_memory {
+                ui.label("Record keeps the recording in memory; Stop downloads it as");
+            } else {
+                ui.label("Record to");
+            }
             ui.add(egui::TextEdit::singleline(&mut self.record_path).desired_width(320.0));
             ui.checkbox(&mut self.open_after, "open it in replay mode when stopped");
         });

@@ -3,15 +3,18 @@
 //! sample (p_m, R_m before eq 30, stamped with the step's time) and every lane's outputs,
 //! a clutch event where a lane's eq 30 offsets were captured again; the metadata says the
 //! tuning, the κ source and the slaves' start joints, so that replay mode re-runs it bit
-//! for bit.
+//! for bit. Natively it writes a file; in the browser (and natively when asked) it keeps
+//! the MCAP in memory, downloaded as `.mcap` when it stops.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Cursor};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::Vector3;
 
-use crate::formats::mcap_native::{LaneOutput, McapRecorder};
+use crate::formats::mcap_native::{LaneOutput, McapFileError, McapRecorder};
 use crate::geometry::mapping::BiasCompensation;
 use crate::geometry::{Rot, so3};
 use crate::recording::{Item, MasterPose, RecordingMeta, TOOL};
@@ -26,9 +29,78 @@ fn wxyz(r: &Rot) -> [f64; 4] {
     [c[3], c[0], c[1], c[2]]
 }
 
+/// An in-memory file that says its length to the recorder while the MCAP writer owns it.
+struct MemFile {
+    buf: Cursor<Vec<u8>>,
+    len: Arc<AtomicU64>,
+}
+
+impl std::io::Write for MemFile {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        let n = std::io::Write::write(&mut self.buf, b)?;
+        self.len
+            .store(self.buf.get_ref().len() as u64, Ordering::Relaxed);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for MemFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        std::io::Seek::seek(&mut self.buf, pos)
+    }
+}
+
+/// Where a recording goes.
+enum Target {
+    /// A file.
+    File(McapRecorder<BufWriter<File>>),
+    /// Memory (the browser), with its length so far.
+    Memory(McapRecorder<MemFile>, Arc<AtomicU64>),
+}
+
+impl Target {
+    fn w(&mut self) -> &mut dyn Writes {
+        match self {
+            Target::File(w) => w,
+            Target::Memory(w, _) => w,
+        }
+    }
+}
+
+/// What [`Recorder::after_frame`] writes, for either target.
+trait Writes {
+    fn item(&mut self, item: &Item) -> Result<(), McapFileError>;
+    fn master(&mut self, log: u64, m: &MasterPose) -> Result<(), McapFileError>;
+    fn output(&mut self, log: u64, method: &str, o: &LaneOutput) -> Result<(), McapFileError>;
+}
+
+impl<W: std::io::Write + std::io::Seek> Writes for McapRecorder<W> {
+    fn item(&mut self, item: &Item) -> Result<(), McapFileError> {
+        McapRecorder::item(self, item)
+    }
+    fn master(&mut self, log: u64, m: &MasterPose) -> Result<(), McapFileError> {
+        McapRecorder::master(self, log, m)
+    }
+    fn output(&mut self, log: u64, method: &str, o: &LaneOutput) -> Result<(), McapFileError> {
+        McapRecorder::output(self, log, method, o, 0)
+    }
+}
+
+/// A finished recording: the file written, or the bytes kept in memory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Finished {
+    /// Written to this file.
+    File(PathBuf),
+    /// Kept in memory: a file name for it and the MCAP's bytes.
+    Memory(String, Vec<u8>),
+}
+
 /// A recording in progress.
 pub struct Recorder {
-    w: Option<McapRecorder<BufWriter<File>>>,
+    w: Option<Target>,
     path: PathBuf,
     methods: Vec<&'static str>,
     script: Option<Script>,
@@ -90,8 +162,14 @@ pub fn meta(sim: &Sim, tuning_json: &str) -> RecordingMeta {
 }
 
 impl Recorder {
-    /// Create `path` for a recording of `sim` (which the caller has just reset to t = 0).
-    pub fn start(path: &Path, sim: &Sim, tuning_json: &str) -> Result<Self, String> {
+    /// Start a recording of `sim` (which the caller has just reset to t = 0): into the file
+    /// `path`, or into memory when `in_memory` (then `path`'s file name names it).
+    pub fn start(
+        path: &Path,
+        in_memory: bool,
+        sim: &Sim,
+        tuning_json: &str,
+    ) -> Result<Self, String> {
         if sim.config().model.urdf().is_some() {
             return Err(
                 "Record: recordings of a URDF arm cannot be replayed in the app; \
@@ -101,7 +179,17 @@ impl Recorder {
         }
         let meta = meta(sim, tuning_json);
         let methods: Vec<&'static str> = sim.methods().iter().map(|m| m.name()).collect();
-        let w = McapRecorder::create(path, &meta, &methods).map_err(|e| format!("Record: {e}"))?;
+        let w = if in_memory {
+            let len = Arc::new(AtomicU64::new(0));
+            let file = MemFile {
+                buf: Cursor::new(Vec::new()),
+                len: len.clone(),
+            };
+            McapRecorder::new(file, &meta, &methods).map(|w| Target::Memory(w, len))
+        } else {
+            McapRecorder::create(path, &meta, &methods).map(Target::File)
+        }
+        .map_err(|e| format!("Record: {e}"))?;
         Ok(Self {
             w: Some(w),
             path: path.to_path_buf(),
@@ -128,7 +216,7 @@ impl Recorder {
         let now = sim.session().lanes().first().map(|l| *l.bias());
         let clutched = now != self.bias;
         let pending = std::mem::take(&mut self.pending);
-        let Some(w) = self.w.as_mut() else {
+        let Some(w) = self.w.as_mut().map(Target::w) else {
             return;
         };
         if self.error.is_some() {
@@ -182,7 +270,7 @@ impl Recorder {
                     stale: false,
                 };
                 let name = self.methods.get(*lane).copied().unwrap_or("iom");
-                w.output(log, name, &out, 0)
+                w.output(log, name, &out)
             })();
             if let Err(e) = res {
                 self.error = Some(format!("Record: {e}"));
@@ -206,20 +294,35 @@ impl Recorder {
         self.samples
     }
 
-    /// Bytes on disk so far (the writer buffers a chunk).
+    /// Bytes written so far: on disk, or held in memory (the writer buffers a chunk).
     pub fn size_bytes(&self) -> u64 {
-        std::fs::metadata(&self.path).map_or(0, |m| m.len())
+        match &self.w {
+            Some(Target::Memory(_, len)) => len.load(Ordering::Relaxed),
+            _ => std::fs::metadata(&self.path).map_or(0, |m| m.len()),
+        }
     }
 
     /// Write the summary and close; the first write error, if any.
-    pub fn finish(mut self) -> Result<PathBuf, String> {
+    pub fn finish(mut self) -> Result<Finished, String> {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        if let Some(w) = self.w.take() {
-            w.finish().map_err(|e| format!("Record: {e}"))?;
+        let err = |e: McapFileError| format!("Record: {e}");
+        match self.w.take() {
+            Some(Target::Memory(w, _)) => {
+                let bytes = w.finish().map_err(err)?.buf.into_inner();
+                let name = self.path.file_name().map_or_else(
+                    || super::DEFAULT_RECORD_PATH.to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                Ok(Finished::Memory(name, bytes))
+            }
+            Some(Target::File(w)) => {
+                w.finish().map_err(err)?;
+                Ok(Finished::File(self.path))
+            }
+            None => Ok(Finished::File(self.path)),
         }
-        Ok(self.path)
     }
 }
 

@@ -1,13 +1,14 @@
 //! How replay mode reaches the rest of the app: opening a recording swaps robot mode's
 //! live simulation for the replay's (put back on close), the tuning's lanes and
 //! configuration re-run it, a seek refills the plots' history, and "Record" restarts the
-//! live run and taps its steps.
+//! live run and taps its steps. A recording arrives as a path (native), as bytes (a file
+//! dropped on the web page, a `?rec=` download, the web's own recording), or as a URL.
 
 use std::path::{Path, PathBuf};
 
 use super::markers;
 use super::model::{Player, Recording};
-use super::record::Recorder;
+use super::record::{Finished, Recorder};
 use crate::app::{IomApp, Mode};
 use crate::geometry::Method;
 use crate::robot::Joints;
@@ -26,16 +27,42 @@ impl IomApp {
     /// Replay mode's frame, before the panels: files dropped on the window, and what the
     /// top bar and the replay panel asked for.
     pub(crate) fn replay_requests(&mut self, ctx: &eframe::egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| {
-            i.raw
-                .dropped_files
-                .iter()
-                .filter_map(|f| f.path.clone())
-                .collect()
+        // A `.urdf` dropped goes to robot mode's loader instead.
+        let dropped = ctx.input(|i| {
+            i.raw.dropped_files.iter().find_map(|f| {
+                let name = f
+                    .path
+                    .as_ref()
+                    .map_or(f.name.clone(), |p| p.display().to_string());
+                if name.to_ascii_lowercase().ends_with(".urdf") {
+                    return None;
+                }
+                match (&f.path, &f.bytes) {
+                    (Some(p), _) => Some((Some(p.clone()), None)),
+                    (None, Some(b)) => Some((None, Some((name, b.to_vec())))),
+                    (None, None) => None,
+                }
+            })
         });
-        if let Some(p) = dropped.into_iter().next() {
-            self.replay.requests.open = Some(p);
+        match dropped {
+            Some((Some(p), _)) => self.replay.requests.open = Some(p),
+            Some((None, Some(b))) => self.replay.requests.open_bytes = Some(b),
+            _ => {}
         }
+        if let Some(url) = self.replay.url_request.take() {
+            #[cfg(target_arch = "wasm32")]
+            self.replay.fetch(&url, ctx);
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                self.replay.requests.open = Some(url.into());
+            }
+        }
+        match self.replay.take_fetched() {
+            Some(Ok(b)) => self.replay.requests.open_bytes = Some(b),
+            Some(Err(e)) => self.shell.messages.push(format!("Open: {e}")),
+            None => {}
+        }
+        self.replay_keys(ctx);
         let req = std::mem::take(&mut self.replay.requests);
         if req.record {
             self.start_recording();
@@ -49,18 +76,62 @@ impl IomApp {
         if let Some(p) = req.open {
             self.open_recording(&p);
         }
+        if let Some((name, bytes)) = req.open_bytes {
+            self.open_recording_bytes(&name, &bytes);
+        }
         if let Some(s) = req.seek {
             self.replay_seek(s);
+        }
+    }
+
+    /// Replay mode's keys, when no text field has the keyboard: ← and → one sample,
+    /// Page Up and Page Down one second of samples, Home and End the start and the end.
+    fn replay_keys(&mut self, ctx: &eframe::egui::Context) {
+        use eframe::egui::Key;
+        let Some(p) = self.replay.player.as_mut() else {
+            return;
+        };
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let per_s = (1.0 / self.robot.sim.dt_s()).round().max(1.0) as usize;
+        let pos = p.position();
+        let target = ctx.input(|i| {
+            [
+                (Key::ArrowRight, pos + 1),
+                (Key::ArrowLeft, pos.saturating_sub(1)),
+                (Key::PageDown, pos + per_s),
+                (Key::PageUp, pos.saturating_sub(per_s)),
+                (Key::End, p.len()),
+                (Key::Home, 0),
+            ]
+            .into_iter()
+            .find(|(k, _)| i.key_pressed(*k))
+            .map(|(_, t)| t)
+        });
+        if let Some(t) = target {
+            p.paused = true;
+            self.replay.requests.seek = Some(t);
         }
     }
 
     /// Open `path` in replay mode; a problem goes to the banner (and `false`). A truncated
     /// file opens its readable prefix, the banner says how much.
     pub fn open_recording(&mut self, path: &Path) -> bool {
+        self.open_loaded(Recording::load(path))
+    }
+
+    /// Open one of our MCAP recordings from its bytes (`name` names it), as
+    /// [`IomApp::open_recording`] opens a file.
+    pub fn open_recording_bytes(&mut self, name: &str, bytes: &[u8]) -> bool {
+        self.open_loaded(Recording::from_bytes(name, bytes))
+    }
+
+    fn open_loaded(&mut self, rec: Result<Recording, String>) -> bool {
         if let Some(r) = self.replay.recorder.take() {
             let _ = r.finish();
         }
-        let rec = match Recording::load(path) {
+        let rec = match rec {
             Ok(r) => r,
             Err(e) => {
                 self.shell.messages.push(format!("Open: {e}"));
@@ -203,6 +274,7 @@ impl IomApp {
         let path = PathBuf::from(self.replay.record_path.trim());
         match Recorder::start(
             &path,
+            self.replay.record_in_memory,
             &self.robot.sim,
             &self.tuning.editor.applied.to_json(),
         ) {
@@ -217,9 +289,20 @@ impl IomApp {
             return;
         };
         match r.finish() {
-            Ok(path) => {
+            Ok(Finished::File(path)) => {
                 if self.replay.open_after {
                     self.open_recording(&path);
+                }
+            }
+            Ok(Finished::Memory(name, bytes)) => {
+                #[cfg(target_arch = "wasm32")]
+                if let Err(e) = crate::app::shell::web::download_bytes(&name, &bytes) {
+                    self.shell
+                        .messages
+                        .push(format!("Record: the download of {name} failed: {e}"));
+                }
+                if self.replay.open_after {
+                    self.open_recording_bytes(&name, &bytes);
                 }
             }
             Err(e) => self.shell.messages.push(e),

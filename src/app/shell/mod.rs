@@ -1,5 +1,5 @@
 //! The app's shell around the modes: the top bar (mode, lesson, panel toggles, share link,
-//! the theme ([`theme`]), natively the "Rerun" menu: `rerun`, and "Record" / "Open"), the
+//! the theme ([`theme`]), natively the "Rerun" menu: `rerun`; "Record" / "Open"), the
 //! banner of problems, the URL query ([`query`]),
 //! what persists ([`storage`]), and on the web the entry point (`web`) and the page's test
 //! hooks (`test_hooks`).
@@ -57,7 +57,6 @@ pub struct TopBar<'a> {
     #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
     pub rerun: &'a mut rerun::RerunMenu,
     /// "Record" and "Open".
-    #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
     pub replay: &'a mut crate::app::replay::ReplayMode,
 }
 
@@ -109,7 +108,6 @@ impl TopBar<'_> {
             theme::picker(ui, self.theme);
             #[cfg(all(feature = "rerun", not(target_arch = "wasm32")))]
             self.rerun.ui(ui);
-            #[cfg(all(feature = "recordings", feature = "cli", not(target_arch = "wasm32")))]
             self.replay.top_bar_ui(ui);
         });
         messages_ui(self.messages, ui);

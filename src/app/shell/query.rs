@@ -4,6 +4,7 @@
 //! - `robot=`, `side=`, `speed=`: robot mode ([`crate::app::robot_mode::RobotMode::apply_params`]);
 //! - `plots=`, `tuning=`: open those panels; `lesson=N`: open the lesson at step N;
 //! - `urdf=URL`: load a URDF arm into robot mode (its meshes fetched relative to it);
+//! - `rec=URL`: fetch one of our MCAP recordings and open it in replay mode;
 //! - `theme=dark|light|system`: the theme ([`super::theme`]);
 //! - everything else: the geometry inputs (`rm`, `rs`, `q5`, `kappa`, `method`,
 //!   [`crate::app::geometry_mode::model::apply_params`]), which report unknown keys.
@@ -31,6 +32,8 @@ pub enum PanelParam<'a> {
     Urdf(&'a str),
     /// `theme=dark|light|system`.
     Theme(&'a str),
+    /// `rec=URL` (a recording for replay mode; percent-encoded).
+    Rec(&'a str),
 }
 
 impl<'a> PanelParam<'a> {
@@ -42,6 +45,7 @@ impl<'a> PanelParam<'a> {
             "lesson" => Some(Self::Lesson(value)),
             "urdf" => Some(Self::Urdf(value)),
             "theme" => Some(Self::Theme(value)),
+            "rec" => Some(Self::Rec(value)),
             _ => None,
         }
     }
@@ -54,6 +58,7 @@ impl<'a> PanelParam<'a> {
             Self::Lesson(_) => "lesson",
             Self::Urdf(_) => "urdf",
             Self::Theme(_) => "theme",
+            Self::Rec(_) => "rec",
         }
     }
 
@@ -64,7 +69,8 @@ impl<'a> PanelParam<'a> {
             | Self::Tuning(value)
             | Self::Lesson(value)
             | Self::Urdf(value)
-            | Self::Theme(value) => value,
+            | Self::Theme(value)
+            | Self::Rec(value) => value,
         }
     }
 }
@@ -153,6 +159,9 @@ mod tests {
             ]
         );
         assert_eq!(parts.panels, [("plots", "demo"), ("tuning", "1")]);
+        let parts = split("rec=rec%2Ffig6.mcap&rec");
+        assert_eq!(parts.panels, [("rec", "rec%2Ffig6.mcap")]);
+        assert_eq!(parts.geometry, geometry(&[("rec", "")]));
         // Without `=`, `ws` and `plots` are geometry keys (reported as unknown there).
         assert_eq!(
             parts.geometry,

@@ -30,6 +30,21 @@ pub fn after_frame(app: &IomApp) {
     {
         signal_urdf(&u.arm.chain.name, u.triangles(), u.placeholders());
     }
+    if let Some(p) = app.replay.player.as_ref()
+        && frames.is_multiple_of(10)
+    {
+        let r_sd = app
+            .robot
+            .sim
+            .session()
+            .lanes()
+            .get(app.robot.sim.selected())
+            .and_then(|l| l.last())
+            .map_or([1.0, 0.0, 0.0, 0.0], |r| {
+                crate::geometry::so3::rot_to_wxyz(&r.r_sd)
+            });
+        signal_rec(p.len(), p.position(), r_sd);
+    }
     if app.net.state != crate::app::net::ClientState::Off && frames.is_multiple_of(10) {
         signal_live(
             app.net.state.name(),
@@ -83,5 +98,18 @@ pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, 
             &format!("{drive},{t:.3},{duration:.3},{steps},{lanes}"),
         );
         let _ = b.set_attribute("data-iom-frames", &frames.to_string());
+    }
+}
+
+/// Tell tests what replay mode shows: `data-iom-rec` = "samples,position,w,x,y,z" (the
+/// recording's master samples, the scrub position, and R_sd of the selected lane after it)
+/// on `<body>`.
+pub fn signal_rec(samples: usize, position: usize, r_sd: [f64; 4]) {
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let [w, x, y, z] = r_sd;
+        let _ = b.set_attribute(
+            "data-iom-rec",
+            &format!("{samples},{position},{w:.6},{x:.6},{y:.6},{z:.6}"),
+        );
     }
 }

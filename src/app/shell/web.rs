@@ -1,5 +1,6 @@
 //! The wasm32 entry point and the few browser calls the app needs (URL query, share
-//! link); the page's test hooks are in [`super::test_hooks`].
+//! link, fetching a recording, offering one as a download); the page's test hooks are in
+//! [`super::test_hooks`].
 
 use eframe::wasm_bindgen::JsCast;
 
@@ -71,4 +72,48 @@ pub fn share_url(query: &str) -> String {
         .and_then(|l| Some(format!("{}{}", l.origin().ok()?, l.pathname().ok()?)))
         .unwrap_or_default();
     format!("{base}?{query}")
+}
+
+/// `GET url`'s body, or why not (the URL and the HTTP status, or the browser's error).
+pub async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
+    use wasm_bindgen_futures::JsFuture;
+    use web_sys::js_sys;
+    let window = web_sys::window().ok_or("no window")?;
+    let resp = JsFuture::from(window.fetch_with_str(url))
+        .await
+        .map_err(|e| format!("{url}: {e:?}"))?;
+    let resp: web_sys::Response = resp
+        .dyn_into()
+        .map_err(|_| format!("{url}: no response"))?;
+    if !resp.ok() {
+        return Err(format!("{url}: HTTP {} {}", resp.status(), resp.status_text()));
+    }
+    let buf = JsFuture::from(resp.array_buffer().map_err(|e| format!("{url}: {e:?}"))?)
+        .await
+        .map_err(|e| format!("{url}: {e:?}"))?;
+    Ok(js_sys::Uint8Array::new(&buf).to_vec())
+}
+
+/// Offer `bytes` as the download `file_name` (a Blob and a temporary `<a download>`).
+pub fn download_bytes(file_name: &str, bytes: &[u8]) -> Result<(), String> {
+    use eframe::wasm_bindgen::JsValue;
+    use web_sys::js_sys;
+    let err = |e: JsValue| format!("{e:?}");
+    let parts = js_sys::Array::new();
+    parts.push(&js_sys::Uint8Array::from(bytes));
+    let opts = web_sys::BlobPropertyBag::new();
+    opts.set_type("application/octet-stream");
+    let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &opts).map_err(err)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
+    let a: web_sys::HtmlAnchorElement = document()
+        .ok_or("no document")?
+        .create_element("a")
+        .map_err(err)?
+        .dyn_into()
+        .map_err(|_| "not an anchor".to_string())?;
+    a.set_href(&url);
+    a.set_download(file_name);
+    a.click();
+    web_sys::Url::revoke_object_url(&url).map_err(err)?;
+    Ok(())
 }

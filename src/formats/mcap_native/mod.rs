@@ -18,8 +18,14 @@
 //! A file cut short (a crash, SIGKILL, a full disk) is readable up to its last complete
 //! chunk: chunks are closed every [`CHUNK_SIZE`] bytes of messages (about half a second at
 //! 1 kHz), so little is lost.
+//!
+//! Chunks are zstd-compressed where the C zstd is built in (natively, the `recordings`
+//! feature) and stored uncompressed elsewhere (wasm32: mcap's writer has no pure-Rust
+//! compressor; every MCAP reader reads them). Reading needs no C: [`pure_zstd`] decodes zstd
+//! chunks where the C zstd is absent.
 
 pub mod messages;
+pub mod pure_zstd;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -203,10 +209,29 @@ fn mcap_err(e: mcap::McapError) -> McapFileError {
 
 impl<W: Write + Seek> McapRecorder<W> {
     /// A recorder over any seekable writer, with one set of output channels per lane
-    /// (method name; the node's topics when there is one lane).
+    /// (method name; the node's topics when there is one lane); zstd chunks where the C
+    /// zstd is built in, else uncompressed ones.
     pub fn new(out: W, meta: &RecordingMeta, lanes: &[&str]) -> Result<Self, McapFileError> {
+        Self::with_compression(out, meta, lanes, true)
+    }
+
+    /// [`McapRecorder::new`] with uncompressed chunks unless `zstd` (zstd is only written
+    /// where the C zstd is built in: `zstd` is ignored elsewhere).
+    pub fn with_compression(
+        out: W,
+        meta: &RecordingMeta,
+        lanes: &[&str],
+        zstd: bool,
+    ) -> Result<Self, McapFileError> {
+        #[cfg(native_recordings)]
+        let compression = zstd.then_some(mcap::Compression::Zstd);
+        #[cfg(not(native_recordings))]
+        let compression = {
+            let _ = zstd;
+            None
+        };
         let mut w = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(compression)
             .chunk_size(Some(CHUNK_SIZE))
             .profile("")
             .library(crate::recording::TOOL)
@@ -572,11 +597,16 @@ impl NativeReader<std::io::BufReader<File>> {
 }
 
 impl<R: Read> NativeReader<R> {
-    /// A reader over any source; `path` is only used in messages.
+    /// A reader over any source; `path` is only used in messages. zstd chunks are decoded
+    /// by the C zstd where it is built in, else by [`pure_zstd`].
     pub fn new(path: &Path, source: R) -> Self {
+        #[allow(unused_mut)]
+        let mut reader = mcap::sans_io::LinearReader::new();
+        #[cfg(not(native_recordings))]
+        let _ = reader.add_decompressor(pure_zstd::PureZstd::new());
         Self {
             source,
-            reader: mcap::sans_io::LinearReader::new(),
+            reader,
             ctx: Ctx {
                 path: path.to_path_buf(),
                 channels: HashMap::new(),
@@ -590,6 +620,14 @@ impl<R: Read> NativeReader<R> {
             messages: 0,
             done: false,
         }
+    }
+
+    /// Decode zstd chunks with [`pure_zstd`] (ruzstd) instead of the C zstd, as the web
+    /// build does: for comparing the two on the same file. Call before the first read.
+    pub fn with_pure_zstd(mut self) -> Self {
+        // Registering only fails for an empty name.
+        let _ = self.reader.add_decompressor(pure_zstd::PureZstd::new());
+        self
     }
 
     /// Read master poses from another topic (a PoseStamped one).
