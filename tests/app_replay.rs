@@ -290,7 +290,10 @@ fn a_recording_opened_from_its_bytes_replays_as_the_file_does() {
     );
     h2.run_steps(1);
     let (a, b) = (h.state(), h2.state());
-    let (pa, pb) = (a.replay.player.as_ref().unwrap(), b.replay.player.as_ref().unwrap());
+    let (pa, pb) = (
+        a.replay.player.as_ref().unwrap(),
+        b.replay.player.as_ref().unwrap(),
+    );
     assert_eq!(pa.rec.items, pb.rec.items);
     assert_eq!(pa.rec.settings, pb.rec.settings);
     assert_eq!(a.robot.sim.methods(), b.robot.sim.methods());
@@ -350,14 +353,18 @@ fn bad_bytes_are_said_and_a_truncated_copy_opens_its_prefix() {
         );
     }
     h2.state_mut().shell.messages.clear();
-    assert!(h2
-        .state_mut()
-        .open_recording_bytes("cut.mcap", &bytes[..bytes.len() / 2]));
+    assert!(
+        h2.state_mut()
+            .open_recording_bytes("cut.mcap", &bytes[..bytes.len() / 2])
+    );
     let app = h2.state();
     let len = app.replay.player.as_ref().unwrap().len();
     assert!(len > 0 && len < full, "{len} of {full}");
     assert!(
-        app.shell.messages.iter().any(|m| m.contains("only the first")),
+        app.shell
+            .messages
+            .iter()
+            .any(|m| m.contains("only the first")),
         "{:?}",
         app.shell.messages
     );

@@ -24,9 +24,19 @@ fn python() -> Option<String> {
 
 #[test]
 fn our_mcap_reads_in_the_pypi_reader_with_valid_schemas() {
+    pypi_reads(true);
+}
+
+/// The uncompressed chunks the web build writes read there too.
+#[test]
+fn our_uncompressed_mcap_reads_in_the_pypi_reader() {
+    pypi_reads(false);
+}
+
+fn pypi_reads(zstd: bool) {
     let Some(py) = python() else { return };
     let path: PathBuf =
-        std::env::temp_dir().join(format!("iom-viz-py-{}.mcap", std::process::id()));
+        std::env::temp_dir().join(format!("iom-viz-py-{}-{zstd}.mcap", std::process::id()));
     // A replay of fig6's motion through two lanes, with joint states and a clutch: every
     // topic and message type of ours.
     let s = script::rotations(Configuration::Two);
@@ -69,7 +79,8 @@ fn our_mcap_reads_in_the_pypi_reader_with_valid_schemas() {
         methods: vec!["iom".into(), "dmm".into()],
         ..RecordingMeta::default()
     };
-    let rec = McapRecorder::create(&path, &meta, &["iom", "dmm"]).unwrap();
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let rec = McapRecorder::with_compression(file, &meta, &["iom", "dmm"], zstd).unwrap();
     let mut sink = McapSink::new(rec);
     let mut replay = Replay::new(settings).unwrap();
     for it in &items {
@@ -125,7 +136,8 @@ fn our_mcap_reads_in_the_pypi_reader_with_valid_schemas() {
         "{events:?}"
     );
     assert_eq!(c["/iom/joint_states"], 12);
-    assert_eq!(v["compression"], serde_json::json!(["zstd"]));
+    let compression = if zstd { "zstd" } else { "" };
+    assert_eq!(v["compression"], serde_json::json!([compression]));
     assert_eq!(
         v["metadata"]["iom-viz"]["methods"],
         serde_json::json!(["iom", "dmm"])

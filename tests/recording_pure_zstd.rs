@@ -172,7 +172,10 @@ fn cut_short_both_read_a_prefix_of_the_whole() {
         let cut = &zstd[..(zstd.len() as f64 * frac) as usize];
         let (c, ce) = messages(cut, false);
         let (p, pe) = messages(cut, true);
-        assert!(ce.is_some() && pe.is_some(), "cut at {frac}: an error names the end");
+        assert!(
+            ce.is_some() && pe.is_some(),
+            "cut at {frac}: an error names the end"
+        );
         // The chunk cut short streams out what was decoded before its end, in blocks for
         // ruzstd and in bytes for the C zstd: both read a prefix of the whole, and the
         // chunks before it complete.
@@ -219,7 +222,10 @@ fn ruzstd_reads_rosbag2_mcap_files_as_the_c_zstd_does() {
         .join(format!("recording_pure_zstd_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let out = std::process::Command::new(py)
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/ros2_bags.py"))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/py/ros2_bags.py"
+        ))
         .arg(&dir)
         .output()
         .unwrap();

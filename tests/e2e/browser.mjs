@@ -13,6 +13,11 @@
 // `?urdf=robots/so100/so100.urdf` fetches it and its 13 STL meshes; the app reports the arm
 // it drives and draws (every mesh decoded: 60,682 triangles, no placeholder), and the arm's
 // part of the view is not blank (target/e2e/browser-urdf.png).
+// Fifth scenario (a recording): `iom-viz serve --record` fed by `master-sim --script smooth`
+// (3 s of rotations) writes rec/smooth.mcap next to the bundle; `?rec=rec/smooth.mcap`
+// fetches it and opens it in replay mode; the app reports the recording's samples and the scrub position, End scrubs
+// to the end and Home back to the start (the position, R_sd and the simulation follow),
+// and a missing file leaves the app running without replay mode (target/e2e/browser-rec.png).
 import { spawn } from "node:child_process";
 import { cpSync, mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -226,6 +231,77 @@ async function urdfScenario(browser) {
   await page.close();
 }
 
+// The fixture: 3 s of the smooth motion at 1 kHz recorded by the node, as `serve --record`
+// writes it.
+async function writeRecording(path) {
+  const wsPort = await freePort();
+  const serve = spawn(bin, ["serve", "--bind", `127.0.0.1:${wsPort}`, "--record", path], { stdio: ["ignore", "ignore", "pipe"] });
+  const exited = new Promise((res) => serve.on("exit", (code, sig) => res(code ?? sig)));
+  try {
+    await waitForPort(wsPort, 15000);
+    const sim = spawn(bin, ["master-sim", "--url", `ws://127.0.0.1:${wsPort}`, "--rate", "1000", "--script", "smooth", "--count", "3000"], { stdio: "ignore" });
+    await new Promise((res) => sim.on("exit", res));
+  } finally {
+    serve.kill("SIGINT"); // drains the channel and writes the summary
+  }
+  return await exited;
+}
+
+async function recScenario(browser) {
+  mkdirSync(join(webDir, "rec"), { recursive: true });
+  const code = await writeRecording(join(webDir, "rec", "smooth.mcap"));
+  check(code === 0, `serve --record wrote rec/smooth.mcap (exit ${code})`);
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push("pageerror: " + e.message));
+  await page.goto(`http://127.0.0.1:${port}/?rec=rec/smooth.mcap`, { timeout: 10000 });
+  const rec = async () => {
+    const v = await page.getAttribute("body", "data-iom-rec");
+    if (!v) return null;
+    const [samples, position, ...rsd] = v.split(",").map(Number);
+    return { samples, position, rsd: rsd.join(",") };
+  };
+  const opened = await waitInPage(page, "the recording opened in replay mode",
+    () => document.body.getAttribute("data-iom-rec") !== null, null, 120000);
+  if (!opened) {
+    await page.screenshot({ path: join(outDir, "browser-rec-failed.png") });
+    await page.close();
+    return;
+  }
+  const r0 = await rec();
+  check(r0.samples > 2500 && r0.samples <= 3000, `every master sample read (${r0.samples})`);
+  check(r0.position === 0, `replay starts at sample 0 (${r0.position})`);
+  // The keys go to the canvas: give it the focus with a click in the robot view.
+  await page.click("#the_canvas_id", { position: { x: 700, y: 250 } });
+  await page.keyboard.press("End");
+  await waitInPage(page, "End scrubs to the end", ([n]) =>
+    (document.body.getAttribute("data-iom-rec") || "").split(",")[1] === String(n), [r0.samples], 30000);
+  const r1 = await rec();
+  check(r1.position === r0.samples, `End: position ${r1.position} of ${r0.samples}`);
+  check(r1.rsd !== r0.rsd, `R_sd follows the scrub (${r0.rsd} -> ${r1.rsd})`);
+  await page.keyboard.press("Home");
+  await waitInPage(page, "Home scrubs to the start", () =>
+    (document.body.getAttribute("data-iom-rec") || "").split(",")[1] === "0", null, 30000);
+  await page.keyboard.press("PageDown");
+  await waitInPage(page, "Page Down: one second in", () =>
+    (document.body.getAttribute("data-iom-rec") || "").split(",")[1] === "1000", null, 30000);
+  const r2 = await rec();
+  check(r2.position === 1000, `Home then Page Down: position ${r2.position}`);
+  check(r2.rsd !== r1.rsd, `R_sd at 1 s differs from the end's (${r2.rsd})`);
+  await page.screenshot({ path: join(outDir, "browser-rec.png") });
+  check(errors.length === 0, `rec: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  await page.close();
+  // A missing file: the app runs on, not in replay mode (the banner says the HTTP status).
+  const miss = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await miss.goto(`http://127.0.0.1:${port}/?rec=rec/missing.mcap`, { timeout: 10000 });
+  await miss.waitForSelector("body[data-iom-ready='1']", { state: "attached", timeout: 90000 });
+  await waitInPage(miss, "30 frames after the 404", () =>
+    Number(document.body.getAttribute("data-iom-frames") || 0) >= 30, null, 60000);
+  check((await miss.getAttribute("body", "data-iom-rec")) === null, "a missing recording opens no replay");
+  await miss.close();
+}
+
 const port = await freePort();
 const webDir = process.env.IOM_WEB_DIR || join(root, "target", "web");
 cpSync(join(root, "assets", "robots", "so100"), join(webDir, "robots", "so100"), { recursive: true });
@@ -279,6 +355,7 @@ try {
   await liveScenario(browser);
   await scriptScenario(browser);
   await urdfScenario(browser);
+  await recScenario(browser);
 } catch (e) {
   failures.push(String(e && e.stack ? e.stack : e));
   console.log("FAIL " + e);

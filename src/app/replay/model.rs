@@ -239,7 +239,13 @@ impl Recording {
         let settings = settings_of(meta.as_ref()).map_err(|e| format!("{shown}: {e}"))?;
         let stream = input.items().map_err(|e| format!("{shown}: {e}"))?;
         let (items, truncated) = collect_items(&shown, stream)?;
-        Ok(Self::new(path.to_path_buf(), items, meta, settings, truncated))
+        Ok(Self::new(
+            path.to_path_buf(),
+            items,
+            meta,
+            settings,
+            truncated,
+        ))
     }
 
     /// Read `path`, one of our MCAP recordings (builds without the other formats).
@@ -281,7 +287,13 @@ impl Recording {
                 ),
             });
         }
-        Ok(Self::new(PathBuf::from(name), items, meta, settings, truncated))
+        Ok(Self::new(
+            PathBuf::from(name),
+            items,
+            meta,
+            settings,
+            truncated,
+        ))
     }
 
     fn new(

@@ -30,9 +30,8 @@ pub fn after_frame(app: &IomApp) {
     {
         signal_urdf(&u.arm.chain.name, u.triangles(), u.placeholders());
     }
-    if let Some(p) = app.replay.player.as_ref()
-        && frames.is_multiple_of(10)
-    {
+    // Every frame: a paused replay draws a frame only on input (a key that scrubs).
+    if let Some(p) = app.replay.player.as_ref() {
         let r_sd = app
             .robot
             .sim
@@ -103,13 +102,18 @@ pub fn signal_sim(drive: &str, t: f64, duration: f64, steps: u64, lanes: usize, 
 
 /// Tell tests what replay mode shows: `data-iom-rec` = "samples,position,w,x,y,z" (the
 /// recording's master samples, the scrub position, and R_sd of the selected lane after it)
-/// on `<body>`.
+/// on `<body>`; written only when it changed.
 pub fn signal_rec(samples: usize, position: usize, r_sd: [f64; 4]) {
+    thread_local! {
+        static LAST: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+    }
+    let [w, x, y, z] = r_sd;
+    let v = format!("{samples},{position},{w:.6},{x:.6},{y:.6},{z:.6}");
+    if LAST.with_borrow(|l| *l == v) {
+        return;
+    }
     if let Some(b) = document().and_then(|d| d.body()) {
-        let [w, x, y, z] = r_sd;
-        let _ = b.set_attribute(
-            "data-iom-rec",
-            &format!("{samples},{position},{w:.6},{x:.6},{y:.6},{z:.6}"),
-        );
+        let _ = b.set_attribute("data-iom-rec", &v);
+        LAST.set(v);
     }
 }
