@@ -15,9 +15,10 @@
 // part of the view is not blank (target/e2e/browser-urdf.png).
 // Fifth scenario (a recording): `iom-viz serve --record` fed by `master-sim --script smooth`
 // (3 s of rotations) writes rec/smooth.mcap next to the bundle; `?rec=rec/smooth.mcap`
-// fetches it and opens it in replay mode; the app reports the recording's samples and the scrub position, End scrubs
-// to the end and Home back to the start (the position, R_sd and the simulation follow),
-// and a missing file leaves the app running without replay mode (target/e2e/browser-rec.png).
+// fetches it and opens it in replay mode; the app reports the recording's samples, the scrub
+// position and R_sd; End scrubs to the end, Home back to the start and Page Down one second
+// on (the position and R_sd follow), and a missing file leaves the app running without
+// replay mode (target/e2e/browser-rec.png).
 import { spawn } from "node:child_process";
 import { cpSync, mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
