@@ -159,13 +159,14 @@ mod tests {
             ]
         );
         assert_eq!(parts.panels, [("plots", "demo"), ("tuning", "1")]);
-        let parts = split("rec=rec%2Ffig6.mcap&rec");
-        assert_eq!(parts.panels, [("rec", "rec%2Ffig6.mcap")]);
-        assert_eq!(parts.geometry, geometry(&[("rec", "")]));
         // Without `=`, `ws` and `plots` are geometry keys (reported as unknown there).
         assert_eq!(
             parts.geometry,
             geometry(&[("q5", "0.1"), ("ws", ""), ("plots", "")])
         );
+        // `rec=URL` is replay mode's, as written; without `=` it is a geometry key.
+        let parts = split("rec=rec%2Ffig6.mcap&rec");
+        assert_eq!(parts.panels, [("rec", "rec%2Ffig6.mcap")]);
+        assert_eq!(parts.geometry, geometry(&[("rec", "")]));
     }
 }
