@@ -1,7 +1,7 @@
 //! A zstd chunk decompressor for mcap's sans-io reader in pure Rust (ruzstd), for builds
 //! without the C zstd (wasm32: the web app's recordings). Natively the C zstd stays the
-//! reader's (it is faster); [`super::NativeReader::with_pure_zstd`] picks this one so the
-//! two can be compared on the same files.
+//! reader's; [`super::NativeReader::with_pure_zstd`] picks this one so that the two can be
+//! compared on the same files.
 //!
 //! ruzstd's [`FrameDecoder::decode_from_to`] decodes whole blocks from what it is given and
 //! says how much it took, which is the contract of [`Decompressor`]: no full block in
