@@ -17,8 +17,8 @@
 // (3 s of rotations) writes rec/smooth.mcap next to the bundle; `?rec=rec/smooth.mcap`
 // fetches it and opens it in replay mode; the app reports the recording's samples, the scrub
 // position and R_sd; End scrubs to the end, Home back to the start and Page Down one second
-// on (the position and R_sd follow), and a missing file leaves the app running without
-// replay mode (target/e2e/browser-rec.png).
+// on (the position and R_sd follow); the same file dropped on the page opens the same; and
+// a missing file leaves the app running without replay mode (target/e2e/browser-rec.png).
 import { spawn } from "node:child_process";
 import { cpSync, mkdirSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
@@ -293,6 +293,26 @@ async function recScenario(browser) {
   await page.screenshot({ path: join(outDir, "browser-rec.png") });
   check(errors.length === 0, `rec: no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   await page.close();
+  // The same file dropped on the page (egui hands its bytes over) opens the same.
+  const drop = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await drop.goto(`http://127.0.0.1:${port}/`, { timeout: 10000 });
+  await drop.waitForSelector("body[data-iom-ready='1']", { state: "attached", timeout: 90000 });
+  const dt = await drop.evaluateHandle(async () => {
+    const b = await (await fetch("rec/smooth.mcap")).arrayBuffer();
+    const t = new DataTransfer();
+    t.items.add(new File([b], "smooth.mcap"));
+    return t;
+  });
+  for (const type of ["dragenter", "dragover", "drop"]) {
+    await drop.dispatchEvent("#the_canvas_id", type, { dataTransfer: dt });
+  }
+  const dropped = await waitInPage(drop, "the dropped recording opened in replay mode",
+    () => document.body.getAttribute("data-iom-rec") !== null, null, 60000);
+  if (dropped) {
+    const v = (await drop.getAttribute("body", "data-iom-rec")).split(",").map(Number);
+    check(v[0] === r0.samples && v[1] === 0, `dropped file: ${v[0]} samples, at ${v[1]}`);
+  }
+  await drop.close();
   // A missing file: the app runs on, not in replay mode (the banner says the HTTP status).
   const miss = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await miss.goto(`http://127.0.0.1:${port}/?rec=rec/missing.mcap`, { timeout: 10000 });
