@@ -49,6 +49,20 @@ pub fn after_frame(app: &IomApp) {
     if LAST_CAMERA.with(|last| last.replace(Some(cam))) != Some(cam) {
         signal_camera(c.yaw, c.pitch, c.distance);
     }
+    // Every frame: a paused replay draws a frame only on input (a key that scrubs).
+    if let Some(p) = app.replay.player.as_ref() {
+        let r_sd = app
+            .robot
+            .sim
+            .session()
+            .lanes()
+            .get(app.robot.sim.selected())
+            .and_then(|l| l.last())
+            .map_or([1.0, 0.0, 0.0, 0.0], |r| {
+                crate::geometry::so3::rot_to_wxyz(&r.r_sd)
+            });
+        signal_rec(p.len(), p.position(), r_sd);
+    }
     if app.net.state != crate::app::net::ClientState::Off && frames.is_multiple_of(10) {
         signal_live(
             app.net.state.name(),
@@ -133,5 +147,23 @@ pub fn signal_camera(yaw: f32, pitch: f32, distance: f32) {
             "data-iom-cam",
             &format!("{yaw:.4},{pitch:.4},{distance:.4}"),
         );
+    }
+}
+
+/// Tell tests what replay mode shows: `data-iom-rec` = "samples,position,w,x,y,z" (the
+/// recording's master samples, the scrub position, and R_sd of the selected lane after it)
+/// on `<body>`; written only when it changed.
+pub fn signal_rec(samples: usize, position: usize, r_sd: [f64; 4]) {
+    thread_local! {
+        static LAST: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+    }
+    let [w, x, y, z] = r_sd;
+    let v = format!("{samples},{position},{w:.6},{x:.6},{y:.6},{z:.6}");
+    if LAST.with_borrow(|l| *l == v) {
+        return;
+    }
+    if let Some(b) = document().and_then(|d| d.body()) {
+        let _ = b.set_attribute("data-iom-rec", &v);
+        LAST.set(v);
     }
 }
