@@ -305,10 +305,7 @@ impl GeometryMode {
         let view = view_area(rect);
         let mut reset = false;
         ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
-            ui.horizontal(|ui| {
-                ui.strong(title);
-                reset = ui.small_button("Reset camera").clicked();
-            });
+            reset = crate::app::render::view_header(ui, header, title, None);
         });
         let gizmo_active = which == View::Frames && self.gizmo.is_focused();
         let cam = match which {

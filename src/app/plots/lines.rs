@@ -215,7 +215,7 @@ fn envelope_into(
     feather: f32,
     color: egui::Color32,
 ) -> bool {
-    if pts.len() < 2 || cols.count < 2 || !(cols.dt > 0.0) {
+    if pts.len() < 2 || cols.count < 2 || cols.dt.is_nan() || cols.dt <= 0.0 {
         return false;
     }
     let base = mesh.vertices.len() as u32;

@@ -167,19 +167,17 @@ impl RobotMode {
         let view = Self::view_area(rect);
         let mut reset = false;
         ui.scope_builder(egui::UiBuilder::new().max_rect(header), |ui| {
-            ui.horizontal(|ui| {
-                match self.driven_urdf() {
-                    Some(u) => ui.strong(format!("{} (URDF)", u.arm.chain.name)),
-                    None => ui.strong(self.sim.config().model.name().to_string()),
-                };
-                reset = ui.small_button("Reset camera").clicked();
-                let s = &self.sim;
-                ui.small(format!(
-                    "t = {:.3} s{}",
-                    s.time(),
-                    if s.paused { "  (paused)" } else { "" }
-                ));
-            });
+            let title = match self.driven_urdf() {
+                Some(u) => format!("{} (URDF)", u.arm.chain.name),
+                None => self.sim.config().model.name().to_string(),
+            };
+            let s = &self.sim;
+            let t = format!(
+                "t = {:.3} s{}",
+                s.time(),
+                if s.paused { "  (paused)" } else { "" }
+            );
+            reset = crate::app::render::view_header(ui, header, &title, Some(&t));
         });
         if reset {
             self.cam = self.home_camera();
