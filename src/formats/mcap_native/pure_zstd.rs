@@ -61,7 +61,7 @@ impl Decompressor for PureZstd {
                         length,
                         ..
                     }) => {
-                        let whole = 8 + length as usize;
+                        let whole = (length as usize).saturating_add(8);
                         Ok(if src.len() >= whole {
                             DecompressResult {
                                 consumed: whole,
