@@ -695,11 +695,17 @@ mod tests {
             prop_assert_eq!(out.dropped(), 0, "{:?}", out);
         }
 
-        /// Brute force on up to three labels in a small view: whenever an exhaustive search
-        /// over a coarse grid finds spots for all of them, the layout drops none.
+        /// Brute force on one or two labels in a small view: whenever an exhaustive search
+        /// over a coarse grid finds spots for all of them, the layout drops none. (Two
+        /// boxes that do not overlap are parted by a vertical or a horizontal line, so two
+        /// labels fit somewhere exactly when they fit side by side or stacked, and the
+        /// shelves try both. Three may fit only in an arrangement no shelf packing makes,
+        /// e.g. a tall label beside two stacked ones: the layout then drops what the
+        /// shelves cannot hold, and `nothing_is_dropped_when_the_shelf_bound_holds` states
+        /// what it guarantees for any number.)
         #[test]
         fn small_cases_match_brute_force(
-            sizes in prop::collection::vec((10.0f32..50.0, 8.0f32..20.0), 1..4),
+            sizes in prop::collection::vec((10.0f32..50.0, 8.0f32..20.0), 1..3),
             anchors in prop::collection::vec((0.0f32..80.0, 0.0f32..60.0), 3),
         ) {
             let v = Rect::from_min_size(pos2(0.0, 0.0), vec2(80.0, 60.0));
