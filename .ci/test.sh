@@ -90,7 +90,14 @@ cargo check --lib --no-default-features --target wasm32-unknown-unknown
 step "web bundle (web/build.sh)"
 # The bundle as released (no wasm-opt: it gains nothing after the size-optimised build,
 # docs/benchmarks.md#web-bundle).
-bash web/build.sh
+bash web/build.sh | tee target/web-build.log
+# The bundle's budget (docs/benchmarks.md#web-bundle): 2.5 MB gzip, the whole bundle.
+total_gz=$(sed -n 's/.*whole bundle gzip \([0-9]*\) B.*/\1/p' target/web-build.log)
+[ -n "$total_gz" ] || { echo "web/build.sh printed no bundle size"; exit 1; }
+if [ "$total_gz" -gt 2500000 ]; then
+  echo "web bundle ${total_gz} B gzip is over its 2.5 MB budget"; exit 1
+fi
+echo "web bundle ${total_gz} B gzip, within the 2.5 MB budget"
 
 step "browser end-to-end (headless chromium, WebGL2 via SwiftShader)"
 # The live-pose scenario runs target/debug/iom-viz (serve, master-sim), which `cargo test`

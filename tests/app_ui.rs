@@ -142,8 +142,49 @@ fn ui_texts_have_glyphs() {
         "R_sd",
         &app.geometry.derived.out.r_sd,
     ));
+    // Every other string the interface can show: the literals of the modules whose text
+    // reaches it (the app's own, and the error and status messages of the robot, session,
+    // network and recording code it displays), and the symbols egui's own widgets write
+    // (the submenu arrow, the command key). The command line, the figures (plotters) and
+    // Rerun draw with other fonts and are not scanned.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    for dir in ["app", "robot", "session", "net", "formats", "geometry"] {
+        texts.extend(non_ascii_literals(&root.join(dir)));
+    }
+    texts.push("⏵ ⌘ − ° …".into());
     let missing = iom_viz::app::testing::missing_glyphs(&ctx, &texts);
     assert!(missing.is_empty(), "characters without glyphs: {missing:?}");
+}
+
+/// The non-ASCII characters of each string literal in the Rust files under `dir`, with
+/// the file's path; comment lines left out (doc comments may use symbols the interface
+/// never writes).
+fn non_ascii_literals(dir: &std::path::Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("source folder") {
+            let path = e.expect("entry").path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|x| x == "rs") {
+                let text = std::fs::read_to_string(&path).expect("source file");
+                for line in text.lines().filter(|l| !l.trim_start().starts_with("//")) {
+                    // The odd pieces between quotes are the literals (escaped quotes
+                    // aside, which only split a literal in two).
+                    for lit in line.split('"').skip(1).step_by(2) {
+                        // Only the non-ASCII characters: egui's has_glyph is false for
+                        // '?', its own fallback character, which the fonts do draw.
+                        let symbols: String = lit.chars().filter(|c| !c.is_ascii()).collect();
+                        if !symbols.is_empty() {
+                            out.push(format!("{symbols}  ({})", path.display()));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
 }
 
 /// Dragging the gizmo's view ring in the frames view rotates R_m (and only R_m); the

@@ -55,7 +55,7 @@ pub enum UrdfError {
         tip: String,
     },
     /// The chain from base to tip does not have exactly five movable joints.
-    #[error("the chain {base:?} → {tip:?} has {} movable joints ({}); IOM needs exactly 5", .joints.len(), .joints.join(", "))]
+    #[error("the chain from {base:?} to {tip:?} has {} movable joints ({}); IOM needs exactly 5", .joints.len(), .joints.join(", "))]
     NotFive {
         /// Base link.
         base: String,
