@@ -434,9 +434,10 @@ impl PlotsPanel {
                                     pui.set_plot_bounds_y(y_auto.0..=y_auto.1);
                                 }
                                 let mut has_margin = false;
-                                for ((series, style), (pts, slot)) in styles
+                                for (k, ((series, style), (pts, slot))) in styles
                                     .iter()
                                     .zip(plot_state.pts.iter().zip(&plot_state.meshes))
+                                    .enumerate()
                                 {
                                     // Lanes without IOM's degenerate set have no margin:
                                     // no line, no legend entry, no threshold.
@@ -452,6 +453,7 @@ impl PlotsPanel {
                                         pts,
                                         plot_state.columns,
                                         slot,
+                                        lines::line_texture(&ctx, k),
                                     ));
                                 }
                                 if has_margin {
