@@ -414,3 +414,54 @@ fn y_zoom_stops_auto_scale_until_reset() {
         "{zoomed:?} -> {refit:?}"
     );
 }
+
+/// What the renderer is handed: no mesh without triangles (egui-wgpu panics on an empty
+/// index buffer slice, and egui drops only meshes without vertices too). A run's first
+/// samples put each line's points in one pixel column: one drawn column, vertices and no
+/// triangles; then a growing run, and a running one that the plots follow.
+#[test]
+fn no_mesh_without_triangles_reaches_the_renderer() {
+    use eframe::egui;
+    use iom_viz::app::testing::PlotsPanel;
+    let methods = [Method::Dmm, Method::Epdm(EpdmAxis::X), Method::Iom];
+    // Fig. 9's second configuration from 1.5 s in: every line moves from the first sample
+    // on, so two samples give two points (a minimum and a maximum) in one column.
+    let s = script::rotations(iom_viz::robot::Configuration::Two);
+    let mut h = History::new(&methods, history::DEFAULT_CAPACITY);
+    let mut session = Session::new(SessionConfig::default(), &methods, s.q0).unwrap();
+    let ctx = egui::Context::default();
+    let mut p = PlotsPanel::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1280.0, 800.0),
+        )),
+        ..Default::default()
+    };
+    let mut k = 1500usize;
+    for steps in [1, 1, 1, 2, 5, 50, 500, 2000, 16, 16, 16] {
+        for _ in 0..steps {
+            session
+                .step_with(&s.sample(k as f64 * 1e-3), &mut h)
+                .unwrap();
+            k += 1;
+        }
+        for _ in 0..2 {
+            let out = ctx.run_ui(input(), |ui| {
+                egui::CentralPanel::default().show_inside(ui, |ui| {
+                    p.ui(ui, &h);
+                });
+            });
+            for prim in ctx.tessellate(out.shapes, out.pixels_per_point) {
+                if let egui::epaint::Primitive::Mesh(m) = prim.primitive {
+                    assert!(
+                        !m.indices.is_empty() && !m.vertices.is_empty(),
+                        "at sample {k}: a mesh of {} vertices and {} indices",
+                        m.vertices.len(),
+                        m.indices.len()
+                    );
+                }
+            }
+        }
+    }
+}

@@ -516,6 +516,16 @@ impl<'a> CachedLine<'a> {
     }
 }
 
+/// Hand egui `mesh` if it has triangles. A line of one drawn column has vertices and no
+/// indices; with its own texture it would be a mesh of its own, which egui's tessellator
+/// keeps (it drops only meshes without vertices too) and egui-wgpu cannot draw (an empty
+/// index buffer slice panics).
+fn push_drawable(shapes: &mut Vec<Shape>, mesh: &Arc<Mesh>) {
+    if !mesh.indices.is_empty() {
+        shapes.push(Shape::Mesh(mesh.clone()));
+    }
+}
+
 impl PlotItem for CachedLine<'_> {
     fn shapes(&self, ui: &egui::Ui, transform: &PlotTransform, shapes: &mut Vec<Shape>) {
         let key = MeshKey {
@@ -529,7 +539,7 @@ impl PlotItem for CachedLine<'_> {
             if let (Some(k), Some(mesh)) = (&slot.key, &slot.mesh)
                 && *k == key
             {
-                shapes.push(Shape::Mesh(mesh.clone()));
+                push_drawable(shapes, mesh);
                 return;
             }
         }
@@ -570,8 +580,8 @@ impl PlotItem for CachedLine<'_> {
         let mesh = Arc::new(mesh);
         let mut slot = self.slot.borrow_mut();
         slot.key = Some(key);
-        slot.mesh = Some(mesh.clone());
-        shapes.push(Shape::Mesh(mesh));
+        push_drawable(shapes, &mesh);
+        slot.mesh = Some(mesh);
     }
 
     fn initialize(&mut self, x_range: std::ops::RangeInclusive<f64>) {
