@@ -23,20 +23,8 @@ fn bags(py: &str) -> (PathBuf, serde_json::Value) {
     let dir = std::env::temp_dir().join(format!("iom-viz-cli-replay-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(py)
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/py/ros2_bags.py"
-        ))
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (dir, serde_json::from_slice(&out.stdout).unwrap())
+    let out = py_support::run_script(py, "ros2_bags.py", &[dir.as_os_str()]);
+    (dir, serde_json::from_slice(&out).unwrap())
 }
 
 fn replay(input: &Path, extra: &[&str], out: &Path) -> Output {

@@ -8,7 +8,6 @@
 mod py_support;
 
 use std::path::PathBuf;
-use std::process::Command;
 
 use iom_viz::formats::mcap_native::McapRecorder;
 use iom_viz::formats::output::McapSink;
@@ -88,20 +87,8 @@ fn pypi_reads(zstd: bool) {
     }
     sink.finish().unwrap();
 
-    let out = Command::new(&py)
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/py/mcap_check.py"
-        ))
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = py_support::run_script(&py, "mcap_check.py", &[path.as_os_str()]);
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let c = &v["counts"];
     assert_eq!(c["/iom/master_pose"], 1200);
     for lane in ["iom", "dmm"] {

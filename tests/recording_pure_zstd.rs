@@ -221,19 +221,7 @@ fn ruzstd_reads_rosbag2_mcap_files_as_the_c_zstd_does() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("recording_pure_zstd_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = std::process::Command::new(py)
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/py/ros2_bags.py"
-        ))
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
     let mut files = Vec::new();
     let mut stack = vec![dir.clone()];
     while let Some(d) = stack.pop() {

@@ -15,7 +15,6 @@
 mod py_support;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 use iom_viz::formats::ros2::{BagError, Ros2Bag, TopicInfo, decode_cdr};
@@ -45,18 +44,8 @@ fn fixture() -> Option<&'static Fixture> {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
             .join(format!("recording_ros2_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/ros2_bags.py");
-        let out = Command::new(py)
-            .arg(script)
-            .arg(&dir)
-            .output()
-            .expect("python runs");
-        assert!(
-            out.status.success(),
-            "ros2_bags.py failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let expected = serde_json::from_slice(&out.stdout).expect("the script prints JSON");
+        let out = py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
+        let expected = serde_json::from_slice(&out).expect("the script prints JSON");
         Some(Fixture { dir, expected })
     })
     .as_ref()

@@ -5,6 +5,7 @@
 
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
@@ -45,4 +46,23 @@ pub fn rerun_cli(py: &str) -> PathBuf {
     let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
     assert!(p.exists(), "no rerun binary at {}", p.display());
     p
+}
+
+/// Run `tests/py/{script}` with `args` under `py`; its standard output (the test fails with
+/// the script's standard error when it does not succeed).
+pub fn run_script(py: &str, script: &str, args: &[&OsStr]) -> Vec<u8> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/py")
+        .join(script);
+    let out = Command::new(py)
+        .arg(&path)
+        .args(args)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{script} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
 }
