@@ -134,29 +134,10 @@ impl UrdfLoader {
 
 #[cfg(target_arch = "wasm32")]
 mod web {
-    use eframe::wasm_bindgen::JsCast;
-    use wasm_bindgen_futures::JsFuture;
-    use web_sys::js_sys;
-
     use super::{UrdfScene, read_meshes, scene_from};
+    use crate::app::shell::web::fetch_bytes as fetch;
     use crate::robot::urdf::ChainSpec;
     use crate::robot::visual::{arm_from_urdf, mesh_candidates, urdf_folder};
-
-    /// `GET url`'s body, or why not.
-    async fn fetch(url: &str) -> Result<Vec<u8>, String> {
-        let window = web_sys::window().ok_or("no window")?;
-        let resp = JsFuture::from(window.fetch_with_str(url))
-            .await
-            .map_err(|e| format!("{url}: {e:?}"))?;
-        let resp: web_sys::Response = resp.dyn_into().map_err(|_| format!("{url}: no response"))?;
-        if !resp.ok() {
-            return Err(format!("{url}: HTTP {}", resp.status()));
-        }
-        let buf = JsFuture::from(resp.array_buffer().map_err(|e| format!("{url}: {e:?}"))?)
-            .await
-            .map_err(|e| format!("{url}: {e:?}"))?;
-        Ok(js_sys::Uint8Array::new(&buf).to_vec())
-    }
 
     /// The URDF at `url` and its meshes, each candidate fetched in turn.
     pub(super) async fn load_url(url: &str, packages: &[String]) -> Result<UrdfScene, String> {
