@@ -391,6 +391,147 @@ impl Kind {
     }
 }
 
+/// A PoseStamped in exactly the compact layout our writer gives it (serde_json's, fields in
+/// declaration order, no whitespace, a frame id of plain ASCII), decoded without serde:
+/// the master samples are most of a recording, and serde's generic path (field names
+/// matched as strings, each number buffered as a raw value and then parsed) was most of a
+/// replay's decoding time. `None` for anything else (another layout, whitespace, escapes,
+/// an unknown field, a number JSON does not allow, an integer out of range): the caller
+/// then decodes with serde, which accepts or rejects it. Where this returns a message,
+/// serde returns the same one, bit for bit (tests/recording_fast_decode.rs): the numbers
+/// go through the same correctly rounded parser as [`exact`]'s.
+pub fn pose_stamped_compact(data: &[u8]) -> Option<PoseStampedMsg> {
+    // Checked once here, so that each number's text is sliced out without another check.
+    let text = std::str::from_utf8(data).ok()?;
+    let mut s = Scan {
+        s: text,
+        b: data,
+        i: 0,
+    };
+    s.lit(b"{\"header\":{\"stamp\":{\"sec\":")?;
+    let sec = s.int()?;
+    s.lit(b",\"nanosec\":")?;
+    let nanosec = u32::try_from(s.int()?).ok()?;
+    s.lit(b"},\"frame_id\":\"")?;
+    let frame_id = s.plain_str()?;
+    s.lit(b"},\"pose\":{\"position\":{\"x\":")?;
+    let px = s.num()?;
+    s.lit(b",\"y\":")?;
+    let py = s.num()?;
+    s.lit(b",\"z\":")?;
+    let pz = s.num()?;
+    s.lit(b"},\"orientation\":{\"x\":")?;
+    let qx = s.num()?;
+    s.lit(b",\"y\":")?;
+    let qy = s.num()?;
+    s.lit(b",\"z\":")?;
+    let qz = s.num()?;
+    s.lit(b",\"w\":")?;
+    let qw = s.num()?;
+    s.lit(b"}}}")?;
+    (s.i == data.len()).then_some(())?;
+    Some(PoseStampedMsg {
+        header: HeaderMsg {
+            stamp: TimeMsg { sec, nanosec },
+            frame_id,
+        },
+        pose: PoseMsg {
+            position: Vec3Msg {
+                x: px,
+                y: py,
+                z: pz,
+            },
+            orientation: QuatMsg {
+                x: qx,
+                y: qy,
+                z: qz,
+                w: qw,
+            },
+        },
+    })
+}
+
+/// A cursor over a message's bytes for [`pose_stamped_compact`].
+struct Scan<'a> {
+    s: &'a str,
+    b: &'a [u8],
+    i: usize,
+}
+
+impl Scan<'_> {
+    fn lit(&mut self, want: &[u8]) -> Option<()> {
+        let end = self.i.checked_add(want.len())?;
+        (self.b.get(self.i..end)? == want).then(|| self.i = end)
+    }
+
+    fn digits(&mut self) -> usize {
+        let start = self.i;
+        while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
+            self.i += 1;
+        }
+        self.i - start
+    }
+
+    /// A JSON number's extent (RFC 8259's grammar: `-? (0 | [1-9][0-9]*) (. [0-9]+)?
+    /// ([eE] [+-]? [0-9]+)?`) and whether it is an integer.
+    fn number_token(&mut self) -> Option<(usize, bool)> {
+        let start = self.i;
+        if self.b.get(self.i) == Some(&b'-') {
+            self.i += 1;
+        }
+        match self.b.get(self.i)? {
+            b'0' => self.i += 1,
+            b'1'..=b'9' => {
+                self.digits();
+            }
+            _ => return None,
+        }
+        let mut integer = true;
+        if self.b.get(self.i) == Some(&b'.') {
+            self.i += 1;
+            integer = false;
+            (self.digits() > 0).then_some(())?;
+        }
+        if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
+            self.i += 1;
+            integer = false;
+            if matches!(self.b.get(self.i), Some(b'+' | b'-')) {
+                self.i += 1;
+            }
+            (self.digits() > 0).then_some(())?;
+        }
+        Some((start, integer))
+    }
+
+    fn num(&mut self) -> Option<f64> {
+        let (start, _) = self.number_token()?;
+        self.s.get(start..self.i)?.parse().ok()
+    }
+
+    fn int(&mut self) -> Option<i64> {
+        let (start, integer) = self.number_token()?;
+        // serde_json reads `-0` as a float, which an integer field refuses.
+        (integer && !self.b[start..].starts_with(b"-0")).then_some(())?;
+        self.s.get(start..self.i)?.parse().ok()
+    }
+
+    /// A string's contents up to its closing quote, if they are printable ASCII without
+    /// escapes.
+    fn plain_str(&mut self) -> Option<String> {
+        let start = self.i;
+        loop {
+            match *self.b.get(self.i)? {
+                b'"' => break,
+                b'\\' | 0..=0x1f | 0x80..=0xff => return None,
+                _ => self.i += 1,
+            }
+        }
+        let s = self.s.get(start..self.i)?.to_owned();
+        self.i += 1;
+        Some(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -774,7 +774,10 @@ impl Ctx {
         let item = |event| Ok(NativeMessage::Item(Item { log_time_ns, event }));
         match kind {
             Some(Kind::PoseStamped) => {
-                let msg: PoseStampedMsg = serde_json::from_slice(data).map_err(bad)?;
+                let msg: PoseStampedMsg = match pose_stamped_compact(data) {
+                    Some(m) => m,
+                    None => serde_json::from_slice(data).map_err(bad)?,
+                };
                 if *topic == self.master_topic {
                     item(Event::Master(MasterPose {
                         stamp_ns: msg.header.stamp.as_ns(),
