@@ -7,7 +7,11 @@
 //!    decoding + one IOM lane of the session engine with a null sink (all on one thread,
 //!    then with reading on a second thread as `iom-viz replay` runs), and with the JSON
 //!    Lines sink; samples/s, the ratio to the baseline, and RSS before and after;
-//! 3. writes fig6's whole run with every topic (as `serve --record` and `replay --out
+//! 3. opens the recording in the app (with the `app` feature): the time from the open to
+//!    the end of the first frame that shows it (as the app opens it: its start read, the
+//!    rest on a thread) against opening it whole (the baseline, the same run), and the
+//!    frames and time until the rest is read and scanned for markers;
+//! 4. writes fig6's whole run with every topic (as `serve --record` and `replay --out
 //!    X.mcap` do) and prints bytes per master sample, with the display channels at their
 //!    rate and at every step.
 
@@ -65,6 +69,31 @@ fn read_all(path: &Path, mut f: impl FnMut(&Item)) -> u64 {
         }
     }
     n
+}
+
+/// Open `path` in a fresh app with `head` items read before the first frame, and run that
+/// frame: seconds to the end of it, and then frames and seconds until the rest is read and
+/// scanned (0 if it opened whole).
+#[cfg(feature = "app")]
+fn open_in_app(path: &Path, head: usize) -> (f64, usize, f64) {
+    #[path = "support/mod.rs"]
+    #[allow(dead_code)]
+    mod support;
+    let ctx = eframe::egui::Context::default();
+    let mut app = iom_viz::app::testing::IomApp::default();
+    app.shell.has_renderer = true;
+    support::frame(&ctx, |ui| app.ui(ui));
+    app.replay.open_head_items = head;
+    let t = Instant::now();
+    assert!(app.open_recording(path), "{:?}", app.shell.messages);
+    support::frame(&ctx, |ui| app.ui(ui));
+    let first_s = t.elapsed().as_secs_f64();
+    let mut frames = 0;
+    while app.replay.busy() {
+        support::frame(&ctx, |ui| app.ui(ui));
+        frames += 1;
+    }
+    (first_s, frames, t.elapsed().as_secs_f64() - first_s)
 }
 
 fn main() {
@@ -156,6 +185,18 @@ fn main() {
         jsonl_s / base_s
     );
     println!("RSS: {rss0} kB before, {rss1} kB after the lane run, {rss2} kB after the JSONL run");
+
+    #[cfg(feature = "app")]
+    {
+        let (whole_s, _, _) = open_in_app(&path, usize::MAX);
+        let (first_s, frames, rest_s) = open_in_app(&path, iom_viz::app::testing::OPEN_HEAD_ITEMS);
+        println!(
+            "open in the app, whole (baseline): first frame after {whole_s:.3} s; as the app \
+             opens it: first frame after {first_s:.3} s ({:.3} of the baseline), then \
+             {frames} frames and {rest_s:.2} s until read and scanned",
+            first_s / whole_s
+        );
+    }
 
     // Size with every topic: fig6's run through one lane, written as `replay --out X.mcap`.
     let s = script::free_motion();

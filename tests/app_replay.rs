@@ -443,3 +443,111 @@ fn settings_from_the_metadata_alone_are_the_command_line_s() {
     let e = replay_settings_from_meta(Some(&meta)).unwrap_err();
     assert!(e.contains("URDF"), "{e}");
 }
+
+/// Frames until the recording is read and scanned (bounded).
+fn until_read(h: &mut egui_kittest::Harness<'static, iom_viz::app::testing::IomApp>) -> usize {
+    for frame in 0..5_000 {
+        if !h.state().replay.busy() {
+            return frame;
+        }
+        h.run_steps(1);
+    }
+    panic!("still reading after 5000 frames");
+}
+
+#[test]
+fn a_long_recording_opens_with_its_start_and_reads_the_rest_meanwhile() {
+    let dir = out_dir("progressive");
+    let (mut h, path) = record_and_open(&dir);
+    // What opening it whole gives (the recording is short enough to be read at once).
+    let whole = h.state();
+    assert!(!whole.replay.busy());
+    let whole_items = whole.replay.player.as_ref().unwrap().rec.items.clone();
+    let n_items = whole_items.len();
+    let n = whole.replay.player.as_ref().unwrap().len();
+    let markers = whole.replay.markers.clone();
+    assert!(!markers.is_empty());
+    let head = 700;
+    assert!(n_items > 4 * head, "{n_items} items");
+
+    // From its bytes (the browser's way): the head now, the rest decoded frame by frame.
+    let bytes = std::fs::read(&path).unwrap();
+    let mut hb = app_harness([1400.0, 1000.0]);
+    hb.run_steps(1);
+    hb.state_mut().replay.open_head_items = head;
+    // 64 items a frame, so that the player catches up with the reading.
+    hb.state_mut().replay.frame_budget = std::time::Duration::ZERO;
+    assert!(hb.state_mut().open_recording_bytes("run.mcap", &bytes));
+    {
+        let app = hb.state();
+        let p = app.replay.player.as_ref().unwrap();
+        assert_eq!(p.rec.items.len(), head, "the head only");
+        assert!(p.loading() && !p.rec.complete && app.replay.busy());
+        assert!(p.len() < n);
+        // Played on from the start: it does not stop at the end of what has been read.
+    }
+    {
+        let p = hb.state_mut().replay.player.as_mut().unwrap();
+        p.speed = 100.0;
+        p.paused = false;
+    }
+    let frames = until_read(&mut hb);
+    assert!(frames >= 1);
+    for _ in 0..5_000 {
+        if hb.state().replay.player.as_ref().unwrap().paused {
+            break;
+        }
+        hb.run_steps(1);
+    }
+    {
+        let app = hb.state();
+        let p = app.replay.player.as_ref().unwrap();
+        assert!(p.rec.complete && p.rec.truncated.is_none());
+        assert_eq!(p.rec.items, whole_items);
+        assert_eq!(p.len(), n);
+        assert_eq!(p.position(), n, "played through to the real end");
+        assert_eq!(
+            app.replay.markers, markers,
+            "the same markers, scanned over frames"
+        );
+    }
+    // The state at a sample is the whole recording's.
+    hb.state_mut().replay_seek(n / 2);
+    h.state_mut().replay_seek(n / 2);
+    assert_eq!(lanes_last(hb.state()), lanes_last(h.state()));
+
+    // From the file: the head at least now, read on a thread; the same in the end.
+    let mut hf = app_harness([1400.0, 1000.0]);
+    hf.run_steps(1);
+    hf.state_mut().replay.open_head_items = head;
+    assert!(hf.state_mut().open_recording(&path));
+    assert!(hf.state().replay.player.as_ref().unwrap().rec.items.len() >= head);
+    until_read(&mut hf);
+    let app = hf.state();
+    let p = app.replay.player.as_ref().unwrap();
+    assert!(p.rec.complete);
+    assert_eq!(p.rec.items, whole_items);
+    assert_eq!(app.replay.markers, markers);
+
+    // A copy cut short, opened progressively: the prefix, and the banner says so.
+    let mut hc = app_harness([1000.0, 700.0]);
+    hc.run_steps(1);
+    hc.state_mut().replay.open_head_items = head;
+    assert!(
+        hc.state_mut()
+            .open_recording_bytes("cut.mcap", &bytes[..bytes.len() / 2])
+    );
+    until_read(&mut hc);
+    let app = hc.state();
+    let p = app.replay.player.as_ref().unwrap();
+    assert!(!p.is_empty() && p.len() < n);
+    assert!(p.rec.truncated.is_some());
+    assert!(
+        app.shell
+            .messages
+            .iter()
+            .any(|m| m.starts_with("Open: cut.mcap: only the first")),
+        "{:?}",
+        app.shell.messages
+    );
+}

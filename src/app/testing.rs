@@ -17,6 +17,7 @@ pub use super::render::gpu::{ShownLabel, ViewLabels, shown_labels};
 pub use super::render::palette::{Emphasis, Layer, for_light, missing_glyphs};
 pub use super::render::{camera, install, label_layout};
 pub use super::replay::markers::EntryKind as MarkerKind;
+pub use super::replay::model::OPEN_HEAD_ITEMS;
 pub use super::replay::model::settings_from_meta as replay_settings_from_meta;
 pub use super::robot_mode::GIZMO_SIZE;
 pub use super::robot_mode::urdf_load;

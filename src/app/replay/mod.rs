@@ -67,8 +67,17 @@ pub struct ReplayMode {
     pub recorder: Option<Recorder>,
     /// The recording being replayed (replay mode is on while set).
     pub player: Option<Player>,
-    /// Its markers with the settings in force.
+    /// Its markers with the settings in force (so far, while [`ReplayMode::marker_scan`]
+    /// runs).
     pub markers: Vec<markers::Entry>,
+    /// The scan for markers still running over a long recording.
+    pub marker_scan: Option<markers::Scan>,
+    /// Items read before a recording opens ([`model::OPEN_HEAD_ITEMS`]); the rest is read
+    /// while the app runs, and a recording this short is scanned for markers at once.
+    pub open_head_items: usize,
+    /// Time per frame for reading and for the marker scan ([`model::FRAME_BUDGET`]; each
+    /// takes at least 64 items a frame whatever it is).
+    pub frame_budget: std::time::Duration,
     /// Robot mode's live simulation, put back when replay mode closes.
     pub live: Option<crate::session::driver::Sim>,
     /// What was asked this frame.
@@ -90,6 +99,9 @@ impl Default for ReplayMode {
             recorder: None,
             player: None,
             markers: Vec::new(),
+            marker_scan: None,
+            open_head_items: model::OPEN_HEAD_ITEMS,
+            frame_budget: model::FRAME_BUDGET,
             live: None,
             requests: Requests::default(),
         }
@@ -102,9 +114,14 @@ impl ReplayMode {
         self.player.is_some()
     }
 
-    /// Read a recording (see [`Recording::load`]).
+    /// Read a recording whole (see [`Recording::load`]).
     pub fn load(path: &std::path::Path) -> Result<Recording, String> {
         Recording::load(path)
+    }
+
+    /// Whether the recording is still being read or scanned for markers.
+    pub fn busy(&self) -> bool {
+        self.marker_scan.is_some() || self.player.as_ref().is_some_and(Player::loading)
     }
 
     /// Start downloading the recording at `url` (browser); [`ReplayMode::take_fetched`]

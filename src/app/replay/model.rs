@@ -8,6 +8,12 @@
 //! simulation every [`CHECKPOINT_EVERY`] samples (taken as the replay first passes them)
 //! and re-runs from the nearest one before the target, into the plots' history only for
 //! the last [`REFILL_SAMPLES`].
+//!
+//! A long recording opens at once: [`Recording::open`] reads its first
+//! [`OPEN_HEAD_ITEMS`] before the first frame and hands the rest to a [`Loading`] (natively
+//! a thread reading the file, for bytes a decoder the app runs for [`FRAME_BUDGET`] each
+//! frame: the browser has no threads), which the player appends from as the app runs; the
+//! timeline grows as it reads.
 
 use std::path::{Path, PathBuf};
 
@@ -21,10 +27,21 @@ use crate::session::clock::StepTiming;
 use crate::session::driver::Sim;
 use crate::session::{KappaMode, SessionConfig, SessionError, StepSink};
 
-/// The most items a recording may have to be opened in the app (≈ 2.7 h at 1 kHz, about
-/// 1 GB in memory); a longer one is refused with a message (`iom-viz replay` streams any
-/// length).
+/// The most items the app reads of a recording (≈ 2.7 h at 1 kHz, about 1 GB in memory); a
+/// longer one opens its first part and says so (`iom-viz replay` streams any length).
 pub const MAX_ITEMS: usize = 10_000_000;
+
+/// Items read before a recording opens (100 s at 1 kHz: a fraction of a second): a shorter
+/// recording opens whole, a longer one shows its start while the rest is read.
+pub const OPEN_HEAD_ITEMS: usize = 100_000;
+
+/// Items per hand-over from the thread reading a file.
+#[cfg(all(native_recordings, feature = "cli"))]
+const LOAD_BATCH: usize = 8_192;
+
+/// How long one frame spends decoding a recording held in memory, or scanning one for
+/// markers, while it is being read.
+pub const FRAME_BUDGET: std::time::Duration = std::time::Duration::from_millis(8);
 
 /// Master samples between two checkpoints of the player (1 s at 1 kHz).
 pub const CHECKPOINT_EVERY: usize = 1_000;
@@ -51,6 +68,142 @@ pub struct Recording {
     pub settings: ReplaySettings,
     /// Why reading stopped before the end, if it did (the prefix before it is kept).
     pub truncated: Option<String>,
+    /// Every item has been read (else a [`Loading`] is still appending).
+    pub complete: bool,
+}
+
+/// Items streamed from a recording; a read error (already phrased for the banner) ends it.
+type ItemStream = Box<dyn Iterator<Item = Result<Item, String>>>;
+
+/// What the thread reading a file hands over.
+#[cfg(all(native_recordings, feature = "cli"))]
+enum LoadMsg {
+    /// The metadata and engine settings, first (or why the file cannot be opened).
+    Head(Result<Box<(Option<RecordingMeta>, ReplaySettings)>, String>),
+    /// The next items.
+    Items(Vec<Item>),
+    /// The end: `Some` if reading stopped early (why; the items before it are kept).
+    End(Option<String>),
+}
+
+/// The part of a recording still being read after it opened (see [`Recording::open`]).
+pub struct Loading {
+    source: LoadSource,
+    name: String,
+}
+
+enum LoadSource {
+    /// A file read on a thread of its own.
+    #[cfg(all(native_recordings, feature = "cli"))]
+    Thread(std::sync::mpsc::Receiver<LoadMsg>),
+    /// Bytes decoded for a budget each frame.
+    InFrame(ItemStream),
+}
+
+impl std::fmt::Debug for Loading {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Loading").field("name", &self.name).finish()
+    }
+}
+
+/// The message for a recording cut at [`MAX_ITEMS`].
+fn too_long(shown: &str) -> String {
+    format!(
+        "{shown}: more than {MAX_ITEMS} items: only the first {MAX_ITEMS} are opened in \
+         the app; `iom-viz replay` streams any length"
+    )
+}
+
+/// The message for a read error after `items` items.
+fn cut_short(shown: &str, items: usize, e: &dyn std::fmt::Display) -> String {
+    format!("{shown}: only the first {items} items could be read ({e}); they are replayed")
+}
+
+impl Loading {
+    /// Append what has been read since the last call to `rec` (a thread's batches as they
+    /// are; bytes decoded for at most `budget`). `Some` once reading has ended: why it
+    /// stopped early, if it did (also kept in [`Recording::truncated`]).
+    pub fn poll(
+        &mut self,
+        rec: &mut Recording,
+        budget: std::time::Duration,
+    ) -> Option<Option<String>> {
+        let start = web_time::Instant::now();
+        let end = match &mut self.source {
+            #[cfg(all(native_recordings, feature = "cli"))]
+            LoadSource::Thread(rx) => loop {
+                match rx.try_recv() {
+                    Ok(LoadMsg::Items(batch)) => rec.append(batch),
+                    Ok(LoadMsg::End(end)) => break Some(end),
+                    Ok(LoadMsg::Head(_)) => {}
+                    Err(std::sync::mpsc::TryRecvError::Empty) => break None,
+                    Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                        break Some(Some(format!("{}: reading stopped", self.name)));
+                    }
+                }
+            },
+            LoadSource::InFrame(stream) => {
+                let mut batch = Vec::new();
+                let end = loop {
+                    if batch.len() % 64 == 63 && start.elapsed() >= budget {
+                        break None;
+                    }
+                    if rec.items.len() + batch.len() >= MAX_ITEMS {
+                        break Some(Some(too_long(&self.name)));
+                    }
+                    match stream.next() {
+                        Some(Ok(i)) => batch.push(i),
+                        Some(Err(e)) => {
+                            break Some(Some(cut_short(
+                                &self.name,
+                                rec.items.len() + batch.len(),
+                                &e,
+                            )));
+                        }
+                        None => break Some(None),
+                    }
+                };
+                rec.append(batch);
+                end
+            }
+        };
+        if let Some(e) = &end {
+            rec.complete = true;
+            rec.truncated = e.clone();
+        }
+        end
+    }
+}
+
+/// Pull up to `head` items of `stream` (and on to the first master sample when
+/// `want_master`): the items, and `Some(end)` if the stream ended within them.
+fn read_head(
+    shown: &str,
+    stream: &mut ItemStream,
+    head: usize,
+    want_master: bool,
+) -> (Vec<Item>, Option<Option<String>>) {
+    let mut items = Vec::new();
+    let mut has_master = false;
+    loop {
+        if items.len() >= head && (has_master || !want_master) {
+            return (items, None);
+        }
+        if items.len() == MAX_ITEMS {
+            return (items, Some(Some(too_long(shown))));
+        }
+        match stream.next() {
+            Some(Ok(i)) => {
+                has_master |= matches!(i.event, Event::Master(_));
+                items.push(i);
+            }
+            Some(Err(e)) => {
+                let t = cut_short(shown, items.len(), &e);
+                return (items, Some(Some(t)));
+            }
+            None => return (items, Some(None)),
+        }
+    }
 }
 
 /// The raw master of an item, if it is a usable master sample.
@@ -196,72 +349,148 @@ pub fn settings_from_meta(meta: Option<&RecordingMeta>) -> Result<ReplaySettings
     Ok(s)
 }
 
-/// The items of `stream` up to its first error (said in the second value), at most
-/// [`MAX_ITEMS`].
-fn collect_items<E: std::fmt::Display>(
-    shown: &str,
-    stream: impl Iterator<Item = Result<Item, E>>,
-) -> Result<(Vec<Item>, Option<String>), String> {
-    let mut items = Vec::new();
+/// The reading thread of [`Recording::open`]: the head (metadata and settings), then the
+/// items in batches of `batch`, then the end; it stops when the app no longer listens.
+#[cfg(all(native_recordings, feature = "cli"))]
+fn read_file(path: &Path, shown: &str, batch: usize, tx: &std::sync::mpsc::Sender<LoadMsg>) {
+    let input = match crate::formats::input::Input::open(path, None, None) {
+        Ok(i) => i,
+        Err(e) => {
+            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
+            return;
+        }
+    };
+    let meta = input.meta.clone();
+    let settings = match settings_of(meta.as_ref()) {
+        Ok(s) => s,
+        Err(e) => {
+            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
+            return;
+        }
+    };
+    let stream = match input.items() {
+        Ok(s) => s,
+        Err(e) => {
+            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
+            return;
+        }
+    };
+    if tx
+        .send(LoadMsg::Head(Ok(Box::new((meta, settings)))))
+        .is_err()
+    {
+        return;
+    }
+    let mut items = Vec::with_capacity(batch);
+    let mut read = 0usize;
+    let mut end = None;
     for r in stream {
         match r {
             Ok(i) => {
-                if items.len() == MAX_ITEMS {
-                    return Err(format!(
-                        "{shown}: more than {MAX_ITEMS} items, too long to open in the \
-                         app; `iom-viz replay` streams any length"
-                    ));
+                if read == MAX_ITEMS {
+                    end = Some(too_long(shown));
+                    break;
                 }
                 items.push(i);
+                read += 1;
+                if items.len() == batch {
+                    let full = std::mem::replace(&mut items, Vec::with_capacity(batch));
+                    if tx.send(LoadMsg::Items(full)).is_err() {
+                        return;
+                    }
+                }
             }
             Err(e) => {
-                let t = format!(
-                    "{shown}: only the first {} items could be read ({e}); they are replayed",
-                    items.len()
-                );
-                return Ok((items, Some(t)));
+                end = Some(cut_short(shown, read, &e));
+                break;
             }
         }
     }
-    Ok((items, None))
+    let _ = tx.send(LoadMsg::Items(items));
+    let _ = tx.send(LoadMsg::End(end));
 }
 
 impl Recording {
-    /// Read `path` (our MCAP, a rosbag2 MCAP or `.db3`, a bag folder): the items up to the
-    /// first read error (kept in [`Recording::truncated`]), at most [`MAX_ITEMS`], and
-    /// the settings from its metadata.
-    #[cfg(all(native_recordings, feature = "cli"))]
+    /// Read `path` (our MCAP, a rosbag2 MCAP or `.db3`, a bag folder) whole: the items up
+    /// to the first read error (kept in [`Recording::truncated`]), at most [`MAX_ITEMS`],
+    /// and the settings from its metadata.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let shown = path.display().to_string();
-        let input = crate::formats::input::Input::open(path, None, None)
-            .map_err(|e| format!("{shown}: {e}"))?;
-        let meta = input.meta.clone();
-        let settings = settings_of(meta.as_ref()).map_err(|e| format!("{shown}: {e}"))?;
-        let stream = input.items().map_err(|e| format!("{shown}: {e}"))?;
-        let (items, truncated) = collect_items(&shown, stream)?;
-        Ok(Self::new(
-            path.to_path_buf(),
-            items,
-            meta,
-            settings,
-            truncated,
-        ))
+        Self::open(path, usize::MAX).map(|(r, _)| r)
     }
 
-    /// Read `path`, one of our MCAP recordings (builds without the other formats).
+    /// Open `path` for the app: the metadata, the settings and the first `head` items now
+    /// (a file that cannot be opened, or whose first record is already unreadable, is an
+    /// error); the rest, if any, is read on a thread by the returned [`Loading`].
+    #[cfg(all(native_recordings, feature = "cli"))]
+    pub fn open(path: &Path, head: usize) -> Result<(Self, Option<Loading>), String> {
+        let shown = path.display().to_string();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let batch = head.clamp(1, LOAD_BATCH);
+        {
+            let (path, name) = (path.to_path_buf(), shown.clone());
+            std::thread::Builder::new()
+                .name("iom-viz-open".into())
+                .spawn(move || read_file(&path, &name, batch, &tx))
+                .map_err(|e| format!("{shown}: {e}"))?;
+        }
+        let stopped = || format!("{shown}: reading stopped");
+        let (meta, settings) = match rx.recv() {
+            Ok(LoadMsg::Head(h)) => *h?,
+            _ => return Err(stopped()),
+        };
+        let mut rec = Self::new(path.to_path_buf(), Vec::new(), meta, settings, None);
+        let mut loading = Loading {
+            source: LoadSource::Thread(rx),
+            name: shown.clone(),
+        };
+        while rec.items.len() < head {
+            let LoadSource::Thread(rx) = &loading.source else {
+                unreachable!("a file is read on a thread");
+            };
+            match rx.recv() {
+                Ok(LoadMsg::Items(b)) => rec.append(b),
+                Ok(LoadMsg::End(end)) => {
+                    rec.complete = true;
+                    rec.truncated = end;
+                    return Ok((rec, None));
+                }
+                Ok(LoadMsg::Head(_)) => {}
+                Err(_) => return Err(stopped()),
+            }
+        }
+        // What arrived meanwhile, and perhaps the end.
+        if loading.poll(&mut rec, std::time::Duration::ZERO).is_some() {
+            return Ok((rec, None));
+        }
+        Ok((rec, Some(loading)))
+    }
+
+    /// Open `path`, one of our MCAP recordings (builds without the other formats), as
+    /// [`Recording::open_bytes`] opens its bytes.
     #[cfg(not(all(native_recordings, feature = "cli")))]
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn open(path: &Path, head: usize) -> Result<(Self, Option<Loading>), String> {
         let shown = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
-        Self::from_bytes(&shown, &bytes)
+        Self::open_bytes(&shown, bytes, head)
     }
 
-    /// Read one of our MCAP recordings from its bytes (a file dropped on the web page, a
-    /// `?rec=` download, the web's own recording), `name` naming it in messages: as
-    /// [`Recording::load`] reads the file. A file that is not an MCAP, or whose first record
-    /// is already unreadable, is an error; one cut short opens its readable prefix; one
-    /// without master samples on `/iom/master_pose` (a ROS 2 bag) is refused.
+    /// Read one of our MCAP recordings from its bytes whole (a file dropped on the web page,
+    /// a `?rec=` download, the web's own recording), `name` naming it in messages, as
+    /// [`Recording::open_bytes`] with no limit.
     pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
+        Self::open_bytes(name, bytes.to_vec(), usize::MAX).map(|(r, _)| r)
+    }
+
+    /// Open one of our MCAP recordings from its bytes: the metadata, the settings and the
+    /// first `head` items now, the rest decoded by the returned [`Loading`] as the app runs.
+    /// A file that is not an MCAP, or whose first record is already unreadable, is an error;
+    /// one cut short opens its readable prefix; one without master samples on
+    /// `/iom/master_pose` (a ROS 2 bag) is refused.
+    pub fn open_bytes(
+        name: &str,
+        bytes: Vec<u8>,
+        head: usize,
+    ) -> Result<(Self, Option<Loading>), String> {
         let mut reader = NativeReader::new(Path::new(name), std::io::Cursor::new(bytes));
         // The metadata record comes before the first message.
         let first = reader.next_message();
@@ -271,14 +500,15 @@ impl Recording {
             f => f,
         };
         let settings = settings_of(meta.as_ref()).map_err(|e| format!("{name}: {e}"))?;
-        let stream = first.into_iter().chain(reader).filter_map(|m| match m {
-            Ok(NativeMessage::Item(i)) => Some(Ok(i)),
-            Ok(_) => None,
-            Err(e) => Some(Err(e)),
-        });
-        let (items, truncated) = collect_items(name, stream)?;
+        let mut stream: ItemStream =
+            Box::new(first.into_iter().chain(reader).filter_map(|m| match m {
+                Ok(NativeMessage::Item(i)) => Some(Ok(i)),
+                Ok(_) => None,
+                Err(e) => Some(Err(e.to_string())),
+            }));
+        let (items, end) = read_head(name, &mut stream, head, true);
         if !items.iter().any(|i| matches!(i.event, Event::Master(_))) {
-            return Err(match truncated {
+            return Err(match end.flatten() {
                 Some(t) => t,
                 None => format!(
                     "{name}: no master samples on {} (not one of our recordings; ROS 2 bags \
@@ -287,13 +517,19 @@ impl Recording {
                 ),
             });
         }
-        Ok(Self::new(
-            PathBuf::from(name),
-            items,
-            meta,
-            settings,
-            truncated,
-        ))
+        let mut rec = Self::new(PathBuf::from(name), items, meta, settings, None);
+        let loading = match end {
+            Some(end) => {
+                rec.complete = true;
+                rec.truncated = end;
+                None
+            }
+            None => Some(Loading {
+                source: LoadSource::InFrame(stream),
+                name: name.to_string(),
+            }),
+        };
+        Ok((rec, loading))
     }
 
     fn new(
@@ -315,7 +551,20 @@ impl Recording {
             meta,
             settings,
             truncated,
+            complete: false,
         }
+    }
+
+    /// Add items read after the others.
+    fn append(&mut self, items: Vec<Item>) {
+        let base = self.items.len();
+        self.masters.extend(
+            items
+                .iter()
+                .enumerate()
+                .filter_map(|(i, it)| master_of(it).map(|_| base + i)),
+        );
+        self.items.extend(items);
     }
 
     /// The number of usable master samples (the timeline's length).
@@ -348,6 +597,8 @@ pub struct Player {
     /// Recorded samples per wall second, as a multiple of the control rate.
     pub speed: f64,
     acc_s: f64,
+    /// The rest of the recording, while it is being read.
+    loading: Option<Loading>,
 }
 
 impl Player {
@@ -372,7 +623,31 @@ impl Player {
             paused: true,
             speed: 1.0,
             acc_s: 0.0,
+            loading: None,
         })
+    }
+
+    /// The player of a recording whose rest `loading` is still reading
+    /// ([`Recording::open`]).
+    pub fn with_loading(mut self, loading: Option<Loading>) -> Self {
+        self.loading = loading;
+        self
+    }
+
+    /// Whether the recording is still being read (the timeline grows).
+    pub fn loading(&self) -> bool {
+        self.loading.is_some()
+    }
+
+    /// Append what has been read of the recording since the last call (see
+    /// [`Loading::poll`]); `Some` once reading has ended, with why it stopped early if it
+    /// did.
+    pub fn poll_loading(&mut self, budget: std::time::Duration) -> Option<Option<String>> {
+        let end = self.loading.as_mut()?.poll(&mut self.rec, budget);
+        if end.is_some() {
+            self.loading = None;
+        }
+        end
     }
 
     /// The same recording through another configuration or lane set, at the same sample
@@ -515,7 +790,8 @@ impl Player {
             }
             taken += 1;
         }
-        if self.pos >= self.len() {
+        // While the recording is still being read, the end waits for more.
+        if self.pos >= self.len() && self.loading.is_none() {
             self.paused = true;
             self.acc_s = 0.0;
         }

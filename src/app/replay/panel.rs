@@ -120,6 +120,12 @@ impl ReplayMode {
             len,
             len as f64 * dt
         ));
+        if player.loading() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.small("reading the rest of the file; the timeline grows as it comes");
+            });
+        }
         if let Some(t) = &player.rec.truncated {
             ui.colored_label(palette::WARN, t);
         }
@@ -189,7 +195,22 @@ impl ReplayMode {
             .changed();
         ui.small("Tuning changes re-run the recording at once too.");
         ui.separator();
-        ui.label(format!("Markers ({})", self.markers.len()));
+        match &self.marker_scan {
+            Some(scan) => {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(format!(
+                        "Markers ({} so far; {} of {} items scanned)",
+                        self.markers.len(),
+                        scan.fed(),
+                        player.rec.items.len()
+                    ));
+                });
+            }
+            None => {
+                ui.label(format!("Markers ({})", self.markers.len()));
+            }
+        }
         egui::ScrollArea::vertical()
             .id_salt("replay_markers")
             .max_height(220.0)

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use super::markers;
-use super::model::{Player, Recording};
+use super::model::{Loading, Player, Recording};
 use super::record::{Finished, Recorder};
 use crate::app::{IomApp, Mode};
 use crate::geometry::Method;
@@ -63,6 +63,7 @@ impl IomApp {
             None => {}
         }
         self.replay_keys(ctx);
+        self.replay_background(ctx);
         let req = std::mem::take(&mut self.replay.requests);
         if req.record {
             self.start_recording();
@@ -117,21 +118,59 @@ impl IomApp {
 
     /// Open `path` in replay mode; a problem goes to the banner (and `false`). A truncated
     /// file opens its readable prefix, the banner says how much.
+    ///
+    /// A long recording opens with its first [`ReplayMode::open_head_items`] items; the
+    /// rest is read while the app runs (the timeline grows) and the markers are scanned
+    /// meanwhile, for a time budget each frame ([`IomApp::replay_background`]).
+    ///
+    /// [`ReplayMode::open_head_items`]: super::ReplayMode::open_head_items
     pub fn open_recording(&mut self, path: &Path) -> bool {
-        self.open_loaded(Recording::load(path))
+        self.open_loaded(Recording::open(path, self.replay.open_head_items))
     }
 
     /// Open one of our MCAP recordings from its bytes (`name` names it), as
     /// [`IomApp::open_recording`] opens a file.
     pub fn open_recording_bytes(&mut self, name: &str, bytes: &[u8]) -> bool {
-        self.open_loaded(Recording::from_bytes(name, bytes))
+        self.open_loaded(Recording::open_bytes(
+            name,
+            bytes.to_vec(),
+            self.replay.open_head_items,
+        ))
     }
 
-    fn open_loaded(&mut self, rec: Result<Recording, String>) -> bool {
+    /// Read and scan a little more of a recording that is still loading, or still being
+    /// scanned for markers: for [`ReplayMode::frame_budget`] each per frame.
+    ///
+    /// [`ReplayMode::frame_budget`]: super::ReplayMode::frame_budget
+    pub fn replay_background(&mut self, ctx: &eframe::egui::Context) {
+        let budget = self.replay.frame_budget;
+        let Some(p) = self.replay.player.as_mut() else {
+            self.replay.marker_scan = None;
+            return;
+        };
+        if let Some(Some(why)) = p.poll_loading(budget) {
+            self.shell.messages.push(format!("Open: {why}"));
+        }
+        if let Some(scan) = self.replay.marker_scan.as_mut() {
+            let before = scan.fed();
+            let all = scan.advance(&p.rec.items, Some(budget));
+            if scan.fed() != before || all {
+                self.replay.markers = scan.entries();
+            }
+            if all && p.rec.complete {
+                self.replay.marker_scan = None;
+            }
+        }
+        if self.replay.busy() {
+            ctx.request_repaint();
+        }
+    }
+
+    fn open_loaded(&mut self, opened: Result<(Recording, Option<Loading>), String>) -> bool {
         if let Some(r) = self.replay.recorder.take() {
             let _ = r.finish();
         }
-        let rec = match rec {
+        let (rec, loading) = match opened {
             Ok(r) => r,
             Err(e) => {
                 self.shell.messages.push(format!("Open: {e}"));
@@ -163,7 +202,7 @@ impl IomApp {
                 if self.replay.live.is_none() {
                     self.replay.live = Some(live);
                 }
-                self.replay.player = Some(p);
+                self.replay.player = Some(p.with_loading(loading));
             }
             Err(e) => {
                 self.robot.sim = live;
@@ -214,12 +253,21 @@ impl IomApp {
         settings.methods = self.robot.sim.methods().to_vec();
         settings.session = self.robot.sim.config().clone();
         settings.q0 = p.rec.settings.q0;
-        match markers::compute(&p.rec, settings) {
-            Ok(m) => self.replay.markers = m,
+        self.replay.marker_scan = None;
+        self.replay.markers.clear();
+        let mut scan = match markers::Scan::new(settings) {
+            Ok(s) => s,
             Err(e) => {
-                self.replay.markers.clear();
                 self.shell.messages.push(format!("Replay: {e}"));
+                return;
             }
+        };
+        // A short recording is scanned now; a long one over the next frames.
+        if p.rec.complete && p.rec.items.len() <= self.replay.open_head_items {
+            scan.advance(&p.rec.items, None);
+            self.replay.markers = scan.entries();
+        } else {
+            self.replay.marker_scan = Some(scan);
         }
     }
 
@@ -235,6 +283,7 @@ impl IomApp {
     pub fn close_replay(&mut self) {
         self.replay.player = None;
         self.replay.markers.clear();
+        self.replay.marker_scan = None;
         if let Some(live) = self.replay.live.take() {
             self.robot.sim = live;
         }
