@@ -10,6 +10,8 @@
 
 #[path = "app_support/mod.rs"]
 mod app_support;
+#[path = "py_support/mod.rs"]
+mod py_support;
 
 use std::path::PathBuf;
 
@@ -550,4 +552,104 @@ fn a_long_recording_opens_with_its_start_and_reads_the_rest_meanwhile() {
         "{:?}",
         app.shell.messages
     );
+}
+
+#[test]
+fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
+    let Some(py) = py_support::python(
+        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
+        "pip install rosbags mcap-ros2-support",
+    ) else {
+        return;
+    };
+    let dir = out_dir("ros2");
+    let out = py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
+    let expected: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    // mcap-ros2-support's writer, lz4 chunks, one pose topic.
+    let path = dir.join("ros2_lz4.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    let mut hf = app_harness([1000.0, 700.0]);
+    hf.run_steps(1);
+    assert!(
+        hf.state_mut().open_recording(&path),
+        "{:?}",
+        hf.state().shell.messages
+    );
+    let mut hb = app_harness([1000.0, 700.0]);
+    hb.run_steps(1);
+    // The browser's way (natively the same code with the C decoders; the pure ones are
+    // checked against those in tests/recording_pure_zstd.rs).
+    hb.state_mut().replay.open_head_items = 3;
+    assert!(
+        hb.state_mut().open_recording_bytes("ros2_lz4.mcap", &bytes),
+        "{:?}",
+        hb.state().shell.messages
+    );
+    until_read(&mut hf);
+    until_read(&mut hb);
+    let (pf, pb) = (
+        hf.state().replay.player.as_ref().unwrap(),
+        hb.state().replay.player.as_ref().unwrap(),
+    );
+    assert_eq!(pf.rec.items, pb.rec.items);
+    assert_eq!(pf.rec.settings, pb.rec.settings);
+    // The master samples are the writer's, to the bit.
+    let want: Vec<&serde_json::Value> = expected["messages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["topic"] == "/master/pose")
+        .collect();
+    let got: Vec<&iom_viz::recording::MasterPose> = pb
+        .rec
+        .items
+        .iter()
+        .filter_map(|i| match &i.event {
+            iom_viz::recording::Event::Master(m) => Some(m),
+            _ => None,
+        })
+        .collect();
+    assert!(want.len() >= 5);
+    assert_eq!(got.len(), want.len());
+    let bits = |v: &serde_json::Value| -> Vec<u64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect()
+    };
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!(g.stamp_ns, w["stamp_ns"].as_i64().unwrap());
+        assert_eq!(g.p.map(f64::to_bits).to_vec(), bits(&w["p"]));
+        assert_eq!(g.r_wxyz.map(f64::to_bits).to_vec(), bits(&w["r_wxyz"]));
+    }
+    assert!(
+        pb.rec
+            .items
+            .iter()
+            .any(|i| matches!(i.event, iom_viz::recording::Event::Joints(_))),
+        "the joint states are read too"
+    );
+    // A bag of several pose topics: the listing, not a guess.
+    hb.state_mut().shell.messages.clear();
+    let several = std::fs::read(dir.join("ros2.mcap")).unwrap();
+    assert!(!hb.state_mut().open_recording_bytes("ros2.mcap", &several));
+    let m = hb.state().shell.messages.join("\n");
+    assert!(
+        m.contains("several pose topics") && m.contains("/master/tf"),
+        "{m}"
+    );
+    // SQLite storage: refused with the reason.
+    let db3 = std::fs::read_dir(dir.join("bag_db3"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "db3"))
+        .unwrap();
+    hb.state_mut().shell.messages.clear();
+    assert!(
+        !hb.state_mut()
+            .open_recording_bytes("bag.db3", &std::fs::read(db3).unwrap())
+    );
+    let m = hb.state().shell.messages.join("\n");
+    assert!(m.contains("SQLite") && m.contains("native app"), "{m}");
 }

@@ -2,8 +2,9 @@
 //! against the C zstd (the native reader's): the same files give the same records and the
 //! same items, on our own recordings (several zstd chunks, and uncompressed chunks as the
 //! web build writes them), on copies cut short, and on rosbag2 MCAP files written by
-//! independent writers (tests/py/ros2_bags.py: mcap-ros2-support's zstd chunks of 600 B,
-//! rosbags' writer); a corrupt chunk is an error, not a panic.
+//! independent writers (tests/py/ros2_bags.py: mcap-ros2-support's zstd and lz4 chunks of
+//! 600 B, rosbags' writer; lz4 by lz4_flex against the C lz4); a corrupt chunk is an
+//! error, not a panic.
 #![cfg(feature = "recordings")]
 
 #[path = "py_support/mod.rs"]
@@ -12,8 +13,10 @@ mod py_support;
 use std::io::Cursor;
 use std::path::Path;
 
+use iom_viz::formats::mcap_native::pure_lz4::PureLz4;
 use iom_viz::formats::mcap_native::pure_zstd::PureZstd;
 use iom_viz::formats::mcap_native::{McapFileError, McapRecorder, NativeMessage, NativeReader};
+use iom_viz::formats::ros2::Ros2Bag;
 use iom_viz::recording::{Event, Item, JointSample, MasterPose, RecordingMeta};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
@@ -77,11 +80,14 @@ fn messages(bytes: &[u8], pure: bool) -> (Vec<NativeMessage>, Option<McapFileErr
 }
 
 /// Every record of `bytes` (chunks decompressed) as (opcode, bytes), and the error that
-/// stopped the reader, if any; `pure`: zstd by ruzstd.
+/// stopped the reader, if any; `pure`: zstd by ruzstd, lz4 by lz4_flex.
 fn records(bytes: &[u8], pure: bool) -> (Vec<(u8, Vec<u8>)>, Option<String>) {
-    let mut r = LinearReader::new_with_options(LinearReaderOptions::default());
+    let mut r = LinearReader::new_with_options(
+        LinearReaderOptions::default().with_record_length_limit(64 << 20),
+    );
     if pure {
         r.add_decompressor(PureZstd::new()).unwrap();
+        r.add_decompressor(PureLz4::new()).unwrap();
     }
     let mut src = bytes;
     let mut out = Vec::new();
@@ -211,7 +217,7 @@ fn a_corrupt_zstd_chunk_is_an_error_not_a_panic() {
 }
 
 #[test]
-fn ruzstd_reads_rosbag2_mcap_files_as_the_c_zstd_does() {
+fn ruzstd_and_lz4_flex_read_rosbag2_mcap_files_as_the_c_decoders_do() {
     let Some(py) = py_support::python(
         "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
         "pip install rosbags mcap-ros2-support",
@@ -236,13 +242,13 @@ fn ruzstd_reads_rosbag2_mcap_files_as_the_c_zstd_does() {
     }
     let ros2 = dir.join("ros2.mcap");
     assert!(files.contains(&ros2), "{files:?}");
-    let mut zstd_chunks = 0;
+    assert!(files.contains(&dir.join("ros2_lz4.mcap")), "{files:?}");
+    let (mut zstd_chunks, mut lz4_chunks) = (0, 0);
     for f in &files {
         let bytes = std::fs::read(f).unwrap();
-        zstd_chunks += chunk_compressions(&bytes)
-            .iter()
-            .filter(|c| *c == "zstd")
-            .count();
+        let kinds = chunk_compressions(&bytes);
+        zstd_chunks += kinds.iter().filter(|c| *c == "zstd").count();
+        lz4_chunks += kinds.iter().filter(|c| *c == "lz4").count();
         let (c, ce) = records(&bytes, false);
         let (p, pe) = records(&bytes, true);
         assert_eq!(ce, pe, "{}", f.display());
@@ -250,5 +256,42 @@ fn ruzstd_reads_rosbag2_mcap_files_as_the_c_zstd_does() {
         assert!(c == p, "{}: the records differ", f.display());
     }
     assert!(zstd_chunks >= 5, "zstd chunks read: {zstd_chunks}");
+    assert!(lz4_chunks >= 3, "lz4 chunks read: {lz4_chunks}");
+    // Damaged lz4 chunks (a byte changed anywhere, the file cut anywhere): an error or
+    // other records, never a panic, from both decoders.
+    let lz4 = std::fs::read(dir.join("ros2_lz4.mcap")).unwrap();
+    for k in 0..200 {
+        let at = (k * 7919 + 13) % lz4.len();
+        let mut bad = lz4.clone();
+        bad[at] ^= 0x5a;
+        let _ = records(&bad, true);
+        let _ = records(&bad, false);
+        let _ = records(&lz4[..at], true);
+        // And the bag reader the app and the replay use, to its last message.
+        for b in [&bad[..], &lz4[..at]] {
+            if let Ok(bag) = Ros2Bag::from_mcap_bytes(Path::new("bad.mcap"), b.into())
+                && let Ok(it) = bag.into_messages("/master/pose", None)
+            {
+                let _ = it.count();
+            }
+        }
+        // Our own reader on the same damage.
+        let _ = messages(&bad, true);
+    }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A damaged length field (the first record's, made ~2⁶² bytes): an error naming the file,
+/// not an allocation of that size.
+#[test]
+fn a_huge_record_length_is_an_error_not_an_allocation() {
+    let mut bytes = recording(2_000, true);
+    // Magic (8 bytes), then the header record: opcode, then its u64 length.
+    bytes[16] = 0x40;
+    for pure in [false, true] {
+        let (m, e) = messages(&bytes, pure);
+        assert!(m.is_empty());
+        let e = e.expect("an error").to_string();
+        assert!(e.contains("test.mcap"), "{e}");
+    }
 }

@@ -296,6 +296,7 @@ struct Counting<'a, S> {
     markers: Vec<Marker>,
     progress: &'a indicatif::ProgressBar,
     steps: u64,
+    #[cfg(feature = "rerun")]
     methods: Vec<Method>,
     #[cfg(feature = "rerun")]
     rerun: Option<&'a mut RerunOut>,
@@ -449,6 +450,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let input = Input::open(&args.input, args.topic.as_deref(), args.joints.as_deref())?;
     let settings = args.engine.settings(input.meta.as_ref())?;
     let methods = settings.methods.clone();
+    #[cfg(feature = "rerun")]
     let settings_engine = settings.engine;
     #[cfg(feature = "rerun")]
     let settings_model = settings.session.model.clone();
@@ -503,6 +505,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         markers: Vec::new(),
         progress: &progress,
         steps: 0,
+        #[cfg(feature = "rerun")]
         methods: methods.clone(),
         #[cfg(feature = "rerun")]
         rerun: rerun_out.as_mut(),

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::mcap_native::{McapFileError, NativeMessage, NativeReader, topics};
-use super::ros2::{BagError, JOINT_STATE, POSE_TYPES, Ros2Bag, TopicInfo};
+use super::ros2::{BagError, Ros2Bag, TopicInfo};
 use crate::recording::{Item, RecordingMeta};
 
 /// Why an input could not be opened or read.
@@ -52,17 +52,7 @@ pub struct Input {
     bag: Option<Ros2Bag>,
 }
 
-/// The listing of a bag's topics, one per line.
-pub fn listing(topics: &[TopicInfo]) -> String {
-    topics
-        .iter()
-        .map(|t| {
-            let n = t.count.map_or("?".to_string(), |c| c.to_string());
-            format!("  {} ({}, {n} messages)", t.name, t.type_name)
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
-}
+pub use super::ros2::listing;
 
 fn is_mcap(path: &Path) -> bool {
     path.extension()
@@ -105,51 +95,7 @@ impl Input {
             detail,
             listing: listing(bag.topics()),
         };
-        let master_topic = match master {
-            Some(t) => {
-                let Some(info) = bag.topics().iter().find(|i| i.name == t) else {
-                    return Err(topic_err(format!("no topic {t}")));
-                };
-                if !POSE_TYPES.contains(&info.type_name.as_str()) {
-                    return Err(topic_err(format!(
-                        "{t} is a {}, not a pose ({})",
-                        info.type_name,
-                        POSE_TYPES.join(", ")
-                    )));
-                }
-                t.to_string()
-            }
-            None => {
-                let poses: Vec<&TopicInfo> = bag
-                    .topics()
-                    .iter()
-                    .filter(|i| POSE_TYPES.contains(&i.type_name.as_str()))
-                    .collect();
-                match poses.as_slice() {
-                    [one] => one.name.clone(),
-                    [] => return Err(topic_err("no pose topic to read master poses from".into())),
-                    _ => {
-                        return Err(topic_err(
-                            "several pose topics: choose the master's with --topic".into(),
-                        ));
-                    }
-                }
-            }
-        };
-        let joints_topic = match joints {
-            Some(t) => Some(t.to_string()),
-            None => {
-                let js: Vec<&TopicInfo> = bag
-                    .topics()
-                    .iter()
-                    .filter(|i| i.type_name == JOINT_STATE)
-                    .collect();
-                match js.as_slice() {
-                    [one] => Some(one.name.clone()),
-                    _ => None,
-                }
-            }
-        };
+        let (master_topic, joints_topic) = bag.choose_topics(master, joints).map_err(topic_err)?;
         Ok(Input {
             path: path.to_path_buf(),
             kind: InputKind::Ros2,

@@ -4,12 +4,14 @@
 //!   type, Foxglove's `FrameTransforms` / `PosesInFrame` beside the node's topics,
 //!   zstd chunks, the tuning in metadata records), written and read.
 //! - [`ros2`]: ROS 2 bags in: rosbag2 MCAP (`ros2msg` schemas, CDR messages), sqlite3
-//!   storage (`.db3`), and rosbag2 directories (`metadata.yaml` + files).
+//!   storage (`.db3`), and rosbag2 directories (`metadata.yaml` + files); in the browser
+//!   rosbag2 MCAP files from their bytes.
 //! - [`input`]: opens any of them by looking at what the path is.
 //! - [`output`]: replay rows as JSON Lines or CSV for scripts.
 //!
-//! Our MCAP needs the `mcap-native` feature and builds for wasm32 (the web app opens and
-//! records it); the rest is native only (the `recordings` feature).
+//! Our MCAP and rosbag2's MCAP need the `mcap-native` feature and build for wasm32 (the web
+//! app opens and records ours, and opens rosbag2's); the rest is native only (the
+//! `recordings` feature).
 
 #[cfg(native_recordings)]
 pub mod input;
@@ -18,7 +20,6 @@ pub mod mcap_native;
 pub mod output;
 #[cfg(all(native_net, native_recordings))]
 pub mod recorder;
-#[cfg(native_recordings)]
 pub mod ros2;
 
 /// Hamilton [w, x, y, z] of a rotation as it is stored (no sign chosen: written out and read

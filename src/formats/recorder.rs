@@ -26,6 +26,21 @@ pub const QUEUE: usize = 1 << 16;
 /// at most this much.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
+/// How long the writer sleeps between two drains of the channel (at 1 kHz about 40
+/// records wait; [`QUEUE`] holds over a minute of them).
+pub const DRAIN_EVERY: Duration = Duration::from_millis(20);
+
+/// Run the writer below the node's threads (nice 10, Linux): where the cores are all busy
+/// its encoding and compression then take a small share of a core instead of an even one.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its arguments; `who` 0 is the calling thread on Linux.
+    // Lowering one's own priority needs no privilege.
+    unsafe {
+        let _ = libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+    }
+}
+
 #[derive(Debug)]
 enum Msg {
     Master(u64, MasterPose),
@@ -109,13 +124,22 @@ fn writer(
     let mut failed = 0u64;
     let mut error: Option<String> = None;
     let mut last_flush = std::time::Instant::now();
+    lower_priority();
     loop {
-        let msg = match rx.recv_timeout(FLUSH_EVERY) {
-            Ok(m) => Some(m),
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
-        };
-        if let Some(msg) = msg {
+        // A writer blocked in `recv` makes every send a wake-up: a futex call on the node's
+        // thread, then this thread scheduled onto a core the node's threads are using. One
+        // that sleeps and then drains what has come costs the sender nothing but the copy.
+        std::thread::sleep(DRAIN_EVERY);
+        let mut disconnected = false;
+        loop {
+            let msg = match rx.try_recv() {
+                Ok(m) => m,
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    disconnected = true;
+                    break;
+                }
+            };
             if error.is_some() {
                 failed += 1;
                 continue;
@@ -137,6 +161,9 @@ fn writer(
             if let Err(e) = rec.flush() {
                 error = Some(e.to_string());
             }
+        }
+        if disconnected {
+            break;
         }
     }
     let written = rec.messages();

@@ -9,6 +9,9 @@ joint states, and a std_msgs/msg/String topic that the reader must skip):
 - OUTDIR/bag_db3/     the same with sqlite3 storage (.db3)
 - OUTDIR/ros2.mcap    mcap-ros2-support's writer (its own CDR encoder; zstd chunks, small
                       chunk size so that there are several)
+- OUTDIR/ros2_lz4.mcap  the same writer with lz4 chunks (the LZ4 frame format of the PyPI
+                      `lz4`), without the TransformStamped and covariance topics: one pose
+                      topic, as the app opens a bag
 - OUTDIR/bag_split/   two rosbags MCAP files split by time, with a metadata.yaml that lists
                       both (rosbags' own metadata of the first, with the file list and the
                       counts of both)
@@ -217,9 +220,9 @@ def write_split(out, msgs):
         shutil.rmtree(part)
 
 
-def write_mcap_ros2(path, msgs):
+def write_mcap_ros2(path, msgs, compression=CompressionType.ZSTD):
     with open(path, "wb") as fh:
-        w = Ros2McapWriter(fh, chunk_size=600, compression=CompressionType.ZSTD)
+        w = Ros2McapWriter(fh, chunk_size=600, compression=compression)
         schemas = {
             typ: w.register_msgdef(typ, TS.generate_msgdef(typ, ros_version=2)[0])
             for _, typ in TOPICS
@@ -269,6 +272,8 @@ def main():
     write_rosbags(out / "bag_mcap", StoragePlugin.MCAP, msgs)
     write_rosbags(out / "bag_db3", StoragePlugin.SQLITE3, msgs)
     write_mcap_ros2(out / "ros2.mcap", msgs)
+    one_pose = [m for m in msgs if m[1] not in (TF, COV)]
+    write_mcap_ros2(out / "ros2_lz4.mcap", one_pose, CompressionType.LZ4)
     write_split(out, msgs)
     write_ambiguous(out / "ambiguous.mcap", msgs)
     big_endian = []

@@ -481,16 +481,25 @@ impl Recording {
         Self::open_bytes(name, bytes.to_vec(), usize::MAX).map(|(r, _)| r)
     }
 
-    /// Open one of our MCAP recordings from its bytes: the metadata, the settings and the
-    /// first `head` items now, the rest decoded by the returned [`Loading`] as the app runs.
-    /// A file that is not an MCAP, or whose first record is already unreadable, is an error;
-    /// one cut short opens its readable prefix; one without master samples on
-    /// `/iom/master_pose` (a ROS 2 bag) is refused.
+    /// Open a recording from its bytes (one of ours, or a rosbag2 MCAP file): the metadata,
+    /// the settings and the first `head` items now, the rest decoded by the returned
+    /// [`Loading`] as the app runs. A file that is not an MCAP, or whose first record is
+    /// already unreadable, is an error (a `.db3` says that only the native app reads it);
+    /// one cut short opens its readable prefix; one without master samples is refused.
     pub fn open_bytes(
         name: &str,
         bytes: Vec<u8>,
         head: usize,
     ) -> Result<(Self, Option<Loading>), String> {
+        if bytes.starts_with(b"SQLite format 3\0") {
+            return Err(format!(
+                "{name}: a ROS 2 bag in SQLite storage (.db3), which only the native app reads \
+                 (`iom-viz replay {name} --out X.mcap` rewrites it as MCAP)"
+            ));
+        }
+        if crate::formats::ros2::is_ros2_mcap_bytes(&bytes) {
+            return Self::open_ros2_bytes(name, bytes, head);
+        }
         let mut reader = NativeReader::new(Path::new(name), std::io::Cursor::new(bytes));
         // The metadata record comes before the first message.
         let first = reader.next_message();
@@ -500,21 +509,53 @@ impl Recording {
             f => f,
         };
         let settings = settings_of(meta.as_ref()).map_err(|e| format!("{name}: {e}"))?;
-        let mut stream: ItemStream =
+        let stream: ItemStream =
             Box::new(first.into_iter().chain(reader).filter_map(|m| match m {
                 Ok(NativeMessage::Item(i)) => Some(Ok(i)),
                 Ok(_) => None,
                 Err(e) => Some(Err(e.to_string())),
             }));
+        Self::from_stream(name, meta, settings, stream, head, topics::MASTER_POSE)
+    }
+
+    /// A rosbag2 MCAP file's bytes: master poses from its only pose topic, joint states from
+    /// its only JointState topic (as `iom-viz replay` picks them without `--topic`), the
+    /// settings of a recording without metadata.
+    fn open_ros2_bytes(
+        name: &str,
+        bytes: Vec<u8>,
+        head: usize,
+    ) -> Result<(Self, Option<Loading>), String> {
+        use crate::formats::ros2::{Ros2Bag, listing};
+        let bag =
+            Ros2Bag::from_mcap_bytes(Path::new(name), bytes.into()).map_err(|e| e.to_string())?;
+        let (master, joints) = bag
+            .choose_topics(None, None)
+            .map_err(|e| format!("{name}: {e}; topics:\n{}", listing(bag.topics())))?;
+        let settings = settings_of(None).map_err(|e| format!("{name}: {e}"))?;
+        let stream: ItemStream = Box::new(
+            bag.into_messages(&master, joints.as_deref())
+                .map_err(|e| e.to_string())?
+                .map(|r| r.map_err(|e| e.to_string())),
+        );
+        Self::from_stream(name, None, settings, stream, head, &master)
+    }
+
+    /// The recording of `stream`: its first `head` items now (at least to its first master
+    /// sample; none at all is an error), the rest by the returned [`Loading`].
+    fn from_stream(
+        name: &str,
+        meta: Option<RecordingMeta>,
+        settings: ReplaySettings,
+        mut stream: ItemStream,
+        head: usize,
+        master_topic: &str,
+    ) -> Result<(Self, Option<Loading>), String> {
         let (items, end) = read_head(name, &mut stream, head, true);
         if !items.iter().any(|i| matches!(i.event, Event::Master(_))) {
             return Err(match end.flatten() {
                 Some(t) => t,
-                None => format!(
-                    "{name}: no master samples on {} (not one of our recordings; ROS 2 bags \
-                     open in the native app)",
-                    topics::MASTER_POSE
-                ),
+                None => format!("{name}: no master samples on {master_topic}"),
             });
         }
         let mut rec = Self::new(PathBuf::from(name), items, meta, settings, None);

@@ -25,6 +25,7 @@
 //! chunks where the C zstd is absent.
 
 pub mod messages;
+pub mod pure_lz4;
 pub mod pure_zstd;
 
 use std::collections::{BTreeMap, HashMap};
@@ -64,6 +65,10 @@ pub const CHUNK_SIZE: u64 = 512 * 1024;
 /// Rate of the display channels `/tf` and `/iom/poses`, Hz ([`McapRecorder::display_hz`]
 /// changes it): what a 3D panel draws, as the Rerun log's 3D entities.
 pub const DISPLAY_HZ: f64 = 60.0;
+
+/// The largest record [`NativeReader`] buffers (our chunks are [`CHUNK_SIZE`]): a damaged or
+/// hostile length field is an error, not an allocation of that size.
+pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 
 /// The metadata record's name.
 pub const META_NAME: &str = "iom-viz";
@@ -601,7 +606,10 @@ impl<R: Read> NativeReader<R> {
     /// by the C zstd where it is built in, else by [`pure_zstd`].
     pub fn new(path: &Path, source: R) -> Self {
         #[allow(unused_mut)]
-        let mut reader = mcap::sans_io::LinearReader::new();
+        let mut reader = mcap::sans_io::LinearReader::new_with_options(
+            mcap::sans_io::LinearReaderOptions::default()
+                .with_record_length_limit(RECORD_LENGTH_LIMIT),
+        );
         #[cfg(not(native_recordings))]
         let _ = reader.add_decompressor(pure_zstd::PureZstd::new());
         Self {

@@ -1,13 +1,20 @@
 //! rosbag2's MCAP storage (`ros2msg` schemas, `cdr` messages), and MCAP files of other
 //! ROS 2 writers: streamed with `mcap::io::MessageReader` in file order, which is rosbag2's
 //! receive order (chunked and compressed, as rosbag2 writes it, or not, as rosbags does).
+//! A file on disk or its bytes in memory (the browser's way); where mcap's C decompressors
+//! are not built in (wasm32), zstd and lz4 chunks are decoded in pure Rust
+//! ([`crate::formats::mcap_native::pure_zstd`], [`crate::formats::mcap_native::pure_lz4`]).
 
 use std::cell::Cell;
 use std::collections::HashMap;
+#[cfg(native_recordings)]
 use std::fs::File;
-use std::io::{BufReader, Read, Seek};
+#[cfg(native_recordings)]
+use std::io::BufReader;
+use std::io::{Cursor, Read, Seek};
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
+use std::sync::Arc;
 
 use mcap::records::Record;
 use mcap::sans_io::{
@@ -29,16 +36,63 @@ fn record_limit(file_size: u64) -> usize {
         .max(256 << 20)
 }
 
+/// Where an MCAP file's bytes are.
+#[derive(Debug, Clone)]
+enum Source {
+    /// A file on disk.
+    #[cfg(native_recordings)]
+    File,
+    /// In memory (a file dropped on the web page, a download).
+    Bytes(Arc<[u8]>),
+}
+
 /// One MCAP file of a bag.
 #[derive(Debug)]
 pub(crate) struct McapFile {
+    /// Its path (for bytes, the name they were given).
     pub path: PathBuf,
+    source: Source,
     size: u64,
     /// One entry per channel (deduplicated by topic and type).
     pub topics: Vec<TopicInfo>,
 }
 
+/// A reader of `source`'s bytes from the start.
+fn open_source(path: &Path, source: &Source) -> Result<Box<dyn ReadSeek>, BagError> {
+    #[cfg(not(native_recordings))]
+    let _ = path;
+    Ok(match source {
+        #[cfg(native_recordings)]
+        Source::File => Box::new(BufReader::new(
+            File::open(path).map_err(|e| BagError::io(path, "opening", e))?,
+        )),
+        Source::Bytes(b) => Box::new(Cursor::new(b.clone())),
+    })
+}
+
+/// A byte source the readers can also seek in (the summary is at the end).
+trait ReadSeek: Read + Seek {}
+impl<T: Read + Seek> ReadSeek for T {}
+
+/// Register the pure-Rust chunk decompressors where mcap's C zstd and lz4 are not built in.
+fn add_pure_decompressors(reader: &mut LinearReader) {
+    #[cfg(not(native_recordings))]
+    {
+        // Registering only fails for an empty name.
+        let _ = reader.add_decompressor(crate::formats::mcap_native::pure_zstd::PureZstd::new());
+        let _ = reader.add_decompressor(crate::formats::mcap_native::pure_lz4::PureLz4::new());
+    }
+    #[cfg(native_recordings)]
+    let _ = reader;
+}
+
+/// Whether `bytes` are a ROS 2 MCAP file (as [`is_ros2_mcap`] decides for a file).
+pub(crate) fn is_ros2_mcap_bytes(bytes: &[u8]) -> bool {
+    bytes.starts_with(MAGIC) && ros2_verdict(Cursor::new(bytes), bytes.len() as u64)
+}
+
 /// Whether the file starts with the MCAP magic.
+#[cfg(native_recordings)]
 pub(crate) fn has_magic(path: &Path) -> Result<bool, BagError> {
     let mut f = File::open(path).map_err(|e| BagError::io(path, "opening", e))?;
     let mut head = [0u8; 8];
@@ -56,6 +110,7 @@ pub(crate) fn has_magic(path: &Path) -> Result<bool, BagError> {
 
 /// See [`super::is_ros2_mcap`]: the header record's profile is `ros2`, or the first
 /// channel record uses message encoding `cdr`.
+#[cfg(native_recordings)]
 pub(crate) fn is_ros2_mcap(path: &Path) -> Result<bool, BagError> {
     if !has_magic(path)? {
         return Ok(false);
@@ -65,8 +120,13 @@ pub(crate) fn is_ros2_mcap(path: &Path) -> Result<bool, BagError> {
         .metadata()
         .map_err(|e| BagError::io(path, "reading the size of", e))?
         .len();
+    Ok(ros2_verdict(BufReader::new(file), size))
+}
+
+/// The first records' verdict (see [`is_ros2_mcap`]).
+fn ros2_verdict(source: impl Read, size: u64) -> bool {
     let mut verdict = None;
-    let _ = scan_records(BufReader::new(file), size, |rec| {
+    let _ = scan_records(source, size, |rec| {
         match rec {
             Record::Header(h) if h.profile == "ros2" => verdict = Some(true),
             Record::Channel(c) => verdict = Some(c.message_encoding == "cdr"),
@@ -74,7 +134,7 @@ pub(crate) fn is_ros2_mcap(path: &Path) -> Result<bool, BagError> {
         }
         verdict.is_none()
     });
-    Ok(verdict.unwrap_or(false))
+    verdict.unwrap_or(false)
 }
 
 /// Calls `each` on the file's records in order (chunks opened) until it returns false, the
@@ -87,6 +147,7 @@ fn scan_records(
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default().with_record_length_limit(record_limit(size)),
     );
+    add_pure_decompressors(&mut reader);
     while let Some(event) = reader.next_event() {
         match event? {
             LinearReadEvent::ReadRequest(need) => {
@@ -104,8 +165,7 @@ fn scan_records(
 }
 
 /// The summary section, if the file has a readable one.
-fn read_summary(path: &Path, size: u64) -> Option<mcap::Summary> {
-    let mut file = File::open(path).ok()?;
+fn read_summary(mut file: impl Read + Seek, size: u64) -> Option<mcap::Summary> {
     let mut reader = SummaryReader::new_with_options(
         SummaryReaderOptions::default()
             .with_file_size(size)
@@ -145,18 +205,32 @@ impl McapFile {
     /// statistics), or, when it has no readable summary (an unfinished or truncated
     /// recording), from a scan of its records up to the first that does not parse (counts
     /// unknown; the break is reported by [`McapFile::raw`]).
+    #[cfg(native_recordings)]
     pub fn open(path: &Path) -> Result<McapFile, BagError> {
         if !has_magic(path)? {
-            return Err(BagError::NotABag {
-                path: path.to_owned(),
-                detail: "does not start with the MCAP magic (0x89 'MCAP0' CR LF)".into(),
-            });
+            return Err(not_mcap(path));
         }
         let size = std::fs::metadata(path)
             .map_err(|e| BagError::io(path, "reading the size of", e))?
             .len();
+        Self::with_source(path, Source::File, size)
+    }
+
+    /// An MCAP file's bytes, `path` naming them in messages, as [`McapFile::open`] opens a
+    /// file.
+    pub fn from_bytes(path: &Path, bytes: Arc<[u8]>) -> Result<McapFile, BagError> {
+        if !bytes.starts_with(MAGIC) {
+            return Err(not_mcap(path));
+        }
+        let size = bytes.len() as u64;
+        Self::with_source(path, Source::Bytes(bytes), size)
+    }
+
+    fn with_source(path: &Path, source: Source, size: u64) -> Result<McapFile, BagError> {
         let mut topics = Vec::new();
-        if let Some(summary) = read_summary(path, size).filter(|s| !s.channels.is_empty()) {
+        if let Some(summary) =
+            read_summary(open_source(path, &source)?, size).filter(|s| !s.channels.is_empty())
+        {
             let counts = summary.stats.as_ref().map(|s| &s.channel_message_counts);
             let mut channels: Vec<_> = summary.channels.values().collect();
             channels.sort_by_key(|c| c.id);
@@ -166,9 +240,8 @@ impl McapFile {
                 add_topic(&mut topics, &c.topic, ty, count);
             }
         } else {
-            let file = File::open(path).map_err(|e| BagError::io(path, "opening", e))?;
             let mut schemas: HashMap<u16, String> = HashMap::new();
-            let _ = scan_records(BufReader::new(file), size, |rec| {
+            let _ = scan_records(open_source(path, &source)?, size, |rec| {
                 match rec {
                     Record::Schema { header, .. } => {
                         schemas.insert(header.id, header.name);
@@ -184,6 +257,7 @@ impl McapFile {
         }
         Ok(McapFile {
             path: path.to_owned(),
+            source,
             size,
             topics,
         })
@@ -192,23 +266,29 @@ impl McapFile {
     /// The file's messages in file order, with their channels' topic, type and encoding.
     /// A record stream that breaks yields one [`BagError::Mcap`] (the messages read before
     /// it, and the byte the reader had reached) and ends.
-    pub fn raw(&self) -> Result<impl Iterator<Item = Result<Raw, BagError>> + '_, BagError> {
-        let file = File::open(&self.path).map_err(|e| BagError::io(&self.path, "opening", e))?;
+    pub fn raw(&self) -> Result<impl Iterator<Item = Result<Raw, BagError>> + 'static, BagError> {
         let consumed = Rc::new(Cell::new(0u64));
         let source = Counting {
-            inner: BufReader::new(file),
+            inner: open_source(&self.path, &self.source)?,
             consumed: consumed.clone(),
         };
+        let path = self.path.clone();
         // Chunks are checked against their CRCs before any of their messages is yielded, so
         // that a corrupt chunk gives no made-up messages.
         let options = LinearReaderOptions::default()
             .with_record_length_limit(record_limit(self.size))
             .with_prevalidate_chunk_crcs(true);
-        let reader = mcap::io::MessageReader::new_with_options(source, options);
+        let mut reader = mcap::io::MessageReader::new_with_options(source, options);
+        #[cfg(not(native_recordings))]
+        {
+            // Registering only fails for an empty name.
+            let _ =
+                reader.add_decompressor(crate::formats::mcap_native::pure_zstd::PureZstd::new());
+            let _ = reader.add_decompressor(crate::formats::mcap_native::pure_lz4::PureLz4::new());
+        }
         let mut channels: HashMap<u16, Names> = HashMap::new();
         let mut count = 0u64;
         let mut done = false;
-        let mut reader = reader;
         Ok(std::iter::from_fn(move || {
             if done {
                 return None;
@@ -239,7 +319,7 @@ impl McapFile {
                 Err(source) => {
                     done = true;
                     Some(Err(BagError::Mcap {
-                        path: self.path.clone(),
+                        path: path.clone(),
                         messages: count,
                         offset: consumed.get(),
                         source,
@@ -247,6 +327,14 @@ impl McapFile {
                 }
             }
         }))
+    }
+}
+
+/// The error for a file that is not MCAP.
+fn not_mcap(path: &Path) -> BagError {
+    BagError::NotABag {
+        path: path.to_owned(),
+        detail: "does not start with the MCAP magic (0x89 'MCAP0' CR LF)".into(),
     }
 }
 

@@ -11,15 +11,20 @@
 //! `timestamp`); [`MasterPose::stamp_ns`](crate::recording::MasterPose::stamp_ns) the
 //! message's `header.stamp`.
 //!
+//! Natively every kind opens from its path. Where SQLite and the file system are absent (the
+//! browser), a rosbag2 MCAP file opens from its bytes ([`Ros2Bag::from_mcap_bytes`]).
+//!
 //! Order: a file's messages are read in file order, which is rosbag2's receive (log-time)
 //! order (MCAP), or sorted by `(timestamp, id)` (`.db3`). A directory's files are read one
 //! after the other in the listed order: rosbag2 splits a bag by size or duration, so each
 //! file's messages come after the previous file's, and concatenating them keeps log-time
 //! order.
 
+#[cfg(native_recordings)]
 mod bagdir;
 mod cdr;
 mod mcap;
+#[cfg(native_recordings)]
 mod sqlite;
 
 use std::path::{Path, PathBuf};
@@ -41,6 +46,18 @@ pub struct TopicInfo {
     /// Its message count, where the bag records one (an MCAP summary's statistics,
     /// `metadata.yaml`, a `.db3`'s messages table).
     pub count: Option<u64>,
+}
+
+/// The listing of a bag's topics, one per line.
+pub fn listing(topics: &[TopicInfo]) -> String {
+    topics
+        .iter()
+        .map(|t| {
+            let n = t.count.map_or("?".to_string(), |c| c.to_string());
+            format!("  {} ({}, {n} messages)", t.name, t.type_name)
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// Why a bag could not be opened or read. Every message names the file.
@@ -105,6 +122,7 @@ pub enum BagError {
         source: ::mcap::McapError,
     },
     /// An SQLite query failed (a damaged `.db3`).
+    #[cfg(native_recordings)]
     #[error("{}: SQLite error {context}: {source}", .path.display())]
     Sqlite {
         /// The file.
@@ -176,6 +194,7 @@ pub enum BagError {
 }
 
 impl BagError {
+    #[cfg(native_recordings)]
     fn io(path: &Path, doing: &'static str, source: std::io::Error) -> BagError {
         BagError::Io {
             path: path.to_owned(),
@@ -207,10 +226,12 @@ pub(crate) struct Raw {
 #[derive(Debug)]
 enum StorageFile {
     Mcap(mcap::McapFile),
+    #[cfg(native_recordings)]
     Db3(sqlite::Db3File),
 }
 
 impl StorageFile {
+    #[cfg(native_recordings)]
     fn open(path: &Path) -> Result<StorageFile, BagError> {
         if mcap::has_magic(path)? {
             mcap::McapFile::open(path).map(StorageFile::Mcap)
@@ -227,20 +248,26 @@ impl StorageFile {
     fn path(&self) -> &Path {
         match self {
             StorageFile::Mcap(f) => &f.path,
+            #[cfg(native_recordings)]
             StorageFile::Db3(f) => &f.path,
         }
     }
 
+    #[cfg(native_recordings)]
     fn topics(&self) -> &[TopicInfo] {
         match self {
             StorageFile::Mcap(f) => &f.topics,
+            #[cfg(native_recordings)]
             StorageFile::Db3(f) => &f.topics,
         }
     }
 
     fn raw<'a>(&'a self, wanted: &[&str]) -> Result<RawIter<'a>, BagError> {
+        #[cfg(not(native_recordings))]
+        let _ = wanted;
         Ok(match self {
             StorageFile::Mcap(f) => Box::new(f.raw()?),
+            #[cfg(native_recordings)]
             StorageFile::Db3(f) => Box::new(f.raw(wanted)),
         })
     }
@@ -262,6 +289,7 @@ impl Ros2Bag {
     ///
     /// Every file is checked to be of its kind, and an MCAP file's channels or a `.db3`'s
     /// topics are read; messages are read only by [`Ros2Bag::messages`].
+    #[cfg(native_recordings)]
     pub fn open(path: &Path) -> Result<Ros2Bag, BagError> {
         let meta = std::fs::metadata(path).map_err(|e| BagError::io(path, "opening", e))?;
         let dir = if meta.is_dir() {
@@ -307,6 +335,130 @@ impl Ros2Bag {
             topics,
             files,
         })
+    }
+
+    /// A rosbag2 MCAP file's bytes (`name` names them in messages), as [`Ros2Bag::open`]
+    /// opens the file.
+    pub fn from_mcap_bytes(name: &Path, bytes: Arc<[u8]>) -> Result<Ros2Bag, BagError> {
+        let file = mcap::McapFile::from_bytes(name, bytes)?;
+        Ok(Ros2Bag {
+            path: name.to_owned(),
+            topics: file.topics.clone(),
+            files: vec![StorageFile::Mcap(file)],
+        })
+    }
+
+    /// [`Ros2Bag::messages`] of a bag of MCAP files, owning the bag (the stream outlives
+    /// whoever opened it: the app reads it over several frames).
+    pub fn into_messages(
+        self,
+        master: &str,
+        joints: Option<&str>,
+    ) -> Result<impl Iterator<Item = Result<Item, BagError>> + 'static, BagError> {
+        self.check_topic(master, true)?;
+        if let Some(j) = joints {
+            self.check_topic(j, false)?;
+        }
+        let mut files = Vec::new();
+        for f in self.files {
+            match f {
+                StorageFile::Mcap(m) => files.push(m),
+                #[cfg(native_recordings)]
+                StorageFile::Db3(d) => {
+                    return Err(BagError::Unsupported {
+                        path: d.path.clone(),
+                        detail: "a .db3 file is read through Ros2Bag::messages".into(),
+                    });
+                }
+            }
+        }
+        let (master, joints) = (master.to_owned(), joints.map(str::to_owned));
+        let mut files = files.into_iter();
+        let mut current: Option<(PathBuf, RawIter<'static>)> = None;
+        let mut done = false;
+        Ok(std::iter::from_fn(move || {
+            while !done {
+                let Some((path, iter)) = current.as_mut() else {
+                    let f = files.next()?;
+                    match f.raw() {
+                        Ok(it) => current = Some((f.path.clone(), Box::new(it))),
+                        Err(e) => {
+                            done = true;
+                            return Some(Err(e));
+                        }
+                    }
+                    continue;
+                };
+                match iter.next() {
+                    None => current = None,
+                    Some(Err(e)) => {
+                        done = true;
+                        return Some(Err(e));
+                    }
+                    Some(Ok(raw)) => {
+                        if let Some(r) = item_of(path, raw, &master, joints.as_deref()) {
+                            done = r.is_err();
+                            return Some(r);
+                        }
+                    }
+                }
+            }
+            None
+        }))
+    }
+
+    /// The master topic and the joint-state topic to read: `master` if given, else the only
+    /// topic of a pose type; `joints` if given, else the only JointState topic (none where
+    /// there are none or several). An error says why no master topic could be chosen.
+    pub fn choose_topics(
+        &self,
+        master: Option<&str>,
+        joints: Option<&str>,
+    ) -> Result<(String, Option<String>), String> {
+        let master_topic = match master {
+            Some(t) => {
+                let Some(info) = self.topics.iter().find(|i| i.name == t) else {
+                    return Err(format!("no topic {t}"));
+                };
+                if !POSE_TYPES.contains(&info.type_name.as_str()) {
+                    return Err(format!(
+                        "{t} is a {}, not a pose ({})",
+                        info.type_name,
+                        POSE_TYPES.join(", ")
+                    ));
+                }
+                t.to_string()
+            }
+            None => {
+                let poses: Vec<&TopicInfo> = self
+                    .topics
+                    .iter()
+                    .filter(|i| POSE_TYPES.contains(&i.type_name.as_str()))
+                    .collect();
+                match poses.as_slice() {
+                    [one] => one.name.clone(),
+                    [] => return Err("no pose topic to read master poses from".into()),
+                    _ => {
+                        return Err("several pose topics: choose the master's with --topic".into());
+                    }
+                }
+            }
+        };
+        let joints_topic = match joints {
+            Some(t) => Some(t.to_string()),
+            None => {
+                let js: Vec<&TopicInfo> = self
+                    .topics
+                    .iter()
+                    .filter(|i| i.type_name == JOINT_STATE)
+                    .collect();
+                match js.as_slice() {
+                    [one] => Some(one.name.clone()),
+                    _ => None,
+                }
+            }
+        };
+        Ok((master_topic, joints_topic))
     }
 
     /// The bag's path as opened (the directory for a rosbag2 directory).
@@ -409,42 +561,45 @@ struct Messages<'a> {
     done: bool,
 }
 
-impl Messages<'_> {
-    /// The item of a raw message of one of the two topics; `None` for other topics.
-    fn item(&self, path: &Path, raw: Raw) -> Option<Result<Item, BagError>> {
-        let pose = if *raw.topic == *self.master {
-            true
-        } else if self.joints.as_deref() == Some(&*raw.topic) {
-            false
-        } else {
-            return None;
-        };
-        Some(self.decode(path, raw, pose))
-    }
+/// The item of a raw message of one of the two topics; `None` for other topics.
+fn item_of(
+    path: &Path,
+    raw: Raw,
+    master: &str,
+    joints: Option<&str>,
+) -> Option<Result<Item, BagError>> {
+    let pose = if *raw.topic == *master {
+        true
+    } else if joints == Some(&*raw.topic) {
+        false
+    } else {
+        return None;
+    };
+    Some(decode(path, raw, pose))
+}
 
-    fn decode(&self, path: &Path, raw: Raw, pose: bool) -> Result<Item, BagError> {
-        let kind = check_role(path, &raw.topic, &raw.type_name, pose)?;
-        if !raw.encoding.eq_ignore_ascii_case("cdr") {
-            return Err(BagError::Unsupported {
-                path: path.to_owned(),
-                detail: format!(
-                    "topic {} has message encoding `{}` (expected `cdr`)",
-                    raw.topic, raw.encoding
-                ),
-            });
-        }
-        let event = cdr::decode_kind(kind, &raw.data).map_err(|source| BagError::Decode {
+fn decode(path: &Path, raw: Raw, pose: bool) -> Result<Item, BagError> {
+    let kind = check_role(path, &raw.topic, &raw.type_name, pose)?;
+    if !raw.encoding.eq_ignore_ascii_case("cdr") {
+        return Err(BagError::Unsupported {
             path: path.to_owned(),
-            record: raw.record,
-            topic: raw.topic.to_string(),
-            log_time_ns: raw.log_time_ns,
-            source,
-        })?;
-        Ok(Item {
-            log_time_ns: raw.log_time_ns,
-            event,
-        })
+            detail: format!(
+                "topic {} has message encoding `{}` (expected `cdr`)",
+                raw.topic, raw.encoding
+            ),
+        });
     }
+    let event = cdr::decode_kind(kind, &raw.data).map_err(|source| BagError::Decode {
+        path: path.to_owned(),
+        record: raw.record,
+        topic: raw.topic.to_string(),
+        log_time_ns: raw.log_time_ns,
+        source,
+    })?;
+    Ok(Item {
+        log_time_ns: raw.log_time_ns,
+        event,
+    })
 }
 
 impl Iterator for Messages<'_> {
@@ -474,7 +629,7 @@ impl Iterator for Messages<'_> {
                     return Some(Err(e));
                 }
                 Some(Ok(raw)) => {
-                    if let Some(r) = self.item(path, raw) {
+                    if let Some(r) = item_of(path, raw, &self.master, self.joints.as_deref()) {
                         self.done = r.is_err();
                         return Some(r);
                     }
@@ -491,6 +646,12 @@ impl Iterator for Messages<'_> {
 /// Decided by the file's first records: its header's profile is `ros2`, or else its first
 /// channel record uses `cdr`. Not an MCAP file (or an unreadable one): `Ok(false)`; an
 /// I/O error opening it: `Err`.
+#[cfg(native_recordings)]
 pub fn is_ros2_mcap(path: &Path) -> Result<bool, BagError> {
     mcap::is_ros2_mcap(path)
+}
+
+/// [`is_ros2_mcap`] for a file's bytes.
+pub fn is_ros2_mcap_bytes(bytes: &[u8]) -> bool {
+    mcap::is_ros2_mcap_bytes(bytes)
 }
