@@ -523,6 +523,7 @@ fn record_cost(runs: usize, secs: f64) {
                 &dir.join(format!("run{run}.mcap")),
                 &iom_viz::recording::RecordingMeta::default(),
                 "iom",
+                None,
             )
             .expect("recorder");
             (Box::new(tap) as Box<dyn iom_viz::net::node::NodeTap>, rec)

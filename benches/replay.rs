@@ -13,7 +13,7 @@
 //!    frames and time until the rest is read and scanned for markers;
 //! 4. writes fig6's whole run with every topic (as `serve --record` and `replay --out
 //!    X.mcap` do) and prints bytes per master sample, with the display channels at their
-//!    rate and at every step.
+//!    rate and at every step, and with the output topics at 100 Hz.
 
 use std::io::{Cursor, Write};
 use std::path::Path;
@@ -202,18 +202,23 @@ fn main() {
     let s = script::free_motion();
     let steps = (s.duration() / 1e-3) as usize;
     let fig6: Vec<Item> = items(steps).collect();
-    // The display channels at their default rate, and (the previous layout) every step.
-    for (what, hz) in [
+    // The display channels at their default rate and every step; the output topics every
+    // step (the default) and at 100 Hz (`--record-outputs-hz 100`).
+    let display = Some(iom_viz::formats::mcap_native::DISPLAY_HZ);
+    for (what, hz, outputs_hz) in [
+        ("display channels at 60 Hz", display, None),
+        ("display channels every step", None, None),
         (
-            "display channels at 60 Hz",
-            Some(iom_viz::formats::mcap_native::DISPLAY_HZ),
+            "display channels at 60 Hz, output topics at 100 Hz",
+            display,
+            Some(100.0),
         ),
-        ("display channels every step", None),
     ] {
         let mut rec =
             McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"])
                 .unwrap();
         rec.display_hz(hz);
+        rec.outputs_hz(outputs_hz);
         let mut sink = McapSink::new(rec);
         let mut replay = Replay::new(ReplaySettings::default()).unwrap();
         for it in &fig6 {

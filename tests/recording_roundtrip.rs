@@ -352,6 +352,63 @@ fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
 }
 
 #[test]
+fn outputs_recorded_at_100_hz_are_the_replay_s_steps_of_their_stamps() {
+    let _one = one_at_a_time();
+    let rec = tmp("outputs_100hz.mcap");
+    let (mut serve, url) = spawn_serve(&[
+        "--record",
+        rec.to_str().unwrap(),
+        "--record-outputs-hz",
+        "100",
+    ]);
+    master_sim(&url, "smooth", 600);
+    let kill = Command::new("kill")
+        .args(["-TERM", &serve.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert!(wait_exit(&mut serve.0).success());
+    let recorded = recorded_outputs(&rec);
+    // 600 samples at 1 kHz span about 60 slots of 10 ms (more if the sender's clock jitters
+    // across slot edges, or a status changes).
+    assert!(
+        (40..200).contains(&recorded.len()),
+        "{} outputs recorded",
+        recorded.len()
+    );
+    let meta = iom_viz::formats::input::Input::open(&rec, None, None)
+        .unwrap()
+        .meta
+        .unwrap();
+    assert_eq!(
+        meta.extra.get("outputs_hz").map(String::as_str),
+        Some("100")
+    );
+    // Every input is there: the replay gives all 600 steps, and the recorded ones among
+    // them bit for bit.
+    let out = tmp("outputs_100hz.jsonl");
+    let r = output_within(Command::new(BIN).args([
+        "replay",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mine = replayed(&out);
+    assert_eq!(mine.len(), 600);
+    let mut at = 0;
+    for (stamp, pose) in &recorded {
+        let k = at
+            + mine[at..]
+                .iter()
+                .position(|(s, _)| s == stamp)
+                .expect("its stamp");
+        assert!(same_pose_bits(pose, &mine[k].1), "stamp {stamp}");
+        at = k + 1;
+    }
+}
+
+#[test]
 fn serve_refuses_a_bad_robot_with_the_reason() {
     let bad = tmp("six.urdf");
     let text = std::fs::read_to_string(SO100).unwrap();

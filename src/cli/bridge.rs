@@ -67,6 +67,10 @@ pub struct BridgeArgs {
     #[cfg(feature = "recordings")]
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
+    /// With --record: the output topics at this rate, Hz (as `serve --record-outputs-hz`).
+    #[cfg(feature = "recordings")]
+    #[arg(long, requires = "record", value_name = "HZ", value_parser = super::parse_hz)]
+    pub record_outputs_hz: Option<f64>,
 }
 
 impl BridgeArgs {
@@ -190,7 +194,12 @@ pub fn run_bridge(args: &BridgeArgs) -> anyhow::Result<ExitCode> {
             let mut meta = args.node.meta(&args.master_topic);
             meta.extra
                 .insert("recorded_from".into(), args.connect.clone());
-            let (tap, rec) = crate::formats::recorder::start(path, &meta, args.node.method.name())?;
+            let (tap, rec) = crate::formats::recorder::start(
+                path,
+                &meta,
+                args.node.method.name(),
+                args.record_outputs_hz,
+            )?;
             bridge.node_mut().set_tap(Box::new(tap));
             eprintln!("iom-viz bridge: recording to {}", path.display());
             Some(rec)

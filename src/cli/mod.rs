@@ -95,6 +95,15 @@ pub fn parse_method(name: &str) -> Result<Method, String> {
     name.parse::<Method>().map_err(|e| e.to_string())
 }
 
+/// clap value parser for a rate in Hz: a positive finite number.
+pub fn parse_hz(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(hz),
+        Ok(hz) => Err(format!("a rate must be a positive number of Hz, not {hz}")),
+        Err(e) => Err(format!("{text:?}: {e}")),
+    }
+}
+
 /// A κ from "x,y,z" (normalised; a zero or non-finite one refused).
 pub fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
     let v: Vec<f64> = text

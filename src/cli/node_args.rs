@@ -5,7 +5,7 @@
 use crate::geometry::Method;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::node::{Node, NodeConfig};
-use crate::robot::{Configuration, ControllerKind, Joints, RobotModel};
+use crate::robot::{ControllerKind, RobotModel};
 use crate::session::{KappaMode, SessionConfig};
 
 /// What maps the samples, and the stale rule.
@@ -196,19 +196,4 @@ pub async fn stop_signal() -> &'static str {
     }
 }
 
-/// The joints `--start` names on `model`: Fig. 8's configurations are the Teleop-Man's, so
-/// another arm only starts at its home.
-pub fn start_joints(start: &str, model: &RobotModel) -> anyhow::Result<Joints> {
-    let teleop_man = model.teleop_man().is_some();
-    Ok(match start {
-        "home" => model.home(),
-        "config1" | "config2" | "config3" if !teleop_man => anyhow::bail!(
-            "--start {start} is a Teleop-Man configuration (Fig. 8); {} starts at home",
-            model.name()
-        ),
-        "config1" => Configuration::One.joints(),
-        "config2" => Configuration::Two.joints(),
-        "config3" => Configuration::Three.joints(),
-        other => anyhow::bail!("unknown start {other:?}"),
-    })
-}
+pub use super::robot::start_joints;

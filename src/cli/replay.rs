@@ -193,7 +193,7 @@ impl EngineArgs {
         if urdf.is_some() && engine == "ideal" {
             anyhow::bail!("--robot is only for --engine session (the ideal slave has no arm)");
         }
-        let q0 = super::node_args::start_joints(&start, &model)?;
+        let q0 = super::robot::start_joints(&start, &model)?;
         let names: Vec<String> = self.joint_names.clone().unwrap_or_else(|| {
             extra(keys::JOINT_NAMES)
                 .map(|s| s.split(',').map(String::from).collect())
@@ -283,6 +283,10 @@ pub struct ReplayArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// With an .mcap output: write the output topics at this rate, Hz, instead of every
+    /// step (as `serve --record-outputs-hz`; the inputs are written whole).
+    #[arg(long, value_name = "HZ", value_parser = super::parse_hz)]
+    pub outputs_hz: Option<f64>,
     /// Also log the replay to this Rerun recording (.rrd): one lane per method, entity
     /// paths as in docs/rerun.md (session engine).
     #[cfg(feature = "rerun")]
@@ -398,7 +402,12 @@ impl ReplaySink for Out {
     }
 }
 
-fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Result<Out> {
+fn open_out(
+    path: &Path,
+    methods: &[Method],
+    meta: &RecordingMeta,
+    outputs_hz: Option<f64>,
+) -> anyhow::Result<Out> {
     if path.as_os_str() == "-" {
         let w: Box<dyn Write> = Box::new(BufWriter::new(std::io::stdout().lock()));
         return Ok(Out::Text(TextSink::jsonl(w)));
@@ -420,9 +429,16 @@ fn open_out(path: &Path, methods: &[Method], meta: &RecordingMeta) -> anyhow::Re
         "csv" => Out::Text(TextSink::csv(create()?)),
         "mcap" => {
             let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
-            Out::Mcap(Box::new(McapSink::new(McapRecorder::create(
-                path, meta, &names,
-            )?)))
+            let mut meta = meta.clone();
+            if let Some(hz) = outputs_hz {
+                meta.extra.insert(
+                    crate::formats::mcap_native::OUTPUTS_HZ_KEY.into(),
+                    hz.to_string(),
+                );
+            }
+            let mut rec = McapRecorder::create(path, &meta, &names)?;
+            rec.outputs_hz(outputs_hz);
+            Out::Mcap(Box::new(McapSink::new(rec)))
         }
         _ => anyhow::bail!(
             "{}: the output must end in .mcap, .jsonl or .csv (or be - for JSON Lines)",
@@ -464,7 +480,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     args.engine.overlay(&mut meta);
     meta.extra
         .insert("replayed_from".into(), args.input.display().to_string());
-    let mut out = open_out(&args.out, &methods, &meta)?;
+    let mut out = open_out(&args.out, &methods, &meta, args.outputs_hz)?;
     let mut replay = Replay::new(settings)?;
     let progress = if !args.quiet && std::io::stderr().is_terminal() {
         let p = indicatif::ProgressBar::new_spinner();

@@ -238,3 +238,20 @@ pub fn load_model(
     }
     Ok(arm.into())
 }
+
+/// The joints `--start` names on `model`: Fig. 8's configurations are the Teleop-Man's, so
+/// another arm only starts at its home.
+pub fn start_joints(start: &str, model: &RobotModel) -> anyhow::Result<Joints> {
+    let teleop_man = model.teleop_man().is_some();
+    Ok(match start {
+        "home" => model.home(),
+        "config1" | "config2" | "config3" if !teleop_man => anyhow::bail!(
+            "--start {start} is a Teleop-Man configuration (Fig. 8); {} starts at home",
+            model.name()
+        ),
+        "config1" => crate::robot::Configuration::One.joints(),
+        "config2" => crate::robot::Configuration::Two.joints(),
+        "config3" => crate::robot::Configuration::Three.joints(),
+        other => anyhow::bail!("unknown start {other:?}"),
+    })
+}

@@ -92,6 +92,13 @@ pub struct ServeArgs {
     #[cfg(feature = "recordings")]
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
+    /// With --record: write the output topics (/iom/slave_pose_desired, /iom/slave_pose,
+    /// /iom/mapping) at this rate, Hz, instead of every step (and every change of status or
+    /// stale hold); the inputs are always recorded whole, so a replay still reproduces every
+    /// step. Fig. 6's run: 105 B per master sample at 100 Hz against 263 B every step.
+    #[cfg(feature = "recordings")]
+    #[arg(long, requires = "record", value_name = "HZ", value_parser = super::parse_hz)]
+    pub record_outputs_hz: Option<f64>,
     /// Stream the node's steps to Rerun while it maps: `spawn` (start a viewer), `connect`
     /// (rerun+http://127.0.0.1:9876/proxy), `connect=URL` or `save=FILE.rrd`. Off the sample
     /// path: when the queue is full its oldest record is dropped (`rerun_dropped` in
@@ -183,7 +190,12 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         #[cfg(feature = "recordings")]
         let recorder = match &args.record {
             Some(path) => {
-                let (tap, rec) = crate::formats::recorder::start(path, &args.meta(), args.node.method.name())?;
+                let (tap, rec) = crate::formats::recorder::start(
+                    path,
+                    &args.meta(),
+                    args.node.method.name(),
+                    args.record_outputs_hz,
+                )?;
                 taps.push(Box::new(tap));
                 eprintln!("iom-viz serve: recording to {}", path.display());
                 Some(rec)

@@ -31,7 +31,7 @@ pub(crate) fn wxyz(r: &crate::geometry::Rot) -> [f64; 4] {
 }
 
 /// Wall-clock time, ns since the Unix epoch: the log time of what is recorded.
-#[cfg(native_recordings)]
+#[cfg(all(native_recordings, any(native_net, feature = "ws-client")))]
 pub(crate) fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)

@@ -12,7 +12,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
+use super::mcap_native::{LaneOutput, McapFileError, McapRecorder, OUTPUTS_HZ_KEY};
 use super::{wall_clock_ns as now_ns, wxyz};
 use crate::net::engine::StampedMasterSample;
 use crate::net::node::{NodeTap, OutputSet, TapDrops};
@@ -80,14 +80,21 @@ pub struct RecorderHandle {
     shared: Arc<Shared>,
 }
 
-/// Start recording one lane (`method`) to `path`: the file is created now (an error here
-/// is the caller's to report), then written by a thread.
+/// Start recording one lane (`method`) to `path`, its output topics at `outputs_hz`
+/// ([`McapRecorder::outputs_hz`]; `None`: every step): the file is created now (an error
+/// here is the caller's to report), then written by a thread.
 pub fn start(
     path: &Path,
     meta: &RecordingMeta,
     method: &str,
+    outputs_hz: Option<f64>,
 ) -> Result<(RecorderTap, RecorderHandle), McapFileError> {
-    let rec = McapRecorder::create(path, meta, &[method])?;
+    let mut meta = meta.clone();
+    if let Some(hz) = outputs_hz {
+        meta.extra.insert(OUTPUTS_HZ_KEY.into(), hz.to_string());
+    }
+    let mut rec = McapRecorder::create(path, &meta, &[method])?;
+    rec.outputs_hz(outputs_hz);
     let (tx, rx) = sync_channel(QUEUE);
     let shared = Arc::new(Shared {
         dropped: AtomicU64::new(0),

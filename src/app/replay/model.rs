@@ -148,10 +148,10 @@ impl Loading {
                     if batch.len() % 64 == 63 && start.elapsed() >= budget {
                         break None;
                     }
-                    if rec.items.len() + batch.len() >= MAX_ITEMS {
-                        break Some(Some(too_long(&self.name)));
-                    }
                     match stream.next() {
+                        Some(Ok(_)) if rec.items.len() + batch.len() == MAX_ITEMS => {
+                            break Some(Some(too_long(&self.name)));
+                        }
                         Some(Ok(i)) => batch.push(i),
                         Some(Err(e)) => {
                             break Some(Some(cut_short(
@@ -189,10 +189,10 @@ fn read_head(
         if items.len() >= head && (has_master || !want_master) {
             return (items, None);
         }
-        if items.len() == MAX_ITEMS {
-            return (items, Some(Some(too_long(shown))));
-        }
         match stream.next() {
+            Some(Ok(_)) if items.len() == MAX_ITEMS => {
+                return (items, Some(Some(too_long(shown))));
+            }
             Some(Ok(i)) => {
                 has_master |= matches!(i.event, Event::Master(_));
                 items.push(i);

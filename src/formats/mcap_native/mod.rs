@@ -70,6 +70,10 @@ pub const DISPLAY_HZ: f64 = 60.0;
 /// hostile length field is an error, not an allocation of that size.
 pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 
+/// The key of [`RecordingMeta::extra`] that says the output topics were written at this rate
+/// (Hz) rather than every step ([`McapRecorder::outputs_hz`]).
+pub const OUTPUTS_HZ_KEY: &str = "outputs_hz";
+
 /// The metadata record's name.
 pub const META_NAME: &str = "iom-viz";
 
@@ -152,6 +156,9 @@ struct LaneChannels {
     frame_prefix: String,
     /// The display slot last written (see [`DISPLAY_HZ`]).
     display_slot: Option<i64>,
+    /// The output slot last written and the state written then (see
+    /// [`McapRecorder::outputs_hz`]).
+    output_slot: Option<(i64, crate::geometry::Degeneracy, bool)>,
 }
 
 /// Writes one recording. Call [`McapRecorder::finish`] to write the summary; a recorder
@@ -168,6 +175,8 @@ pub struct McapRecorder<W: Write + Seek> {
     several_lanes: bool,
     /// `None`: the display channels get every step.
     display_period_ns: Option<i64>,
+    /// `None` (the default): the node's output topics get every step.
+    outputs_period_ns: Option<i64>,
     seq: u32,
     buf: Vec<u8>,
     messages: u64,
@@ -282,6 +291,7 @@ impl<W: Write + Seek> McapRecorder<W> {
                     mapping,
                     frame_prefix,
                     display_slot: None,
+                    output_slot: None,
                 },
             );
         }
@@ -305,6 +315,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             lanes: lane_map,
             several_lanes,
             display_period_ns: display_period_ns(Some(DISPLAY_HZ)),
+            outputs_period_ns: None,
             seq: 0,
             buf: Vec::with_capacity(1024),
             messages: 0,
@@ -424,6 +435,18 @@ impl<W: Write + Seek> McapRecorder<W> {
             });
         };
         let (desired, slave, mapping) = (lane.desired, lane.slave, lane.mapping);
+        // The node's topics in a new output slot, or where the status or the stale hold
+        // changed (`None`: every step).
+        let out_slot = self
+            .outputs_period_ns
+            .map(|p| (o.stamp_ns.div_euclid(p), o.status, o.stale));
+        let write_outputs = match (out_slot, lane.output_slot) {
+            (None, _) | (Some(_), None) => true,
+            (Some(now), Some(last)) => now != last,
+        };
+        if write_outputs {
+            lane.output_slot = out_slot;
+        }
         // The display channels only in a new slot (`None`: every step).
         let display_prefix =
             (slot.is_none() || lane.display_slot != slot).then(|| lane.frame_prefix.clone());
@@ -442,42 +465,16 @@ impl<W: Write + Seek> McapRecorder<W> {
             pose(&o.p_s, &o.r_s),
         );
         let pt = stamp_u64(o.stamp_ns);
-        self.put(
-            desired,
-            log_time_ns,
-            pt,
-            &PoseStampedMsg {
-                header: header.clone(),
-                pose: psd,
-            },
-        )?;
-        self.put(
-            slave,
-            log_time_ns,
-            pt,
-            &PoseStampedMsg {
-                header: header.clone(),
-                pose: ps,
-            },
-        )?;
-        self.put(
-            mapping,
-            log_time_ns,
-            pt,
-            &MappingMsg {
-                header,
-                seq: o.seq,
-                method: method.into(),
-                theta_min: o.theta_min,
-                kappa: o.kappa.into(),
-                kappa_singular: o.kappa_singular,
-                distance: o.distance,
-                degenerate_margin: o.degenerate_margin,
-                status: o.status,
-                stale: o.stale,
+        if write_outputs {
+            self.node_outputs(
+                [desired, slave, mapping],
+                log_time_ns,
+                method,
+                o,
+                (header, psd, ps),
                 recording_dropped,
-            },
-        )?;
+            )?;
+        }
         let Some(prefix) = display_prefix else {
             return Ok(());
         };
@@ -515,6 +512,66 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// positive finite number means every step.
     pub fn display_hz(&mut self, hz: Option<f64>) {
         self.display_period_ns = display_period_ns(hz);
+    }
+
+    /// Write the node's output topics (`/iom/slave_pose_desired`, `/iom/slave_pose`,
+    /// `/iom/mapping`) at `hz`: the first step of each 1/`hz` slot of the stamps, per lane,
+    /// and every step whose degeneracy status or stale hold differs from the last one
+    /// written. `None` (the default), or a rate that is not a positive finite number: every
+    /// step. The inputs are always written whole, so a replay of the file reproduces every
+    /// step's outputs bit for bit; this only makes the file smaller (see
+    /// docs/benchmarks.md#replay).
+    pub fn outputs_hz(&mut self, hz: Option<f64>) {
+        self.outputs_period_ns = display_period_ns(hz);
+    }
+
+    /// The three node topics of one lane's step.
+    fn node_outputs(
+        &mut self,
+        [desired, slave, mapping]: [u16; 3],
+        log_time_ns: u64,
+        method: &str,
+        o: &LaneOutput,
+        (header, psd, ps): (HeaderMsg, PoseMsg, PoseMsg),
+        recording_dropped: u64,
+    ) -> Result<(), McapFileError> {
+        let pt = stamp_u64(o.stamp_ns);
+        self.put(
+            desired,
+            log_time_ns,
+            pt,
+            &PoseStampedMsg {
+                header: header.clone(),
+                pose: psd,
+            },
+        )?;
+        self.put(
+            slave,
+            log_time_ns,
+            pt,
+            &PoseStampedMsg {
+                header: header.clone(),
+                pose: ps,
+            },
+        )?;
+        self.put(
+            mapping,
+            log_time_ns,
+            pt,
+            &MappingMsg {
+                header,
+                seq: o.seq,
+                method: method.into(),
+                theta_min: o.theta_min,
+                kappa: o.kappa.into(),
+                kappa_singular: o.kappa_singular,
+                distance: o.distance,
+                degenerate_margin: o.degenerate_margin,
+                status: o.status,
+                stale: o.stale,
+                recording_dropped,
+            },
+        )
     }
 
     /// Close the last chunk (what a crash after this point keeps).
