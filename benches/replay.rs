@@ -3,7 +3,8 @@
 //! `cargo bench --bench replay [-- --minutes M]` (default 60: a 1 h recording at 1 kHz):
 //! 1. writes a synthetic recording of M minutes of master samples (fig6's motion, with
 //!    1 kHz stamps and jitter) as our MCAP (input only, as `record` writes it);
-//! 2. times, in the same run: reading + decoding alone (the baseline), and reading +
+//! 2. times, in the same run: reading + decoding alone (the baseline; also with ruzstd, the
+//!    web build's zstd decoder, in place of the C zstd), and reading +
 //!    decoding + one IOM lane of the session engine with a null sink (all on one thread,
 //!    then with reading on a second thread as `iom-viz replay` runs), and with the JSON
 //!    Lines sink; samples/s, the ratio to the baseline, and RSS before and after;
@@ -130,6 +131,17 @@ fn main() {
     let base_s = t.elapsed().as_secs_f64();
     assert_eq!(read as usize, n);
 
+    // The same with ruzstd for the zstd chunks (the web build's decoder).
+    let t = Instant::now();
+    let mut pure_read = 0u64;
+    for m in NativeReader::open(&path).expect("open").with_pure_zstd() {
+        if let NativeMessage::Item(_) = m.expect("read") {
+            pure_read += 1;
+        }
+    }
+    let pure_s = t.elapsed().as_secs_f64();
+    assert_eq!(pure_read as usize, n);
+
     let mut replay = Replay::new(ReplaySettings::default()).unwrap();
     let mut steps = 0u64;
     let t = Instant::now();
@@ -168,6 +180,11 @@ fn main() {
     println!(
         "| read + decode (baseline) | {base_s:.2} s | {:.0} | 1.00 |",
         rate(base_s)
+    );
+    println!(
+        "| read + decode, zstd by ruzstd (the web's decoder) | {pure_s:.2} s | {:.0} | {:.2} |",
+        rate(pure_s),
+        pure_s / base_s
     );
     println!(
         "| + 1 IOM lane (session engine), null sink | {lane_s:.2} s | {:.0} | {:.2} |",
