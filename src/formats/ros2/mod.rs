@@ -372,39 +372,11 @@ impl Ros2Bag {
                 }
             }
         }
-        let (master, joints) = (master.to_owned(), joints.map(str::to_owned));
-        let mut files = files.into_iter();
-        let mut current: Option<(PathBuf, RawIter<'static>)> = None;
-        let mut done = false;
-        Ok(std::iter::from_fn(move || {
-            while !done {
-                let Some((path, iter)) = current.as_mut() else {
-                    let f = files.next()?;
-                    match f.raw() {
-                        Ok(it) => current = Some((f.path.clone(), Box::new(it))),
-                        Err(e) => {
-                            done = true;
-                            return Some(Err(e));
-                        }
-                    }
-                    continue;
-                };
-                match iter.next() {
-                    None => current = None,
-                    Some(Err(e)) => {
-                        done = true;
-                        return Some(Err(e));
-                    }
-                    Some(Ok(raw)) => {
-                        if let Some(r) = item_of(path, raw, &master, joints.as_deref()) {
-                            done = r.is_err();
-                            return Some(r);
-                        }
-                    }
-                }
-            }
-            None
-        }))
+        let opened = files.into_iter().map(|f| {
+            let it: RawIter<'static> = Box::new(f.raw()?);
+            Ok((f.path, it))
+        });
+        Ok(Messages::new(Box::new(opened), master, joints))
     }
 
     /// The master topic and the joint-state topic to read: `master` if given, else the only
@@ -491,14 +463,16 @@ impl Ros2Bag {
         if let Some(j) = joints {
             self.check_topic(j, false)?;
         }
-        Ok(Box::new(Messages {
-            bag: self,
-            next_file: 0,
-            current: None,
-            master: master.to_owned(),
-            joints: joints.map(str::to_owned),
-            done: false,
-        }))
+        let wanted: Vec<String> = std::iter::once(master)
+            .chain(joints)
+            .map(Into::into)
+            .collect();
+        // Each file is opened when the one before it is done.
+        let opened = self.files.iter().map(move |f| {
+            let wanted: Vec<&str> = wanted.iter().map(String::as_str).collect();
+            Ok((f.path().to_owned(), f.raw(&wanted)?))
+        });
+        Ok(Box::new(Messages::new(Box::new(opened), master, joints)))
     }
 
     /// That `topic` is in the bag with one type, and one its role (`pose`: master) takes.
@@ -550,15 +524,31 @@ fn check_role(path: &Path, topic: &str, type_name: &str, pose: bool) -> Result<K
     }
 }
 
-/// The iterator of [`Ros2Bag::messages`]: the files one after the other, ending after the
-/// first error.
+/// The iterator of [`Ros2Bag::messages`] and [`Ros2Bag::into_messages`]: the files one
+/// after the other, ending after the first error.
 struct Messages<'a> {
-    bag: &'a Ros2Bag,
-    next_file: usize,
-    current: Option<(&'a Path, RawIter<'a>)>,
+    /// Each file's path and raw messages, opened in turn.
+    files: Box<dyn Iterator<Item = Result<(PathBuf, RawIter<'a>), BagError>> + 'a>,
+    current: Option<(PathBuf, RawIter<'a>)>,
     master: String,
     joints: Option<String>,
     done: bool,
+}
+
+impl<'a> Messages<'a> {
+    fn new(
+        files: Box<dyn Iterator<Item = Result<(PathBuf, RawIter<'a>), BagError>> + 'a>,
+        master: &str,
+        joints: Option<&str>,
+    ) -> Self {
+        Messages {
+            files,
+            current: None,
+            master: master.to_owned(),
+            joints: joints.map(str::to_owned),
+            done: false,
+        }
+    }
 }
 
 /// The item of a raw message of one of the two topics; `None` for other topics.
@@ -608,12 +598,8 @@ impl Iterator for Messages<'_> {
     fn next(&mut self) -> Option<Self::Item> {
         while !self.done {
             let Some((path, iter)) = self.current.as_mut() else {
-                let file = self.bag.files.get(self.next_file)?;
-                self.next_file += 1;
-                let mut wanted = vec![self.master.as_str()];
-                wanted.extend(self.joints.as_deref());
-                match file.raw(&wanted) {
-                    Ok(iter) => self.current = Some((file.path(), iter)),
+                match self.files.next()? {
+                    Ok(file) => self.current = Some(file),
                     Err(e) => {
                         self.done = true;
                         return Some(Err(e));
@@ -621,7 +607,6 @@ impl Iterator for Messages<'_> {
                 }
                 continue;
             };
-            let path = *path;
             match iter.next() {
                 None => self.current = None,
                 Some(Err(e)) => {
