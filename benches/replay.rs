@@ -49,14 +49,9 @@ fn items(n: usize) -> impl Iterator<Item = Item> {
         rng ^= rng << 17;
         t_ns += 1_000_000 + (rng % 200_000) as i64 - 100_000;
         let m = s.sample((i as f64 * 1e-3) % d);
-        let q = m.r.coords;
         Item {
             log_time_ns: t_ns as u64 + 30_000,
-            event: Event::Master(MasterPose {
-                stamp_ns: t_ns,
-                p: [m.p.x, m.p.y, m.p.z],
-                r_wxyz: [q[3], q[0], q[1], q[2]],
-            }),
+            event: Event::Master(MasterPose::new(t_ns, &m.p, &m.r)),
         }
     })
 }

@@ -59,14 +59,9 @@ fn pypi_reads(zstd: bool) {
             });
         }
         let m = s.sample(f64::from(i) * 1e-3);
-        let q = m.r.coords;
         items.push(Item {
             log_time_ns: t_ns as u64 + 1000,
-            event: Event::Master(MasterPose {
-                stamp_ns: t_ns,
-                p: [m.p.x, m.p.y, m.p.z],
-                r_wxyz: [q[3], q[0], q[1], q[2]],
-            }),
+            event: Event::Master(MasterPose::new(t_ns, &m.p, &m.r)),
         });
     }
     let settings = ReplaySettings {

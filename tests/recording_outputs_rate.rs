@@ -25,14 +25,9 @@ fn items() -> Vec<Item> {
     for i in 0..4_000 {
         t_ns += if i == 2_000 { 300_000_000 } else { 1_000_000 };
         let m = s.sample((i as f64 * 1e-3) % s.duration());
-        let q = m.r.coords;
         out.push(Item {
             log_time_ns: t_ns as u64 + 20_000,
-            event: Event::Master(MasterPose {
-                stamp_ns: t_ns,
-                p: [m.p.x, m.p.y, m.p.z],
-                r_wxyz: [q[3], q[0], q[1], q[2]],
-            }),
+            event: Event::Master(MasterPose::new(t_ns, &m.p, &m.r)),
         });
     }
     out

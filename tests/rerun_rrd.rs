@@ -410,14 +410,9 @@ fn replay_rrd_reads_back_with_rerun() {
             });
         }
         let m = s.sample(i as f64 * 1e-3);
-        let q = m.r.coords;
         items.push(Item {
             log_time_ns: t_ns as u64,
-            event: Event::Master(MasterPose {
-                stamp_ns: t_ns,
-                p: [m.p.x, m.p.y, m.p.z],
-                r_wxyz: [q[3], q[0], q[1], q[2]],
-            }),
+            event: Event::Master(MasterPose::new(t_ns, &m.p, &m.r)),
         });
     }
     let mut w = McapRecorder::create(&rec_path, &RecordingMeta::default(), &[]).unwrap();

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::formats::mcap_native::McapRecorder;
-use crate::formats::{wall_clock_ns as now_ns, wxyz};
+use crate::formats::wall_clock_ns as now_ns;
 use crate::net::client::{ClientConfig, ClientEvent, ReconnectPolicy, RosbridgeClient};
 use crate::net::protocol::{Stamp, decode_joint_state};
 use crate::recording::{JointSample, MasterPose, RecordingMeta, TOOL};
@@ -116,11 +116,11 @@ pub fn run_record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
                 ClientEvent::Master(p) => {
                     rec.master(
                         t,
-                        &MasterPose {
-                            stamp_ns: p.header.stamp.as_signed_nanos(),
-                            p: [p.position.x, p.position.y, p.position.z],
-                            r_wxyz: wxyz(&p.orientation),
-                        },
+                        &MasterPose::new(
+                            p.header.stamp.as_signed_nanos(),
+                            &p.position,
+                            &p.orientation,
+                        ),
                     )?;
                     masters += 1;
                 }

@@ -22,14 +22,6 @@ pub mod output;
 pub mod recorder;
 pub mod ros2;
 
-/// Hamilton [w, x, y, z] of a rotation as it is stored (no sign chosen: written out and read
-/// back it is the same quaternion to the bit).
-#[cfg(native_recordings)]
-pub(crate) fn wxyz(r: &crate::geometry::Rot) -> [f64; 4] {
-    let c = r.coords;
-    [c[3], c[0], c[1], c[2]]
-}
-
 /// Wall-clock time, ns since the Unix epoch: the log time of what is recorded.
 #[cfg(all(native_recordings, any(native_net, feature = "ws-client")))]
 pub(crate) fn wall_clock_ns() -> u64 {

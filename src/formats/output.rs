@@ -14,10 +14,10 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
-use super::wxyz;
 use crate::geometry::{Degeneracy, so3};
 use crate::recording::Item;
 use crate::recording::replay::{Marker, MarkerKind, ReplaySink, ReplayStep};
+use crate::recording::wxyz;
 
 /// The fields of one output line.
 #[derive(Debug, Clone, PartialEq, Serialize)]

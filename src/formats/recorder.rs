@@ -13,7 +13,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use super::mcap_native::{LaneOutput, McapFileError, McapRecorder, OUTPUTS_HZ_KEY};
-use super::{wall_clock_ns as now_ns, wxyz};
+use super::wall_clock_ns as now_ns;
 use crate::net::engine::StampedMasterSample;
 use crate::net::node::{NodeTap, OutputSet, TapDrops};
 use crate::net::protocol::JointState;
@@ -203,11 +203,7 @@ impl NodeTap for RecorderTap {
     fn input(&mut self, s: &StampedMasterSample) {
         self.send(Msg::Master(
             now_ns(),
-            MasterPose {
-                stamp_ns: s.header.stamp.as_signed_nanos(),
-                p: [s.p_m.x, s.p_m.y, s.p_m.z],
-                r_wxyz: wxyz(&s.r_m),
-            },
+            MasterPose::new(s.header.stamp.as_signed_nanos(), &s.p_m, &s.r_m),
         ));
     }
 

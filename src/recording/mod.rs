@@ -30,6 +30,25 @@ pub struct MasterPose {
     pub r_wxyz: [f64; 4],
 }
 
+impl MasterPose {
+    /// The sample stamped `stamp_ns` with position `p` and orientation `r`, its quaternion
+    /// stored as it is (see [`wxyz`]).
+    pub fn new(stamp_ns: i64, p: &nalgebra::Vector3<f64>, r: &crate::geometry::Rot) -> Self {
+        Self {
+            stamp_ns,
+            p: [p.x, p.y, p.z],
+            r_wxyz: wxyz(r),
+        }
+    }
+}
+
+/// Hamilton [w, x, y, z] of a rotation as it is stored (no sign chosen: written out and read
+/// back it is the same quaternion to the bit).
+pub fn wxyz(r: &crate::geometry::Rot) -> [f64; 4] {
+    let c = r.coords;
+    [c[3], c[0], c[1], c[2]]
+}
+
 /// A slave joint state (`sensor_msgs/JointState`'s names and positions).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointSample {

@@ -17,17 +17,12 @@ use nalgebra::Vector3;
 use crate::formats::mcap_native::{LaneOutput, McapFileError, McapRecorder};
 use crate::geometry::mapping::BiasCompensation;
 use crate::geometry::{Rot, so3};
-use crate::recording::{Item, MasterPose, RecordingMeta, TOOL};
+use crate::recording::{Item, MasterPose, RecordingMeta, TOOL, wxyz};
 use crate::session::driver::Sim;
 use crate::session::script::Script;
 use crate::session::{KappaMode, StepRecord, StepSink};
 
 use super::model::Q0_KEY;
-
-fn wxyz(r: &Rot) -> [f64; 4] {
-    let c = r.coords;
-    [c[3], c[0], c[1], c[2]]
-}
 
 /// An in-memory file that says its length to the recorder while the MCAP writer owns it.
 struct MemFile {
@@ -242,14 +237,7 @@ impl Recorder {
                         }
                         None => self.manual,
                     };
-                    w.master(
-                        log,
-                        &MasterPose {
-                            stamp_ns,
-                            p: [p.x, p.y, p.z],
-                            r_wxyz: wxyz(&rot),
-                        },
-                    )?;
+                    w.master(log, &MasterPose::new(stamp_ns, &p, &rot))?;
                     self.samples += 1;
                 }
                 let out = LaneOutput {
