@@ -144,25 +144,9 @@ impl Loading {
             },
             LoadSource::InFrame(stream) => {
                 let mut batch = Vec::new();
-                let end = loop {
-                    if batch.len() % 64 == 63 && start.elapsed() >= budget {
-                        break None;
-                    }
-                    match stream.next() {
-                        Some(Ok(_)) if rec.items.len() + batch.len() == MAX_ITEMS => {
-                            break Some(Some(too_long(&self.name)));
-                        }
-                        Some(Ok(i)) => batch.push(i),
-                        Some(Err(e)) => {
-                            break Some(Some(cut_short(
-                                &self.name,
-                                rec.items.len() + batch.len(),
-                                &e,
-                            )));
-                        }
-                        None => break Some(None),
-                    }
-                };
+                let end = pull(&self.name, stream, rec.items.len(), &mut batch, |b| {
+                    b.len() % 64 == 63 && start.elapsed() >= budget
+                });
                 rec.append(batch);
                 end
             }
@@ -175,6 +159,30 @@ impl Loading {
     }
 }
 
+/// Pull items of `stream` into `batch` until `enough(batch)` (then `None`), or until the
+/// stream ends (`Some(end)`, `end` saying why it stopped early: a read error, or an item past
+/// [`MAX_ITEMS`], counting the `before` items read earlier). The one place of those rules
+/// for the head, the thread and the per-frame decoder.
+fn pull(
+    shown: &str,
+    stream: &mut dyn Iterator<Item = Result<Item, String>>,
+    before: usize,
+    batch: &mut Vec<Item>,
+    mut enough: impl FnMut(&[Item]) -> bool,
+) -> Option<Option<String>> {
+    while !enough(batch) {
+        match stream.next() {
+            Some(Ok(_)) if before + batch.len() == MAX_ITEMS => {
+                return Some(Some(too_long(shown)));
+            }
+            Some(Ok(i)) => batch.push(i),
+            Some(Err(e)) => return Some(Some(cut_short(shown, before + batch.len(), &e))),
+            None => return Some(None),
+        }
+    }
+    None
+}
+
 /// Pull up to `head` items of `stream` (and on to the first master sample when
 /// `want_master`): the items, and `Some(end)` if the stream ended within them.
 fn read_head(
@@ -185,25 +193,13 @@ fn read_head(
 ) -> (Vec<Item>, Option<Option<String>>) {
     let mut items = Vec::new();
     let mut has_master = false;
-    loop {
-        if items.len() >= head && (has_master || !want_master) {
-            return (items, None);
-        }
-        match stream.next() {
-            Some(Ok(_)) if items.len() == MAX_ITEMS => {
-                return (items, Some(Some(too_long(shown))));
-            }
-            Some(Ok(i)) => {
-                has_master |= matches!(i.event, Event::Master(_));
-                items.push(i);
-            }
-            Some(Err(e)) => {
-                let t = cut_short(shown, items.len(), &e);
-                return (items, Some(Some(t)));
-            }
-            None => return (items, Some(None)),
-        }
-    }
+    let end = pull(shown, stream, 0, &mut items, |b| {
+        has_master |= b
+            .last()
+            .is_some_and(|i| matches!(i.event, Event::Master(_)));
+        b.len() >= head && (has_master || !want_master)
+    });
+    (items, end)
 }
 
 /// The raw master of an item, if it is a usable master sample.
@@ -353,23 +349,17 @@ pub fn settings_from_meta(meta: Option<&RecordingMeta>) -> Result<ReplaySettings
 /// items in batches of `batch`, then the end; it stops when the app no longer listens.
 #[cfg(all(native_recordings, feature = "cli"))]
 fn read_file(path: &Path, shown: &str, batch: usize, tx: &std::sync::mpsc::Sender<LoadMsg>) {
-    let input = match crate::formats::input::Input::open(path, None, None) {
-        Ok(i) => i,
-        Err(e) => {
-            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
-            return;
-        }
-    };
-    let meta = input.meta.clone();
-    let settings = match settings_of(meta.as_ref()) {
-        Ok(s) => s,
-        Err(e) => {
-            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
-            return;
-        }
-    };
-    let stream = match input.items() {
-        Ok(s) => s,
+    let input = crate::formats::input::Input::open(path, None, None);
+    let opened = input
+        .as_ref()
+        .map_err(ToString::to_string)
+        .and_then(|input| {
+            let settings = settings_of(input.meta.as_ref())?;
+            let stream = input.items().map_err(|e| e.to_string())?;
+            Ok((input.meta.clone(), settings, stream))
+        });
+    let (meta, settings, stream) = match opened {
+        Ok(o) => o,
         Err(e) => {
             let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
             return;
@@ -381,33 +371,20 @@ fn read_file(path: &Path, shown: &str, batch: usize, tx: &std::sync::mpsc::Sende
     {
         return;
     }
-    let mut items = Vec::with_capacity(batch);
-    let mut read = 0usize;
-    let mut end = None;
-    for r in stream {
-        match r {
-            Ok(i) => {
-                if read == MAX_ITEMS {
-                    end = Some(too_long(shown));
-                    break;
-                }
-                items.push(i);
-                read += 1;
-                if items.len() == batch {
-                    let full = std::mem::replace(&mut items, Vec::with_capacity(batch));
-                    if tx.send(LoadMsg::Items(full)).is_err() {
-                        return;
-                    }
-                }
-            }
-            Err(e) => {
-                end = Some(cut_short(shown, read, &e));
-                break;
-            }
+    let mut stream = stream.map(|r| r.map_err(|e| e.to_string()));
+    let mut read = 0;
+    loop {
+        let mut items = Vec::with_capacity(batch);
+        let end = pull(shown, &mut stream, read, &mut items, |b| b.len() == batch);
+        read += items.len();
+        if tx.send(LoadMsg::Items(items)).is_err() {
+            return;
+        }
+        if let Some(end) = end {
+            let _ = tx.send(LoadMsg::End(end));
+            return;
         }
     }
-    let _ = tx.send(LoadMsg::Items(items));
-    let _ = tx.send(LoadMsg::End(end));
 }
 
 impl Recording {
@@ -439,14 +416,7 @@ impl Recording {
             _ => return Err(stopped()),
         };
         let mut rec = Self::new(path.to_path_buf(), Vec::new(), meta, settings, None);
-        let mut loading = Loading {
-            source: LoadSource::Thread(rx),
-            name: shown.clone(),
-        };
         while rec.items.len() < head {
-            let LoadSource::Thread(rx) = &loading.source else {
-                unreachable!("a file is read on a thread");
-            };
             match rx.recv() {
                 Ok(LoadMsg::Items(b)) => rec.append(b),
                 Ok(LoadMsg::End(end)) => {
@@ -458,6 +428,10 @@ impl Recording {
                 Err(_) => return Err(stopped()),
             }
         }
+        let mut loading = Loading {
+            source: LoadSource::Thread(rx),
+            name: shown.clone(),
+        };
         // What arrived meanwhile, and perhaps the end.
         if loading.poll(&mut rec, std::time::Duration::ZERO).is_some() {
             return Ok((rec, None));
