@@ -403,11 +403,7 @@ impl Kind {
 pub fn pose_stamped_compact(data: &[u8]) -> Option<PoseStampedMsg> {
     // Checked once here, so that each number's text is sliced out without another check.
     let text = std::str::from_utf8(data).ok()?;
-    let mut s = Scan {
-        s: text,
-        b: data,
-        i: 0,
-    };
+    let mut s = Scan { s: text, i: 0 };
     s.lit(b"{\"header\":{\"stamp\":{\"sec\":")?;
     let sec = s.int()?;
     s.lit(b",\"nanosec\":")?;
@@ -454,19 +450,22 @@ pub fn pose_stamped_compact(data: &[u8]) -> Option<PoseStampedMsg> {
 /// A cursor over a message's bytes for [`pose_stamped_compact`].
 struct Scan<'a> {
     s: &'a str,
-    b: &'a [u8],
     i: usize,
 }
 
 impl Scan<'_> {
+    fn byte(&self, at: usize) -> Option<u8> {
+        self.s.as_bytes().get(at).copied()
+    }
+
     fn lit(&mut self, want: &[u8]) -> Option<()> {
         let end = self.i.checked_add(want.len())?;
-        (self.b.get(self.i..end)? == want).then(|| self.i = end)
+        (self.s.as_bytes().get(self.i..end)? == want).then(|| self.i = end)
     }
 
     fn digits(&mut self) -> usize {
         let start = self.i;
-        while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
+        while self.byte(self.i).is_some_and(|b| b.is_ascii_digit()) {
             self.i += 1;
         }
         self.i - start
@@ -476,10 +475,10 @@ impl Scan<'_> {
     /// ([eE] [+-]? [0-9]+)?`) and whether it is an integer.
     fn number_token(&mut self) -> Option<(usize, bool)> {
         let start = self.i;
-        if self.b.get(self.i) == Some(&b'-') {
+        if self.byte(self.i) == Some(b'-') {
             self.i += 1;
         }
-        match self.b.get(self.i)? {
+        match self.byte(self.i)? {
             b'0' => self.i += 1,
             b'1'..=b'9' => {
                 self.digits();
@@ -487,15 +486,15 @@ impl Scan<'_> {
             _ => return None,
         }
         let mut integer = true;
-        if self.b.get(self.i) == Some(&b'.') {
+        if self.byte(self.i) == Some(b'.') {
             self.i += 1;
             integer = false;
             (self.digits() > 0).then_some(())?;
         }
-        if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
+        if matches!(self.byte(self.i), Some(b'e' | b'E')) {
             self.i += 1;
             integer = false;
-            if matches!(self.b.get(self.i), Some(b'+' | b'-')) {
+            if matches!(self.byte(self.i), Some(b'+' | b'-')) {
                 self.i += 1;
             }
             (self.digits() > 0).then_some(())?;
@@ -511,7 +510,7 @@ impl Scan<'_> {
     fn int(&mut self) -> Option<i64> {
         let (start, integer) = self.number_token()?;
         // serde_json reads `-0` as a float, which an integer field refuses.
-        (integer && !self.b[start..].starts_with(b"-0")).then_some(())?;
+        (integer && !self.s.as_bytes()[start..].starts_with(b"-0")).then_some(())?;
         self.s.get(start..self.i)?.parse().ok()
     }
 
@@ -520,7 +519,7 @@ impl Scan<'_> {
     fn plain_str(&mut self) -> Option<String> {
         let start = self.i;
         loop {
-            match *self.b.get(self.i)? {
+            match self.byte(self.i)? {
                 b'"' => break,
                 b'\\' | 0..=0x1f | 0x80..=0xff => return None,
                 _ => self.i += 1,
