@@ -556,15 +556,10 @@ fn a_long_recording_opens_with_its_start_and_reads_the_rest_meanwhile() {
 
 #[test]
 fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
-    let Some(py) = py_support::python(
-        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
-        "pip install rosbags mcap-ros2-support",
-    ) else {
+    let dir = out_dir("ros2");
+    let Some(expected) = py_support::ros2_bags(&dir) else {
         return;
     };
-    let dir = out_dir("ros2");
-    let out = py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
-    let expected: serde_json::Value = serde_json::from_slice(&out).unwrap();
     // mcap-ros2-support's writer, lz4 chunks, one pose topic.
     let path = dir.join("ros2_lz4.mcap");
     let bytes = std::fs::read(&path).unwrap();

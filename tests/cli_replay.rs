@@ -12,19 +12,10 @@ use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_iom-viz");
 
-fn python() -> Option<String> {
-    py_support::python(
-        "rosbags, mcap_ros2",
-        "pip install rosbags mcap-ros2-support",
-    )
-}
-
-fn bags(py: &str) -> (PathBuf, serde_json::Value) {
+/// tests/py/ros2_bags.py's bags in a fresh folder and what it prints (`None`: skipped).
+fn bags() -> Option<(PathBuf, serde_json::Value)> {
     let dir = std::env::temp_dir().join(format!("iom-viz-cli-replay-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = py_support::run_script(py, "ros2_bags.py", &[dir.as_os_str()]);
-    (dir, serde_json::from_slice(&out).unwrap())
+    py_support::ros2_bags(&dir).map(|expected| (dir, expected))
 }
 
 fn replay(input: &Path, extra: &[&str], out: &Path) -> Output {
@@ -40,8 +31,9 @@ fn replay(input: &Path, extra: &[&str], out: &Path) -> Output {
 
 #[test]
 fn bags_replay_from_every_storage_with_their_stamps() {
-    let Some(py) = python() else { return };
-    let (dir, expected) = bags(&py);
+    let Some((dir, expected)) = bags() else {
+        return;
+    };
     let stamps: Vec<i64> = expected["messages"]
         .as_array()
         .unwrap()

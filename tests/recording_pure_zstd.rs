@@ -218,16 +218,11 @@ fn a_corrupt_zstd_chunk_is_an_error_not_a_panic() {
 
 #[test]
 fn ruzstd_and_lz4_flex_read_rosbag2_mcap_files_as_the_c_decoders_do() {
-    let Some(py) = py_support::python(
-        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
-        "pip install rosbags mcap-ros2-support",
-    ) else {
-        return;
-    };
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("recording_pure_zstd_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
+    if py_support::ros2_bags(&dir).is_none() {
+        return;
+    }
     let mut files = Vec::new();
     let mut stack = vec![dir.clone()];
     while let Some(d) = stack.pop() {

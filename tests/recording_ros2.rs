@@ -30,22 +30,12 @@ struct Fixture {
     expected: Value,
 }
 
-fn python() -> Option<String> {
-    py_support::python(
-        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
-        "pip install rosbags mcap-ros2-support",
-    )
-}
-
 fn fixture() -> Option<&'static Fixture> {
     static FIX: OnceLock<Option<Fixture>> = OnceLock::new();
     FIX.get_or_init(|| {
-        let py = python()?;
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
             .join(format!("recording_ros2_{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let out = py_support::run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
-        let expected = serde_json::from_slice(&out).expect("the script prints JSON");
+        let expected = py_support::ros2_bags(&dir)?;
         Some(Fixture { dir, expected })
     })
     .as_ref()

@@ -131,23 +131,12 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     let rec = tmp("live.mcap");
     let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--method", "iom"]);
     master_sim(&url, "smooth", 1500);
-    let kill = Command::new("kill")
-        .args(["-TERM", &serve.0.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    assert!(wait_exit(&mut serve.0).success());
+    terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
     assert_eq!(recorded.len(), 1500, "every sample's output recorded");
 
     let out = tmp("live.jsonl");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &[], &out);
     let mine = replayed(&out);
     assert_eq!(mine.len(), recorded.len());
     for (i, (a, b)) in mine.iter().zip(&recorded).enumerate() {
@@ -176,48 +165,22 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     );
     // The replay written as MCAP carries its input: replayed again, the same lines.
     let again = tmp("again.mcap");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &[], &again);
     let out2 = tmp("again.jsonl");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        again.to_str().unwrap(),
-        "--out",
-        out2.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&again, &[], &out2);
     assert_eq!(replayed(&out2), mine);
     // The bounded controller: its replay written as MCAP says so in its metadata, so
     // replaying that file again runs it too, bit for bit. (Whether it agrees with the
     // pseudo-inverse controller depends on whether a late sample saturates a joint, which
     // a live run on a busy machine does not fix; the controller's own tests check that.)
     let qp = tmp("qp.mcap");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--controller",
-        "hierarchical_qp",
-        "--out",
-        qp.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &["--controller", "hierarchical_qp"], &qp);
     let (qp_direct, qp_again) = (tmp("qp.jsonl"), tmp("qp_again.jsonl"));
     for (input, extra, out) in [
         (&rec, &["--controller", "hierarchical_qp"][..], &qp_direct),
         (&qp, &[][..], &qp_again),
     ] {
-        let r = output_within(
-            Command::new(BIN)
-                .args(["replay", input.to_str().unwrap()])
-                .args(extra)
-                .args(["--out", out.to_str().unwrap()]),
-        );
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        replay_ok(input, extra, out);
     }
     let qp_lines = replayed(&qp_direct);
     assert_eq!(replayed(&qp_again), qp_lines);
@@ -246,17 +209,7 @@ fn a_recorded_live_session_replays_bit_for_bit() {
     );
     // Another method reads the same recording (lanes), in the same run.
     let two = tmp("two.csv");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--method",
-        "iom",
-        "--method",
-        "dmm",
-        "--out",
-        two.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &["--method", "iom", "--method", "dmm"], &two);
     let csv = std::fs::read_to_string(&two).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 1500);
     assert!(csv.lines().nth(2).unwrap().contains(",dmm,"));
@@ -273,12 +226,7 @@ fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
     let rec = tmp("so100.mcap");
     let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--robot", SO100]);
     master_sim(&url, "smooth", 600);
-    let kill = Command::new("kill")
-        .args(["-TERM", &serve.0.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    assert!(wait_exit(&mut serve.0).success());
+    terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
     assert_eq!(recorded.len(), 600);
     let meta = iom_viz::formats::input::Input::open(&rec, None, None)
@@ -291,13 +239,7 @@ fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
     );
     // The replay takes the arm from the recording: the node's outputs, bit for bit.
     let out = tmp("so100.jsonl");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &[], &out);
     let mine = replayed(&out);
     assert_eq!(mine.len(), recorded.len());
     for (i, (a, b)) in mine.iter().zip(&recorded).enumerate() {
@@ -320,15 +262,7 @@ fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
     assert!((nalgebra::Vector3::new(first[0], first[1], first[2]) - home).norm() < 0.01);
     // The same recording on the built-in Teleop-Man is another arm: other outputs.
     let tm = tmp("so100_as_tm.jsonl");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--robot",
-        "teleop-man",
-        "--out",
-        tm.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &["--robot", "teleop-man"], &tm);
     let on_tm = replayed(&tm);
     assert_eq!(on_tm.len(), mine.len());
     assert!(
@@ -362,12 +296,7 @@ fn outputs_recorded_at_100_hz_are_the_replay_s_steps_of_their_stamps() {
         "100",
     ]);
     master_sim(&url, "smooth", 600);
-    let kill = Command::new("kill")
-        .args(["-TERM", &serve.0.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    assert!(wait_exit(&mut serve.0).success());
+    terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
     // 600 samples at 1 kHz span about 60 slots of 10 ms (more if the sender's clock jitters
     // across slot edges, or a status changes).
@@ -387,13 +316,7 @@ fn outputs_recorded_at_100_hz_are_the_replay_s_steps_of_their_stamps() {
     // Every input is there: the replay gives all 600 steps, and the recorded ones among
     // them bit for bit.
     let out = tmp("outputs_100hz.jsonl");
-    let r = output_within(Command::new(BIN).args([
-        "replay",
-        rec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]));
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    replay_ok(&rec, &[], &out);
     let mine = replayed(&out);
     assert_eq!(mine.len(), 600);
     let mut at = 0;
@@ -556,14 +479,9 @@ fn synthetic_items() -> Vec<Item> {
             });
         }
         let s = script.sample(i as f64 * 1e-3);
-        let q = s.r.coords;
         items.push(Item {
             log_time_ns: t_ns as u64 + 50_000,
-            event: Event::Master(MasterPose {
-                stamp_ns: t_ns,
-                p: [s.p.x, s.p.y, s.p.z],
-                r_wxyz: [q[3], q[0], q[1], q[2]],
-            }),
+            event: Event::Master(MasterPose::new(t_ns, &s.p, &s.r)),
         });
     }
     items
@@ -718,4 +636,27 @@ fn output_within(cmd: &mut Command) -> Output {
 
 fn wait_exit(child: &mut Child) -> std::process::ExitStatus {
     proc_support::wait_exit(child, WAIT)
+}
+
+/// SIGTERM to `serve`, which must exit cleanly (its recorder drains and writes the summary).
+fn terminate(serve: &mut KillOnDrop) {
+    let kill = Command::new("kill")
+        .args(["-TERM", &serve.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert!(wait_exit(&mut serve.0).success());
+}
+
+/// `iom-viz replay INPUT EXTRA… --out OUT`, which must succeed.
+fn replay_ok(input: &Path, extra: &[&str], out: &Path) {
+    let r = output_within(
+        Command::new(BIN)
+            .arg("replay")
+            .arg(input)
+            .args(extra)
+            .arg("--out")
+            .arg(out),
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }

@@ -6,7 +6,7 @@
 #![allow(dead_code)]
 
 use std::ffi::OsStr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// The interpreter when `import {imports}` works; `None` (with a SKIPPED line) when not,
@@ -65,4 +65,17 @@ pub fn run_script(py: &str, script: &str, args: &[&OsStr]) -> Vec<u8> {
         String::from_utf8_lossy(&out.stderr)
     );
     out.stdout
+}
+
+/// tests/py/ros2_bags.py's bags written into `dir` (emptied first) by rosbags and
+/// mcap-ros2-support, and the values it prints; `None` (skipped, see [`python`]) where the
+/// interpreter lacks them.
+pub fn ros2_bags(dir: &Path) -> Option<serde_json::Value> {
+    let py = python(
+        "rosbags, mcap_ros2, mcap, ruamel.yaml, numpy",
+        "pip install rosbags mcap-ros2-support",
+    )?;
+    let _ = std::fs::remove_dir_all(dir);
+    let out = run_script(&py, "ros2_bags.py", &[dir.as_os_str()]);
+    Some(serde_json::from_slice(&out).expect("ros2_bags.py prints JSON"))
 }
