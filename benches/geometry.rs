@@ -1,15 +1,15 @@
 //! ns per call of the geometry core. Every number is read against `baseline/quat_mul`
 //! (one quaternion product) measured in the same run, since the machine is noisy.
 //!
-//! The `*_slice/*` and `map_batch/*` rows map the whole 1024-case slice per iteration and
+//! The `*_slice/*`, `map_batch/*` and `iom_batch/*` rows map the whole 1024-case slice per iteration and
 //! declare 1024 elements, so `benches/table.py` shows them per mapping.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use iom_viz::geometry::{
-    Axis, Degeneracy, FopOptions, MapInput, MapOutput, Method, Rot,
-    batch::{fop_twist_batch, map_batch},
+    Axis, Degeneracy, FopOptions, IomCommand, MapInput, MapOutput, Method, Rot,
+    batch::{fop_twist_batch, iom_batch, map_batch},
     brute::fop_brute,
     fastmath,
     fop::{fop_paper, fop_twist},
@@ -137,6 +137,22 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             map_batch(Method::Iom, black_box(&inputs), &o, None, &mut out).unwrap();
             black_box(&out);
+        })
+    });
+    // The command alone (R_sd, p_sd, θ_min, status), without the distance and margin.
+    let mut commands = vec![
+        IomCommand {
+            r_sd: Rot::identity(),
+            p_sd: Vector3::zeros(),
+            theta_min: 0.0,
+            status: Degeneracy::Regular,
+        };
+        N
+    ];
+    g.bench_function("iom_batch/command", |b| {
+        b.iter(|| {
+            iom_batch(black_box(&inputs), &o, None, &mut commands).unwrap();
+            black_box(&commands);
         })
     });
     // Four lanes of the arctangent over the slice, per element.

@@ -2,7 +2,9 @@
 //! arctangent (`geometry::fastmath`) against the platform's.
 //!
 //! Tolerances: batch vs scalar ≤ 1e-13 in θ_min, the distance and the margin (measured:
-//! ≤ 4.5e-16), R_sd equal bit for bit, the same status; vs the brute force 1e-9 rad at
+//! ≤ 4.5e-16), R_sd equal bit for bit, the same status (also from `iom_batch`, which
+//! decides it without the margin: the hand-built cases sit 2e-12 and 1e-11 on either side
+//! of the thresholds, just outside the 1e-12 guard); vs the brute force 1e-9 rad at
 //! margins ≥ 0.05; the arctangent within 1 ulp of the platform's `atan`, and its quotient
 //! form within 1 ulp of `atan2` (measured: 1 ulp at most, over 7 million points).
 
@@ -14,7 +16,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use geometry_support::rot;
 use iom_viz::geometry::{
     Axis, Degeneracy, Fop, FopOptions, MapInput, MapOutput, Method, Rot,
-    batch::{BatchLengthError, fop_twist_batch, map_batch},
+    batch::{BatchLengthError, IomCommand, fop_twist_batch, iom_batch, map_batch},
     brute::fop_brute,
     fastmath,
     fop::{fop_twist, on_curve},
@@ -64,7 +66,31 @@ fn check_against_scalar(
     worst
 }
 
-/// `map_batch(Iom, ..)` checked against the scalar path, with and without previous θ.
+/// `iom_batch` against `map(Iom, ..)`: the command bit for bit, θ_min within [`TOL`], and
+/// the status, which `iom_batch` decides without the margin the scalar path classifies.
+fn check_commands_against_scalar(
+    inputs: &[MapInput],
+    opts: &FopOptions,
+    prev: Option<&[f64]>,
+) -> f64 {
+    let mut out = vec![blank_command(); inputs.len()];
+    iom_batch(inputs, opts, prev, &mut out).unwrap();
+    let mut worst = 0.0f64;
+    for (i, (c, b)) in inputs.iter().zip(&out).enumerate() {
+        let s = map(Method::Iom, c, opts, prev.map(|p| p[i]));
+        let ctx = || format!("case {i}: {c:?}\ncommand {b:?}\nscalar {s:?}");
+        assert_eq!(b.status, s.status, "{}", ctx());
+        assert_eq!(b.p_sd, s.p_sd, "{}", ctx());
+        assert_eq!(b.r_sd.coords, s.r_sd.coords, "R_sd bit for bit: {}", ctx());
+        let e = (b.theta_min - s.theta_min.unwrap()).abs();
+        assert!(e <= TOL, "difference {e:e}: {}", ctx());
+        worst = worst.max(e);
+    }
+    worst
+}
+
+/// `map_batch(Iom, ..)` and `iom_batch` checked against the scalar path, with and without
+/// previous θ.
 fn batch_equals_scalar(inputs: &[MapInput], opts: &FopOptions) -> f64 {
     let mut out = vec![blank(); inputs.len()];
     map_batch(Method::Iom, inputs, opts, None, &mut out).unwrap();
@@ -80,6 +106,8 @@ fn batch_equals_scalar(inputs: &[MapInput], opts: &FopOptions) -> f64 {
         .collect();
     map_batch(Method::Iom, inputs, opts, Some(&prev), &mut out).unwrap();
     worst = worst.max(check_against_scalar(inputs, opts, Some(&prev), &out));
+    worst = worst.max(check_commands_against_scalar(inputs, opts, None));
+    worst = worst.max(check_commands_against_scalar(inputs, opts, Some(&prev)));
     // The FOP form gives the same as fop_twist.
     let r_m: Vec<Rot> = inputs.iter().map(|c| c.r_m).collect();
     let r_s: Vec<Rot> = inputs.iter().map(|c| c.r_s).collect();
@@ -110,6 +138,15 @@ fn blank() -> MapOutput {
         theta_min: None,
         distance: f64::NAN,
         degenerate_margin: None,
+        status: Degeneracy::Regular,
+    }
+}
+
+fn blank_command() -> IomCommand {
+    IomCommand {
+        r_sd: Rot::identity(),
+        p_sd: Vector3::zeros(),
+        theta_min: f64::NAN,
         status: Degeneracy::Regular,
     }
 }
@@ -198,12 +235,18 @@ fn constructed() -> Vec<MapInput> {
         d.degenerate_below,
         d.degenerate_below * (1.0 + 1e-12),
         d.degenerate_below * (1.0 + 1e-9),
+        d.degenerate_below + 2e-12,
+        d.degenerate_below + 1e-11,
         2.0 * d.degenerate_below,
         1e-4,
         1e-3,
+        d.warn_below - 1e-11,
+        d.warn_below - 2e-12,
         d.warn_below - 1e-13,
         d.warn_below,
         d.warn_below + 1e-13,
+        d.warn_below + 2e-12,
+        d.warn_below + 1e-11,
         0.5,
         PI / 2.0,
         3.0,
@@ -395,6 +438,18 @@ fn wrong_lengths_are_typed_errors_and_write_nothing() {
     let e = fop_twist_batch(&r, &r, &k, &FopOptions::default(), None, &mut f[..2]).unwrap_err();
     assert_eq!(e.what, "out");
     assert!(f.iter().all(|f| f.theta_min.is_nan()));
+    let mut commands = vec![blank_command(); 6];
+    let e = iom_batch(cs, &FopOptions::default(), None, &mut commands).unwrap_err();
+    assert_eq!((e.what, e.expected, e.got), ("out", 5, 6));
+    let e = iom_batch(
+        cs,
+        &FopOptions::default(),
+        Some(&[0.0; 4]),
+        &mut commands[..5],
+    )
+    .unwrap_err();
+    assert_eq!(e.what, "previous_theta");
+    assert!(commands.iter().all(|c| c.theta_min.is_nan()));
 }
 
 /// κ of any direction, a third of them with zero components (an axis or a plane).

@@ -17,7 +17,7 @@ pub mod fop;
 pub mod mapping;
 pub mod so3;
 
-pub use batch::{BatchLengthError, fop_twist_batch, map_batch};
+pub use batch::{BatchLengthError, IomCommand, fop_twist_batch, iom_batch, map_batch};
 pub use error::GeometryError;
 pub use fop::{Degeneracy, Fop, FopMethod, FopOptions};
 pub use mapping::{BiasCompensation, EpdmAxis, MapInput, MapOutput, Mapper, Method};

@@ -5,7 +5,7 @@
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use super::{Block, FopOptions, MAX_LANES, MapInput, MapOutput, Pair};
+use super::{Block, FopOptions, IomCommand, MAX_LANES, MapInput, MapOutput, Pair};
 use crate::geometry::fastmath::Lanes;
 use crate::geometry::fop::Fop;
 use crate::geometry::so3::{Axis, Rot};
@@ -126,6 +126,20 @@ pub(super) unsafe fn iom_blocks(
     out: &mut [MapOutput],
 ) {
     super::iom_blocks::<Pair<Avx>>(inputs, opts, previous_theta, out)
+}
+
+/// [`super::command_blocks`] in AVX lanes.
+///
+/// # Safety
+/// The CPU must have AVX.
+#[target_feature(enable = "avx")]
+pub(super) unsafe fn command_blocks(
+    inputs: &[MapInput],
+    opts: &FopOptions,
+    previous_theta: Option<&[f64]>,
+    out: &mut [IomCommand],
+) {
+    super::command_blocks::<Pair<Avx>>(inputs, opts, previous_theta, out)
 }
 
 /// [`super::fop_blocks`] in AVX lanes.

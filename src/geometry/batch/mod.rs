@@ -24,6 +24,13 @@
 //! scalar path, and every other lane's margin is on the same side of both thresholds as
 //! the scalar path's.
 //!
+//! # The command alone
+//! [`iom_batch`] computes the same lanes up to R⊥ and θ_min but neither the distance nor
+//! the margin (a root, an arctangent and its division fewer per case), for callers that
+//! need the command. Its status comes from bounds on the distance d = 2·atan2(c, s) tested
+//! as c² < tan²(A/2)·s² on the kernel's own c² and s² (`Bounds`), with the same guard
+//! and the same scalar fallback, so its statuses and degenerate θ are the scalar path's too.
+//!
 //! A slice whose length is not a multiple of the step ends in a block padded with copies
 //! of its last case, so a case's result does not depend on where it stands in the slice.
 //!
@@ -31,11 +38,11 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::Quaternion;
+use nalgebra::{Quaternion, Vector3};
 use wide::f64x4;
 
 use super::fastmath::{self, Lanes};
-use super::fop::{Fop, FopOptions, fop_twist};
+use super::fop::{Degeneracy, Fop, FopOptions, fop_twist};
 use super::mapping::{MapInput, MapOutput, Method, map};
 use super::so3::{Axis, Rot};
 
@@ -262,9 +269,19 @@ fn qmul<V: Block>(a: [V; 4], b: [V; 4]) -> [V; 4] {
     ]
 }
 
-/// The swing–twist FOP of [`fop_twist`] on a block's lanes, up to the degenerate rule.
+/// What both kernels compute of a block: the scalar path's c², s², s and R⊥ bit for bit,
+/// and θ_min by the half-angle arctangent.
+struct Core<V> {
+    cc: V,
+    ss: V,
+    s: V,
+    theta: V,
+    r: [V; 4],
+}
+
+/// The swing–twist FOP of [`fop_twist`] on a block's lanes up to the distance: θ_min and R⊥.
 #[inline(always)]
-fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
+fn core<V: Block>(c: &In<V>) -> Core<V> {
     let sp = V::splat;
     // R_mᵀ is the conjugate: negating x, y, z is exact.
     let [mw, mx, my, mz] = c.rm;
@@ -279,15 +296,11 @@ fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
     let (cx, cy, cz) = (vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx);
     let cc = cx * cx + cy * cy + cz * cz;
     let ss = w * w + b * b;
-    let (cn, s) = (cc.sqrt(), ss.sqrt());
+    let s = ss.sqrt();
     let inv = sp(1.0) / s;
-    // Half angles: with ‖q‖ = √(s² + c²), d/2 = atan2(c, s) and θ/2 = atan2(b, w) (w ≥ 0)
-    // give d = 4·atan(c/(‖q‖ + s)) and θ = 4·atan(b/(s + w)), quotients in [−1, 1]
-    // (no cancellation: every sum is of non-negative terms), which need fewer of
-    // fdlibm's intervals than c/s and b/w ∈ [−∞, ∞].
-    let nq = (ss + cc).sqrt();
-    let distance = sp(4.0) * fastmath::atan_unit_nonneg(cn, nq + s);
-    let margin = sp(PI) - distance;
+    // Half angle: θ/2 = atan2(b, w) (w ≥ 0) gives θ = 4·atan(b/(s + w)), a quotient in
+    // [−1, 1] (no cancellation: s + w is a sum of non-negative terms), which needs fewer
+    // of fdlibm's intervals than b/w ∈ [−∞, ∞].
     let theta = sp(4.0) * fastmath::atan_unit_signed(b, s + w);
     // θ ∈ [−π, π] up to an ulp (√ may round s below |b| at w = 0): −π and below map to π
     // as in the scalar path, above π clamps to it.
@@ -295,6 +308,36 @@ fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
     let theta = V::select(theta.le(-pi), pi, V::select(pi.lt(theta), pi, theta));
     let bi = b * inv;
     let r = qmul(c.rm, [w * inv, bi * kx, bi * ky, bi * kz]);
+    Core {
+        cc,
+        ss,
+        s,
+        theta,
+        r,
+    }
+}
+
+/// Stores R⊥'s lanes as (w, x, y, z).
+#[inline(always)]
+fn store_rot<V: Block>(r: [V; 4], out: &mut [[f64; MAX_LANES]; 4]) {
+    let [rw, rx, ry, rz] = out;
+    r[0].store(rw);
+    r[1].store(rx);
+    r[2].store(ry);
+    r[3].store(rz);
+}
+
+/// The swing–twist FOP of [`fop_twist`] on a block's lanes, up to the degenerate rule.
+#[inline(always)]
+fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
+    let sp = V::splat;
+    let k = core(c);
+    // Half angle: with ‖q‖ = √(s² + c²), d/2 = atan2(c, s) gives d = 4·atan(c/(‖q‖ + s)),
+    // a quotient in [0, 1] as θ's is.
+    let cn = k.cc.sqrt();
+    let nq = (k.ss + k.cc).sqrt();
+    let distance = sp(4.0) * fastmath::atan_unit_nonneg(cn, nq + k.s);
+    let margin = sp(PI) - distance;
     // Regular lanes: clear of both thresholds by the guard and above 0. NaN anywhere
     // (thresholds included) fails a comparison and so goes to the scalar path.
     let g = CLASSIFY_GUARD;
@@ -308,14 +351,115 @@ fn twist<V: Block>(c: &In<V>, opts: &FopOptions) -> Out {
         r_perp: [[0.0; MAX_LANES]; 4],
         scalar: !clear & ((1 << V::LANES) - 1),
     };
-    theta.store(&mut o.theta);
+    k.theta.store(&mut o.theta);
     distance.store(&mut o.distance);
     margin.store(&mut o.margin);
-    let [rw, rx, ry, rz] = &mut o.r_perp;
-    r[0].store(rw);
-    r[1].store(rx);
-    r[2].store(ry);
-    r[3].store(rz);
+    store_rot(k.r, &mut o.r_perp);
+    o
+}
+
+/// A test d < A on the distance d = 2·atan2(c, s) ∈ [0, π] without computing d: for
+/// A ∈ (0, π], c/s < tan(A/2), i.e. c² < tan²(A/2)·s² (c, s ≥ 0), where c² and s² are
+/// the kernel's own, so neither a root nor an arctangent is needed.
+#[derive(Debug, Clone, Copy)]
+enum Below {
+    /// A ≤ 0: no distance is below it.
+    Never,
+    /// A > π: every distance is.
+    Always,
+    /// tan²(A/2).
+    Ratio(f64),
+}
+
+impl Below {
+    fn new(a: f64) -> Self {
+        if a <= 0.0 {
+            Below::Never
+        } else if a > PI {
+            Below::Always
+        } else {
+            let t = (0.5 * a).tan();
+            Below::Ratio(t * t)
+        }
+    }
+
+    /// Bit l set where lane l's distance is below the bound.
+    #[inline(always)]
+    fn bits<V: Block>(self, cc: V, ss: V) -> u32 {
+        match self {
+            Below::Never => 0,
+            Below::Always => (1 << V::LANES) - 1,
+            Below::Ratio(t) => V::bits(cc.lt(V::splat(t) * ss)),
+        }
+    }
+}
+
+/// [`FopOptions`] as distance bounds for the kernel without distances: a lane is clear
+/// (left to the lanes, not the scalar path) where its margin π − d is above
+/// [`FopOptions::degenerate_below`] and above 0, both by [`CLASSIFY_GUARD`], and at least
+/// the guard away from [`FopOptions::warn_below`]; it is regular above that.
+///
+/// The bounds are tested in exact terms of c² and s², while the scalar path's margin is
+/// π − 2·atan(c/s) rounded: the two differ by a few ulps of π (a relative error ε in c/s
+/// moves d by at most ε·sin d), far inside the guard, so every clear lane has the scalar
+/// path's status.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    /// d below this: margin above the degenerate threshold (and 0) by the guard.
+    clear: Below,
+    /// d below this: margin above the warning threshold by the guard (regular).
+    regular: Below,
+    /// d not below this: margin below the warning threshold by the guard.
+    near: Below,
+}
+
+impl Bounds {
+    fn new(opts: &FopOptions) -> Self {
+        let g = CLASSIFY_GUARD;
+        let (db, wb) = (opts.degenerate_below, opts.warn_below);
+        if db.is_nan() || wb.is_nan() {
+            // As in the kernel with distances: NaN thresholds leave every lane to the
+            // scalar path, whose comparisons decide as they always do.
+            return Bounds {
+                clear: Below::Never,
+                regular: Below::Never,
+                near: Below::Always,
+            };
+        }
+        let low = if db > 0.0 { db + g } else { g };
+        Bounds {
+            clear: Below::new(PI - low),
+            regular: Below::new(PI - wb - g),
+            near: Below::new(PI - wb + g),
+        }
+    }
+}
+
+/// What [`iom_batch`]'s kernel gives for a block.
+struct CommandOut {
+    theta: [f64; MAX_LANES],
+    /// R⊥ as (w, x, y, z).
+    r_perp: [[f64; MAX_LANES]; 4],
+    /// Bit l set: lane l is [`Degeneracy::Regular`] (else near-degenerate, where clear).
+    regular: u32,
+    /// Bit l set: lane l is degenerate or within [`CLASSIFY_GUARD`] of a threshold.
+    scalar: u32,
+}
+
+/// IOM on a block's lanes without the distance and margin: θ_min, R⊥ and the status.
+#[inline(always)]
+fn command<V: Block>(c: &In<V>, bounds: &Bounds) -> CommandOut {
+    let k = core(c);
+    let regular = bounds.regular.bits(k.cc, k.ss);
+    let clear = bounds.clear.bits(k.cc, k.ss) & (regular | !bounds.near.bits(k.cc, k.ss));
+    let mut o = CommandOut {
+        theta: [0.0; MAX_LANES],
+        r_perp: [[0.0; MAX_LANES]; 4],
+        regular,
+        scalar: !clear & ((1 << V::LANES) - 1),
+    };
+    k.theta.store(&mut o.theta);
+    store_rot(k.r, &mut o.r_perp);
     o
 }
 
@@ -396,6 +540,103 @@ pub fn map_batch(
     }
     iom_blocks::<f64x4>(inputs, opts, previous_theta, out);
     Ok(())
+}
+
+/// One case of [`iom_batch`]: IOM's command and θ_min, without the distances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IomCommand {
+    /// Desired slave orientation R_sd = R⊥ (eq 29).
+    pub r_sd: Rot,
+    /// Desired slave position p_sd = p_m (eq 28).
+    pub p_sd: Vector3<f64>,
+    /// θ_min ∈ (−π, π] (eq 11), as [`map`] gives it.
+    pub theta_min: f64,
+    /// The degeneracy status, as [`map`] gives it.
+    pub status: Degeneracy,
+}
+
+impl IomCommand {
+    /// The command of a [`map`] result of [`Method::Iom`].
+    fn of(o: &MapOutput) -> Self {
+        IomCommand {
+            r_sd: o.r_sd,
+            p_sd: o.p_sd,
+            theta_min: o.theta_min.unwrap_or(0.0),
+            status: o.status,
+        }
+    }
+}
+
+/// IOM (eq 28–29) of every case of `inputs` into `out[i]`, four or eight at a time, as
+/// [`map_batch`] with [`Method::Iom`] but without the distance and the margin, for a caller
+/// that needs the command only.
+///
+/// R_sd, p_sd and θ_min are [`map_batch`]'s (R_sd the scalar path's bit for bit, θ_min
+/// within a few ulps) and so is the status: the lanes decide it from c² and s², the
+/// squares of the two legs whose arctangent is the distance, against bounds computed once
+/// per call, which saves a root, the distance's arctangent and its division per case.
+/// `previous_theta` is as for [`map_batch`].
+///
+/// # Errors
+/// `out` or `previous_theta` of another length than `inputs`; nothing is written then.
+pub fn iom_batch(
+    inputs: &[MapInput],
+    opts: &FopOptions,
+    previous_theta: Option<&[f64]>,
+    out: &mut [IomCommand],
+) -> Result<(), BatchLengthError> {
+    let n = inputs.len();
+    check_len("out", n, out.len())?;
+    if let Some(p) = previous_theta {
+        check_len("previous_theta", n, p.len())?;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, checked just above.
+        unsafe { avx::command_blocks(inputs, opts, previous_theta, out) };
+        return Ok(());
+    }
+    command_blocks::<f64x4>(inputs, opts, previous_theta, out);
+    Ok(())
+}
+
+/// [`iom_batch`] four (or eight) at a time in `V`; the lengths are checked by the caller.
+#[inline(always)]
+fn command_blocks<V: Block>(
+    inputs: &[MapInput],
+    opts: &FopOptions,
+    previous_theta: Option<&[f64]>,
+    out: &mut [IomCommand],
+) {
+    let n = inputs.len();
+    let bounds = Bounds::new(opts);
+    for start in (0..n).step_by(V::LANES) {
+        let ix = lanes(start, n);
+        let c = In::<V>::gather(
+            |l| &inputs[ix[l]].r_m,
+            |l| &inputs[ix[l]].r_s,
+            |l| &inputs[ix[l]].kappa,
+        );
+        let o = command(&c, &bounds);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
+            let input = &inputs[i];
+            let slot = &mut out[i];
+            if o.scalar & (1 << lane) != 0 {
+                let m = map(Method::Iom, input, opts, previous_theta.map(|p| p[i]));
+                *slot = IomCommand::of(&m);
+            } else {
+                // Field by field, as in iom_blocks.
+                slot.r_sd = rot_of(&o.r_perp, lane);
+                slot.p_sd = input.p_m;
+                slot.theta_min = o.theta[lane];
+                slot.status = if o.regular & (1 << lane) != 0 {
+                    Degeneracy::Regular
+                } else {
+                    Degeneracy::NearDegenerate
+                };
+            }
+        }
+    }
 }
 
 /// IOM of every case, four at a time in `V`; the lengths are checked by the caller.
@@ -486,7 +727,7 @@ mod avx;
 mod tests {
     use super::*;
     use crate::geometry::so3;
-    use nalgebra::{Unit, Vector3};
+    use nalgebra::Unit;
 
     /// Deterministic cases over all of SO(3), with a few exactly degenerate ones.
     fn cases(n: usize) -> Vec<MapInput> {
@@ -556,6 +797,21 @@ mod tests {
                 assert_eq!(x.status, y.status);
             }
             assert!(a.iter().any(|x| x.degenerate()));
+            let command = IomCommand {
+                r_sd: Rot::identity(),
+                p_sd: Vector3::zeros(),
+                theta_min: f64::NAN,
+                status: crate::geometry::Degeneracy::Regular,
+            };
+            let (mut a, mut b) = (vec![command; cs.len()], vec![command; cs.len()]);
+            command_blocks::<f64x4>(&cs, &o, p, &mut a);
+            // SAFETY: AVX is present, checked above.
+            unsafe { avx::command_blocks(&cs, &o, p, &mut b) };
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.r_sd.coords, y.r_sd.coords);
+                assert_eq!(x.theta_min.to_bits(), y.theta_min.to_bits());
+                assert_eq!(x.status, y.status);
+            }
         }
     }
 }
