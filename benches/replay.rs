@@ -13,8 +13,9 @@
 //!    rest on a thread) against opening it whole (the baseline, the same run), and the
 //!    frames and time until the rest is read and scanned for markers;
 //! 4. writes fig6's whole run with every topic (as `serve --record` and `replay --out
-//!    X.mcap` do) and prints bytes per master sample, with the display channels at their
-//!    rate and at every step, and with the output topics at 100 Hz.
+//!    X.mcap` do) and prints bytes per master sample: with the recorder's defaults (display
+//!    channels at 60 Hz, output topics at 100 Hz), with the output topics at every step,
+//!    and with every topic at every step.
 
 use std::io::{Cursor, Write};
 use std::path::Path;
@@ -214,17 +215,22 @@ fn main() {
     let s = script::free_motion();
     let steps = (s.duration() / 1e-3) as usize;
     let fig6: Vec<Item> = items(steps).collect();
-    // The display channels at their default rate and every step; the output topics every
-    // step (the default) and at 100 Hz (`--record-outputs-hz 100`).
+    // The recorder's defaults (display channels at 60 Hz, output topics at 100 Hz), then
+    // the output topics every step (`--record-outputs-hz all`), then every topic every step.
     let display = Some(iom_viz::formats::mcap_native::DISPLAY_HZ);
+    let outputs = Some(iom_viz::formats::mcap_native::OUTPUTS_HZ);
     for (what, hz, outputs_hz) in [
-        ("display channels at 60 Hz", display, None),
-        ("display channels every step", None, None),
         (
-            "display channels at 60 Hz, output topics at 100 Hz",
+            "display channels at 60 Hz, output topics at 100 Hz (the defaults)",
             display,
-            Some(100.0),
+            outputs,
         ),
+        (
+            "display channels at 60 Hz, output topics every step",
+            display,
+            None,
+        ),
+        ("display channels and output topics every step", None, None),
     ] {
         let mut rec =
             McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"])

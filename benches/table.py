@@ -48,6 +48,7 @@ ROW_NOTES = {
     ),
     ("geometry", "map_slice/iom"): "the scalar map over the slice",
     ("geometry", "map_batch/iom"): "geometry::batch, AVX lanes where the CPU has them",
+    ("geometry", "iom_batch/command"): "R_sd, p_sd, θ_min and status without the distance and margin; AVX lanes",
     ("geometry", "fastmath_slice/atan_ratio_x4"): "wide::f64x4 (SSE2), all five intervals",
     ("plots", "history/record_3_lanes"): "one step of three lanes into the rings",
     ("plots", "decimate/60k_to_2000"): "one line, 60 s, sample by sample",

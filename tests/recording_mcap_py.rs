@@ -86,11 +86,17 @@ fn pypi_reads(zstd: bool) {
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     let c = &v["counts"];
     assert_eq!(c["/iom/master_pose"], 1200);
+    // The output topics at the recorder's default 100 Hz: the first step of each 10 ms of
+    // the stamps (1.2 s: 120), no status changing in between here.
     for lane in ["iom", "dmm"] {
         for t in ["slave_pose_desired", "slave_pose", "mapping"] {
-            assert_eq!(c[format!("/iom/{lane}/{t}")], 1200, "{lane} {t}");
+            assert_eq!(c[format!("/iom/{lane}/{t}")], 120, "{lane} {t}");
         }
     }
+    assert_eq!(
+        v["metadata"]["iom-viz"]["extra"]["outputs_hz"],
+        serde_json::json!("100")
+    );
     // The display channels at 60 Hz: one message per lane in each 1/60 s of the stamps.
     let slots: std::collections::BTreeSet<i64> = (0..1200i64)
         .map(|i| ((1.0 + i as f64 * 1e-3) * 60.0).floor() as i64)

@@ -10,7 +10,9 @@ use std::io::Cursor;
 use std::path::Path;
 
 use iom_viz::formats::mcap_native::messages::MappingMsg;
-use iom_viz::formats::mcap_native::{McapRecorder, NativeMessage, NativeReader, topics};
+use iom_viz::formats::mcap_native::{
+    McapRecorder, NativeMessage, NativeReader, OUTPUTS_HZ_KEY, topics,
+};
 use iom_viz::formats::output::McapSink;
 use iom_viz::recording::replay::{Replay, ReplaySettings, ReplayStep};
 use iom_viz::recording::{Event, Item, MasterPose, RecordingMeta};
@@ -114,5 +116,49 @@ fn outputs_at_100_hz_keep_the_inputs_and_every_change() {
         "{} B against {} B",
         at_100.len(),
         every.len()
+    );
+}
+
+/// The metadata's `outputs_hz` is the rate in force at the first message: the default
+/// 100 Hz, one set before it, or none for every step, also where the metadata handed to
+/// the recorder (a replay's, copied from its input) named another rate.
+#[test]
+fn the_metadata_says_the_output_rate() {
+    let items = &items()[..50];
+    let mut from_input = RecordingMeta::default();
+    from_input.extra.insert(OUTPUTS_HZ_KEY.into(), "100".into());
+    for (set, meta, expected) in [
+        (None, RecordingMeta::default(), Some("100")),
+        (Some(None), from_input.clone(), None),
+        (Some(Some(30.0)), from_input, Some("30")),
+        (Some(Some(f64::NAN)), RecordingMeta::default(), None),
+    ] {
+        let mut rec = McapRecorder::new(Cursor::new(Vec::new()), &meta, &["iom"]).unwrap();
+        if let Some(hz) = set {
+            rec.outputs_hz(hz);
+        }
+        let mut sink = McapSink::new(rec);
+        let mut replay = Replay::new(ReplaySettings::default()).unwrap();
+        for it in items {
+            replay.feed(it, &mut sink);
+        }
+        let bytes = sink.finish().unwrap().into_inner();
+        let mut reader = NativeReader::new(Path::new("t.mcap"), Cursor::new(&bytes[..]));
+        assert!(reader.next().is_some());
+        let got = reader.meta().expect("metadata before the first message");
+        assert_eq!(
+            got.extra.get(OUTPUTS_HZ_KEY).map(String::as_str),
+            expected,
+            "{set:?}"
+        );
+    }
+    // A recorder without lanes (`iom-viz record`) has no output topics to rate.
+    let rec = McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &[]).unwrap();
+    let bytes = rec.finish().unwrap().into_inner();
+    let mut reader = NativeReader::new(Path::new("t.mcap"), Cursor::new(&bytes[..]));
+    assert!(reader.next().is_none());
+    assert_eq!(
+        reader.meta().map(|m| m.extra.get(OUTPUTS_HZ_KEY)),
+        Some(None)
     );
 }

@@ -291,6 +291,9 @@ fn save_is_a_complete_rrd_after_sigterm_and_matches_the_published_r_sd() {
         &format!("save={}", rrd.display()),
         "--record",
         mcap.to_str().unwrap(),
+        // Every step, so that the file holds all that the node published.
+        "--record-outputs-hz",
+        "all",
     ]);
     master_sim(&url, SAMPLES);
     let err = stop(serve, "TERM");
@@ -384,6 +387,9 @@ fn connect_streams_into_a_headless_receiver() {
         &format!("connect=rerun+http://127.0.0.1:{port}/proxy"),
         "--record",
         mcap.to_str().unwrap(),
+        // Every step, so that the file holds all that the node published.
+        "--record-outputs-hz",
+        "all",
     ]);
     master_sim(&url, SAMPLES);
     let err = stop(serve, "INT");

@@ -67,10 +67,12 @@ pub struct BridgeArgs {
     #[cfg(feature = "recordings")]
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
-    /// With --record: the output topics at this rate, Hz (as `serve --record-outputs-hz`).
+    /// With --record: the output topics at this rate, Hz, or `all` for every step (as
+    /// `serve --record-outputs-hz`).
     #[cfg(feature = "recordings")]
-    #[arg(long, requires = "record", value_name = "HZ", value_parser = super::parse_hz)]
-    pub record_outputs_hz: Option<f64>,
+    #[arg(long, requires = "record", value_name = "HZ|all", default_value = "100",
+          value_parser = super::parse_outputs_rate)]
+    pub record_outputs_hz: super::OutputsRate,
 }
 
 impl BridgeArgs {
@@ -198,7 +200,7 @@ pub fn run_bridge(args: &BridgeArgs) -> anyhow::Result<ExitCode> {
                 path,
                 &meta,
                 args.node.method.name(),
-                args.record_outputs_hz,
+                args.record_outputs_hz.0,
             )?;
             bridge.node_mut().set_tap(Box::new(tap));
             eprintln!("iom-viz bridge: recording to {}", path.display());

@@ -104,6 +104,22 @@ pub fn parse_hz(text: &str) -> Result<f64, String> {
     }
 }
 
+/// The rate of a recording's output topics: `Some` Hz, or `None` for every step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputsRate(pub Option<f64>);
+
+/// clap value parser for [`OutputsRate`]: a positive finite number of Hz, or `all` for
+/// every step.
+pub fn parse_outputs_rate(text: &str) -> Result<OutputsRate, String> {
+    if text.trim().eq_ignore_ascii_case("all") {
+        Ok(OutputsRate(None))
+    } else {
+        parse_hz(text)
+            .map(|hz| OutputsRate(Some(hz)))
+            .map_err(|e| format!("{e} (or `all` for every step)"))
+    }
+}
+
 /// A κ from "x,y,z" (normalised; a zero or non-finite one refused).
 pub fn parse_kappa(text: &str) -> anyhow::Result<crate::geometry::Axis> {
     let v: Vec<f64> = text
@@ -223,6 +239,23 @@ pub fn main() -> ExitCode {
         Err(e) => {
             eprintln!("iom-viz: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_rates_are_hz_or_all() {
+        assert_eq!(parse_outputs_rate("100"), Ok(OutputsRate(Some(100.0))));
+        assert_eq!(parse_outputs_rate(" 12.5 "), Ok(OutputsRate(Some(12.5))));
+        assert_eq!(parse_outputs_rate("all"), Ok(OutputsRate(None)));
+        assert_eq!(parse_outputs_rate("ALL"), Ok(OutputsRate(None)));
+        for bad in ["0", "-3", "inf", "NaN", "every", ""] {
+            let e = parse_outputs_rate(bad).unwrap_err();
+            assert!(e.contains("`all`"), "{bad}: {e}");
         }
     }
 }

@@ -283,10 +283,11 @@ pub struct ReplayArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub quiet: bool,
-    /// With an .mcap output: write the output topics at this rate, Hz, instead of every
+    /// With an .mcap output: write the output topics at this rate, Hz, or `all` for every
     /// step (as `serve --record-outputs-hz`; the inputs are written whole).
-    #[arg(long, value_name = "HZ", value_parser = super::parse_hz)]
-    pub outputs_hz: Option<f64>,
+    #[arg(long, value_name = "HZ|all", default_value = "100",
+          value_parser = super::parse_outputs_rate)]
+    pub outputs_hz: super::OutputsRate,
     /// Also log the replay to this Rerun recording (.rrd): one lane per method, entity
     /// paths as in docs/rerun.md (session engine).
     #[cfg(feature = "rerun")]
@@ -429,14 +430,7 @@ fn open_out(
         "csv" => Out::Text(TextSink::csv(create()?)),
         "mcap" => {
             let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
-            let mut meta = meta.clone();
-            if let Some(hz) = outputs_hz {
-                meta.extra.insert(
-                    crate::formats::mcap_native::OUTPUTS_HZ_KEY.into(),
-                    hz.to_string(),
-                );
-            }
-            let mut rec = McapRecorder::create(path, &meta, &names)?;
+            let mut rec = McapRecorder::create(path, meta, &names)?;
             rec.outputs_hz(outputs_hz);
             Out::Mcap(Box::new(McapSink::new(rec)))
         }
@@ -480,7 +474,7 @@ pub fn run_replay(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     args.engine.overlay(&mut meta);
     meta.extra
         .insert("replayed_from".into(), args.input.display().to_string());
-    let mut out = open_out(&args.out, &methods, &meta, args.outputs_hz)?;
+    let mut out = open_out(&args.out, &methods, &meta, args.outputs_hz.0)?;
     let mut replay = Replay::new(settings)?;
     let progress = if !args.quiet && std::io::stderr().is_terminal() {
         let p = indicatif::ProgressBar::new_spinner();

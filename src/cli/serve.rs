@@ -93,12 +93,14 @@ pub struct ServeArgs {
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
     /// With --record: write the output topics (/iom/slave_pose_desired, /iom/slave_pose,
-    /// /iom/mapping) at this rate, Hz, instead of every step (and every change of status or
-    /// stale hold); the inputs are always recorded whole, so a replay still reproduces every
-    /// step. Fig. 6's run: 105 B per master sample at 100 Hz against 263 B every step.
+    /// /iom/mapping) at this rate, Hz (and at every change of status or stale hold), or
+    /// `all` for every step; the inputs are always recorded whole, so a replay still
+    /// reproduces every step. Fig. 6's run: 105 B per master sample at 100 Hz against
+    /// 263 B with `all`.
     #[cfg(feature = "recordings")]
-    #[arg(long, requires = "record", value_name = "HZ", value_parser = super::parse_hz)]
-    pub record_outputs_hz: Option<f64>,
+    #[arg(long, requires = "record", value_name = "HZ|all", default_value = "100",
+          value_parser = super::parse_outputs_rate)]
+    pub record_outputs_hz: super::OutputsRate,
     /// Stream the node's steps to Rerun while it maps: `spawn` (start a viewer), `connect`
     /// (rerun+http://127.0.0.1:9876/proxy), `connect=URL` or `save=FILE.rrd`. Off the sample
     /// path: when the queue is full its oldest record is dropped (`rerun_dropped` in
@@ -194,7 +196,7 @@ pub fn run_serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
                     path,
                     &args.meta(),
                     args.node.method.name(),
-                    args.record_outputs_hz,
+                    args.record_outputs_hz.0,
                 )?;
                 taps.push(Box::new(tap));
                 eprintln!("iom-viz serve: recording to {}", path.display());

@@ -12,7 +12,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use super::mcap_native::{LaneOutput, McapFileError, McapRecorder, OUTPUTS_HZ_KEY};
+use super::mcap_native::{LaneOutput, McapFileError, McapRecorder};
 use super::wall_clock_ns as now_ns;
 use crate::net::engine::StampedMasterSample;
 use crate::net::node::{NodeTap, OutputSet, TapDrops};
@@ -89,11 +89,7 @@ pub fn start(
     method: &str,
     outputs_hz: Option<f64>,
 ) -> Result<(RecorderTap, RecorderHandle), McapFileError> {
-    let mut meta = meta.clone();
-    if let Some(hz) = outputs_hz {
-        meta.extra.insert(OUTPUTS_HZ_KEY.into(), hz.to_string());
-    }
-    let mut rec = McapRecorder::create(path, &meta, &[method])?;
+    let mut rec = McapRecorder::create(path, meta, &[method])?;
     rec.outputs_hz(outputs_hz);
     let (tx, rx) = sync_channel(QUEUE);
     let shared = Arc::new(Shared {

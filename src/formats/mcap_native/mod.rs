@@ -74,6 +74,12 @@ pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 /// (Hz) rather than every step ([`McapRecorder::outputs_hz`]).
 pub const OUTPUTS_HZ_KEY: &str = "outputs_hz";
 
+/// The rate the recorder writes the node's output topics at unless told otherwise, Hz
+/// ([`McapRecorder::outputs_hz`]): every master sample is kept, so a replay reproduces
+/// every step, and Fig. 6's run takes ~105 B per master sample against ~263 B with the
+/// outputs at every step (docs/benchmarks.md#replay).
+pub const OUTPUTS_HZ: f64 = 100.0;
+
 /// The metadata record's name.
 pub const META_NAME: &str = "iom-viz";
 
@@ -175,8 +181,11 @@ pub struct McapRecorder<W: Write + Seek> {
     several_lanes: bool,
     /// `None`: the display channels get every step.
     display_period_ns: Option<i64>,
-    /// `None` (the default): the node's output topics get every step.
-    outputs_period_ns: Option<i64>,
+    /// The output topics' rate, Hz, and its period; `None`: every step.
+    outputs_hz: Option<(f64, i64)>,
+    /// The metadata, until it is written before the first message (so that it can say
+    /// the output rate set after construction).
+    pending_meta: Option<RecordingMeta>,
     seq: u32,
     buf: Vec<u8>,
     messages: u64,
@@ -208,8 +217,13 @@ impl McapRecorder<BufWriter<File>> {
 }
 
 fn display_period_ns(hz: Option<f64>) -> Option<i64> {
+    rate(hz).map(|(_, period)| period)
+}
+
+/// A rate that is a positive finite number of Hz, with its period in ns.
+fn rate(hz: Option<f64>) -> Option<(f64, i64)> {
     hz.filter(|h| h.is_finite() && *h > 0.0)
-        .map(|h| ((1e9 / h).round() as i64).max(1))
+        .map(|h| (h, ((1e9 / h).round() as i64).max(1)))
 }
 
 fn mcap_err(e: mcap::McapError) -> McapFileError {
@@ -295,15 +309,6 @@ impl<W: Write + Seek> McapRecorder<W> {
                 },
             );
         }
-        let meta_json = serde_json::to_string(meta).unwrap_or_else(|_| "{}".into());
-        let mut md = BTreeMap::new();
-        md.insert("meta".to_string(), meta_json);
-        md.insert("tool".to_string(), crate::recording::TOOL.to_string());
-        w.write_metadata(&mcap::records::Metadata {
-            name: META_NAME.into(),
-            metadata: md,
-        })
-        .map_err(mcap_err)?;
         Ok(Self {
             w,
             schemas,
@@ -315,7 +320,8 @@ impl<W: Write + Seek> McapRecorder<W> {
             lanes: lane_map,
             several_lanes,
             display_period_ns: display_period_ns(Some(DISPLAY_HZ)),
-            outputs_period_ns: None,
+            outputs_hz: rate(Some(OUTPUTS_HZ)),
+            pending_meta: Some(meta.clone()),
             seq: 0,
             buf: Vec::with_capacity(1024),
             messages: 0,
@@ -327,6 +333,32 @@ impl<W: Write + Seek> McapRecorder<W> {
         self.messages
     }
 
+    /// The metadata record, once: with the output rate in [`OUTPUTS_HZ_KEY`] where the
+    /// recording has output topics not written every step.
+    fn write_meta(&mut self) -> Result<(), McapFileError> {
+        let Some(mut meta) = self.pending_meta.take() else {
+            return Ok(());
+        };
+        match self.outputs_hz.filter(|_| !self.lanes.is_empty()) {
+            Some((hz, _)) => {
+                meta.extra.insert(OUTPUTS_HZ_KEY.into(), hz.to_string());
+            }
+            None => {
+                meta.extra.remove(OUTPUTS_HZ_KEY);
+            }
+        }
+        let meta_json = serde_json::to_string(&meta).unwrap_or_else(|_| "{}".into());
+        let mut md = BTreeMap::new();
+        md.insert("meta".to_string(), meta_json);
+        md.insert("tool".to_string(), crate::recording::TOOL.to_string());
+        self.w
+            .write_metadata(&mcap::records::Metadata {
+                name: META_NAME.into(),
+                metadata: md,
+            })
+            .map_err(mcap_err)
+    }
+
     fn put<T: serde::Serialize>(
         &mut self,
         channel: u16,
@@ -334,6 +366,9 @@ impl<W: Write + Seek> McapRecorder<W> {
         publish_time_ns: u64,
         msg: &T,
     ) -> Result<(), McapFileError> {
+        if self.pending_meta.is_some() {
+            self.write_meta()?;
+        }
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg).map_err(|e| McapFileError::Mcap {
             path: PathBuf::new(),
@@ -438,8 +473,8 @@ impl<W: Write + Seek> McapRecorder<W> {
         // The node's topics in a new output slot, or where the status or the stale hold
         // changed (`None`: every step).
         let out_slot = self
-            .outputs_period_ns
-            .map(|p| (o.stamp_ns.div_euclid(p), o.status, o.stale));
+            .outputs_hz
+            .map(|(_, p)| (o.stamp_ns.div_euclid(p), o.status, o.stale));
         let write_outputs = match (out_slot, lane.output_slot) {
             (None, _) | (Some(_), None) => true,
             (Some(now), Some(last)) => now != last,
@@ -515,14 +550,15 @@ impl<W: Write + Seek> McapRecorder<W> {
     }
 
     /// Write the node's output topics (`/iom/slave_pose_desired`, `/iom/slave_pose`,
-    /// `/iom/mapping`) at `hz`: the first step of each 1/`hz` slot of the stamps, per lane,
-    /// and every step whose degeneracy status or stale hold differs from the last one
-    /// written. `None` (the default), or a rate that is not a positive finite number: every
-    /// step. The inputs are always written whole, so a replay of the file reproduces every
-    /// step's outputs bit for bit; this only makes the file smaller (see
-    /// docs/benchmarks.md#replay).
+    /// `/iom/mapping`) at `hz` ([`OUTPUTS_HZ`] unless set): the first step of each 1/`hz`
+    /// slot of the stamps, per lane, and every step whose degeneracy status or stale hold
+    /// differs from the last one written. `None`, or a rate that is not a positive finite
+    /// number: every step. The inputs are always written whole, so a replay of the file
+    /// reproduces every step's outputs bit for bit; the rate only makes the file smaller
+    /// (see docs/benchmarks.md#replay). The metadata ([`OUTPUTS_HZ_KEY`]) says the rate in
+    /// force at the first message: set it before.
     pub fn outputs_hz(&mut self, hz: Option<f64>) {
-        self.outputs_period_ns = display_period_ns(hz);
+        self.outputs_hz = rate(hz);
     }
 
     /// The three node topics of one lane's step.
@@ -576,11 +612,13 @@ impl<W: Write + Seek> McapRecorder<W> {
 
     /// Close the last chunk (what a crash after this point keeps).
     pub fn flush(&mut self) -> Result<(), McapFileError> {
+        self.write_meta()?;
         self.w.flush().map_err(mcap_err)
     }
 
     /// Write the summary and the footer; returns the writer.
     pub fn finish(mut self) -> Result<W, McapFileError> {
+        self.write_meta()?;
         self.w.finish().map_err(mcap_err)?;
         Ok(self.w.into_inner())
     }
