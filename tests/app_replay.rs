@@ -625,15 +625,81 @@ fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
             .any(|i| matches!(i.event, iom_viz::recording::Event::Joints(_))),
         "the joint states are read too"
     );
-    // A bag of several pose topics: the listing, not a guess.
-    hb.state_mut().shell.messages.clear();
-    let several = std::fs::read(dir.join("ros2.mcap")).unwrap();
+    // A bag of several pose topics: no guess, the picker asks; /master/tf chosen there opens
+    // it, from the bytes and from the path, with the writer's /master/tf samples.
+    let several_path = dir.join("ros2.mcap");
+    let several = std::fs::read(&several_path).unwrap();
+    let want_tf: Vec<&serde_json::Value> = expected["messages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["topic"] == "/master/tf")
+        .collect();
+    for (h, from_path) in [(&mut hb, false), (&mut hf, true)] {
+        h.state_mut().shell.messages.clear();
+        let opened = if from_path {
+            h.state_mut().open_recording(&several_path)
+        } else {
+            h.state_mut().open_recording_bytes("ros2.mcap", &several)
+        };
+        assert!(!opened, "not opened before the choice");
+        let picker = h.state().replay.topic_picker.clone().expect("the picker");
+        let mut poses: Vec<&str> = picker.poses.iter().map(|t| t.name.as_str()).collect();
+        poses.sort();
+        assert_eq!(poses, ["/master/pose", "/master/pose_cov", "/master/tf"]);
+        assert_eq!(
+            picker.joint,
+            Some(0),
+            "the only JointState topic, as replay picks it"
+        );
+        assert!(
+            h.state().shell.messages.is_empty(),
+            "{:?}",
+            h.state().shell.messages
+        );
+        // A window's first frames size it without taking clicks.
+        h.run_steps(3);
+        h.get_by_label_contains("/master/tf").click();
+        h.run_steps(1);
+        h.get_by_label("Open with these topics").click();
+        h.run_steps(1);
+        assert!(h.state().replay.topic_picker.is_none());
+        until_read(h);
+        let p =
+            h.state().replay.player.as_ref().unwrap_or_else(|| {
+                panic!("opened with the choice: {:?}", h.state().shell.messages)
+            });
+        let got: Vec<&iom_viz::recording::MasterPose> = p
+            .rec
+            .items
+            .iter()
+            .filter_map(|i| match &i.event {
+                iom_viz::recording::Event::Master(m) => Some(m),
+                _ => None,
+            })
+            .collect();
+        assert!(want_tf.len() >= 3);
+        assert_eq!(
+            got.iter().map(|g| g.stamp_ns).collect::<Vec<_>>(),
+            want_tf
+                .iter()
+                .map(|w| w["stamp_ns"].as_i64().unwrap())
+                .collect::<Vec<_>>(),
+            "from the path: {from_path}"
+        );
+        for (g, w) in got.iter().zip(&want_tf) {
+            assert_eq!(g.stamp_ns, w["stamp_ns"].as_i64().unwrap());
+            assert_eq!(g.p.map(f64::to_bits).to_vec(), bits(&w["p"]));
+            assert_eq!(g.r_wxyz.map(f64::to_bits).to_vec(), bits(&w["r_wxyz"]));
+        }
+    }
+    // Cancel opens nothing and keeps the recording open.
     assert!(!hb.state_mut().open_recording_bytes("ros2.mcap", &several));
-    let m = hb.state().shell.messages.join("\n");
-    assert!(
-        m.contains("several pose topics") && m.contains("/master/tf"),
-        "{m}"
-    );
+    hb.run_steps(3);
+    hb.get_by_label("Cancel").click();
+    hb.run_steps(1);
+    assert!(hb.state().replay.topic_picker.is_none());
+    assert!(hb.state().replay.player.is_some());
     // SQLite storage: refused with the reason.
     let db3 = std::fs::read_dir(dir.join("bag_db3"))
         .unwrap()
@@ -647,4 +713,73 @@ fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
     );
     let m = hb.state().shell.messages.join("\n");
     assert!(m.contains("SQLite") && m.contains("native app"), "{m}");
+}
+
+/// The topic picker as a bag of three pose topics and two JointState topics shows it.
+#[test]
+fn topic_picker_snapshot() {
+    use iom_viz::app::testing::{TopicPicker, TopicSource as Source};
+    use iom_viz::formats::ros2::TopicInfo;
+    let t = |name: &str, type_name: &str, count: Option<u64>| TopicInfo {
+        name: name.into(),
+        type_name: type_name.into(),
+        count,
+    };
+    let topics = [
+        t(
+            "/haption/pose",
+            "geometry_msgs/msg/PoseStamped",
+            Some(61_240),
+        ),
+        t(
+            "/haption/tool_tf",
+            "geometry_msgs/msg/TransformStamped",
+            Some(61_240),
+        ),
+        t(
+            "/slave/pose_estimate",
+            "geometry_msgs/msg/PoseWithCovarianceStamped",
+            None,
+        ),
+        t(
+            "/slave/joint_states",
+            "sensor_msgs/msg/JointState",
+            Some(30_600),
+        ),
+        t(
+            "/slave/joint_states_filtered",
+            "sensor_msgs/msg/JointState",
+            Some(30_600),
+        ),
+        t("/rosout", "rcl_interfaces/msg/Log", Some(12)),
+    ];
+    let picker = TopicPicker::new(
+        Source::Bytes("session.mcap".into(), Vec::new()),
+        "session.mcap".into(),
+        &topics,
+    );
+    assert_eq!(picker.poses.len(), 3);
+    assert_eq!(picker.joints.len(), 2);
+    assert_eq!(
+        picker.joint, None,
+        "two JointState topics: none unless chosen"
+    );
+    let mut h = egui_kittest::Harness::builder()
+        .with_size([620.0, 360.0])
+        .wgpu()
+        .build_ui_state(
+            |ui, p: &mut TopicPicker| {
+                p.ui(ui.ctx());
+            },
+            picker,
+        );
+    h.run_steps(2);
+    h.get_by_label_contains("/slave/joint_states_filtered")
+        .click();
+    h.get_by_label_contains("/haption/tool_tf").click();
+    h.run_steps(2);
+    let c = h.state().choice();
+    assert_eq!(c.master.as_deref(), Some("/haption/tool_tf"));
+    assert_eq!(c.joints.as_deref(), Some("/slave/joint_states_filtered"));
+    h.snapshot("topic_picker");
 }

@@ -203,6 +203,11 @@ impl IomApp {
             }
             .ui(ui)
         });
+        if let Some(picker) = self.replay.topic_picker.as_mut()
+            && let Some(action) = picker.ui(ui.ctx())
+        {
+            self.topics_picked(action);
+        }
         if let Some(step) = self.geometry.lesson {
             let mut event = None;
             egui::Panel::bottom("iom_lesson").show_inside(ui, |ui| {

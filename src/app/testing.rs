@@ -19,6 +19,7 @@ pub use super::render::{camera, install, label_layout};
 pub use super::replay::markers::EntryKind as MarkerKind;
 pub use super::replay::model::OPEN_HEAD_ITEMS;
 pub use super::replay::model::settings_from_meta as replay_settings_from_meta;
+pub use super::replay::topics::{Source as TopicSource, TopicPicker};
 pub use super::robot_mode::GIZMO_SIZE;
 pub use super::robot_mode::urdf_load;
 pub use super::robot_mode::urdf_view;

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::mcap_native::{McapFileError, NativeMessage, NativeReader, topics};
-use super::ros2::{BagError, Ros2Bag, TopicInfo};
+use super::ros2::{BagError, Ros2Bag, TopicError, TopicInfo};
 use crate::recording::{Item, RecordingMeta};
 
 /// Why an input could not be opened or read.
@@ -16,7 +16,17 @@ pub enum InputError {
     /// A ROS 2 bag.
     #[error(transparent)]
     Bag(#[from] BagError),
-    /// The master topic is not given and cannot be guessed.
+    /// No master topic was given and the bag has several pose topics.
+    #[error("{path}: {}; topics:\n{listing}", TopicError::SeveralPoseTopics)]
+    SeveralPoseTopics {
+        /// The input.
+        path: PathBuf,
+        /// Every topic with its type and count.
+        listing: String,
+        /// The bag's topics, to choose from.
+        topics: Vec<TopicInfo>,
+    },
+    /// The master topic given is not a pose topic of the bag, or there is none.
     #[error("{path}: {detail}; topics:\n{listing}")]
     Topic {
         /// The input.
@@ -90,10 +100,17 @@ impl Input {
             });
         }
         let bag = Ros2Bag::open(path)?;
-        let topic_err = |detail: String| InputError::Topic {
-            path: path.to_path_buf(),
-            detail,
-            listing: listing(bag.topics()),
+        let topic_err = |e: TopicError| match e {
+            TopicError::SeveralPoseTopics => InputError::SeveralPoseTopics {
+                path: path.to_path_buf(),
+                listing: listing(bag.topics()),
+                topics: bag.topics().to_vec(),
+            },
+            TopicError::Other(detail) => InputError::Topic {
+                path: path.to_path_buf(),
+                detail,
+                listing: listing(bag.topics()),
+            },
         };
         let (master_topic, joints_topic) = bag.choose_topics(master, joints).map_err(topic_err)?;
         Ok(Input {

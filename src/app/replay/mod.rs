@@ -3,7 +3,8 @@
 //! (natively a path; a file dropped on the window; in the browser `?rec=URL`) and replay
 //! mode: the recording re-run through robot mode's simulation ([`model`]), with a timeline
 //! (play, pause, speed, scrub, step; the arrow keys, Page Up/Down and Home/End scrub too)
-//! and a marker list ([`markers`]) drawn by [`panel`]. The robot view, the geometry views,
+//! and a marker list ([`markers`]) drawn by [`panel`]; a ROS 2 bag with several pose topics
+//! asks which to read first ([`topics`]). The robot view, the geometry views,
 //! the plots and the side-by-side lanes follow the scrub position; changing the methods or
 //! the tuning re-runs the recording at once.
 
@@ -11,6 +12,7 @@ pub mod markers;
 pub mod model;
 pub mod panel;
 pub mod record;
+pub mod topics;
 mod wiring;
 
 use std::path::PathBuf;
@@ -67,6 +69,8 @@ pub struct ReplayMode {
     pub recorder: Option<Recorder>,
     /// The recording being replayed (replay mode is on while set).
     pub player: Option<Player>,
+    /// A ROS 2 bag waiting for its topics to be chosen ([`topics::TopicPicker`]).
+    pub topic_picker: Option<topics::TopicPicker>,
     /// Its markers with the settings in force (so far, while [`ReplayMode::marker_scan`]
     /// runs).
     pub markers: Vec<markers::Entry>,
@@ -98,6 +102,7 @@ impl Default for ReplayMode {
             open_shown: false,
             recorder: None,
             player: None,
+            topic_picker: None,
             markers: Vec::new(),
             marker_scan: None,
             open_head_items: model::OPEN_HEAD_ITEMS,
@@ -116,7 +121,7 @@ impl ReplayMode {
 
     /// Read a recording whole (see [`Recording::load`]).
     pub fn load(path: &std::path::Path) -> Result<Recording, String> {
-        Recording::load(path)
+        Recording::load(path).map_err(|e| e.to_string())
     }
 
     /// Whether the recording is still being read or scanned for markers.

@@ -18,6 +18,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::formats::mcap_native::{NativeMessage, NativeReader, topics};
+use crate::formats::ros2::TopicInfo;
 use crate::geometry::{Method, Rot};
 use crate::net::engine::SimKappaSource;
 use crate::recording::replay::{EngineKind, ReplaySettings};
@@ -53,6 +54,50 @@ pub const REFILL_SAMPLES: usize = 10_000;
 /// (five numbers, comma-separated), written by the app's recorder.
 pub const Q0_KEY: &str = "q0";
 
+/// Which topics of a ROS 2 bag to read: `None` for the rules of `iom-viz replay` without
+/// `--topic` (the only pose topic; the only JointState topic, or none).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct TopicChoice {
+    /// The master poses' topic.
+    pub master: Option<String>,
+    /// The joint states' topic.
+    pub joints: Option<String>,
+}
+
+/// Why a recording did not open.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OpenError {
+    /// Why, phrased for the banner.
+    Failed(String),
+    /// A ROS 2 bag with several pose topics and no choice made: which one holds the master
+    /// poses is the user's to say (its topics, to choose from).
+    ChooseTopics {
+        /// The file, as the banner names it.
+        name: String,
+        /// Every topic of the bag.
+        topics: Vec<TopicInfo>,
+    },
+}
+
+impl std::fmt::Display for OpenError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OpenError::Failed(why) => f.write_str(why),
+            OpenError::ChooseTopics { name, topics } => write!(
+                f,
+                "{name}: several pose topics: choose the master's; topics:\n{}",
+                crate::formats::ros2::listing(topics)
+            ),
+        }
+    }
+}
+
+impl From<String> for OpenError {
+    fn from(why: String) -> Self {
+        OpenError::Failed(why)
+    }
+}
+
 /// A recording read into memory.
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -79,7 +124,7 @@ type ItemStream = Box<dyn Iterator<Item = Result<Item, String>>>;
 #[cfg(all(native_recordings, feature = "cli"))]
 enum LoadMsg {
     /// The metadata and engine settings, first (or why the file cannot be opened).
-    Head(Result<Box<(Option<RecordingMeta>, ReplaySettings)>, String>),
+    Head(Result<Box<(Option<RecordingMeta>, ReplaySettings)>, OpenError>),
     /// The next items.
     Items(Vec<Item>),
     /// The end: `Some` if reading stopped early (why; the items before it are kept).
@@ -348,20 +393,33 @@ pub fn settings_from_meta(meta: Option<&RecordingMeta>) -> Result<ReplaySettings
 /// The reading thread of [`Recording::open`]: the head (metadata and settings), then the
 /// items in batches of `batch`, then the end; it stops when the app no longer listens.
 #[cfg(all(native_recordings, feature = "cli"))]
-fn read_file(path: &Path, shown: &str, batch: usize, tx: &std::sync::mpsc::Sender<LoadMsg>) {
-    let input = crate::formats::input::Input::open(path, None, None);
+fn read_file(
+    path: &Path,
+    shown: &str,
+    batch: usize,
+    choice: &TopicChoice,
+    tx: &std::sync::mpsc::Sender<LoadMsg>,
+) {
+    use crate::formats::input::{Input, InputError};
+    let input = Input::open(path, choice.master.as_deref(), choice.joints.as_deref());
     let opened = input
         .as_ref()
-        .map_err(ToString::to_string)
+        .map_err(|e| match e {
+            InputError::SeveralPoseTopics { topics, .. } => OpenError::ChooseTopics {
+                name: shown.to_string(),
+                topics: topics.clone(),
+            },
+            e => OpenError::Failed(format!("{shown}: {e}")),
+        })
         .and_then(|input| {
-            let settings = settings_of(input.meta.as_ref())?;
-            let stream = input.items().map_err(|e| e.to_string())?;
+            let settings = settings_of(input.meta.as_ref()).map_err(|e| format!("{shown}: {e}"))?;
+            let stream = input.items().map_err(|e| format!("{shown}: {e}"))?;
             Ok((input.meta.clone(), settings, stream))
         });
     let (meta, settings, stream) = match opened {
         Ok(o) => o,
         Err(e) => {
-            let _ = tx.send(LoadMsg::Head(Err(format!("{shown}: {e}"))));
+            let _ = tx.send(LoadMsg::Head(Err(e)));
             return;
         }
     };
@@ -391,26 +449,31 @@ impl Recording {
     /// Read `path` (our MCAP, a rosbag2 MCAP or `.db3`, a bag folder) whole: the items up
     /// to the first read error (kept in [`Recording::truncated`]), at most [`MAX_ITEMS`],
     /// and the settings from its metadata.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        Self::open(path, usize::MAX).map(|(r, _)| r)
+    pub fn load(path: &Path) -> Result<Self, OpenError> {
+        Self::open(path, usize::MAX, &TopicChoice::default()).map(|(r, _)| r)
     }
 
     /// Open `path` for the app: the metadata, the settings and the first `head` items now
     /// (a file that cannot be opened, or whose first record is already unreadable, is an
-    /// error); the rest, if any, is read on a thread by the returned [`Loading`].
+    /// error; a bag with several pose topics and no `choice` of them asks for one); the
+    /// rest, if any, is read on a thread by the returned [`Loading`].
     #[cfg(all(native_recordings, feature = "cli"))]
-    pub fn open(path: &Path, head: usize) -> Result<(Self, Option<Loading>), String> {
+    pub fn open(
+        path: &Path,
+        head: usize,
+        choice: &TopicChoice,
+    ) -> Result<(Self, Option<Loading>), OpenError> {
         let shown = path.display().to_string();
         let (tx, rx) = std::sync::mpsc::channel();
         let batch = head.clamp(1, LOAD_BATCH);
         {
-            let (path, name) = (path.to_path_buf(), shown.clone());
+            let (path, name, choice) = (path.to_path_buf(), shown.clone(), choice.clone());
             std::thread::Builder::new()
                 .name("iom-viz-open".into())
-                .spawn(move || read_file(&path, &name, batch, &tx))
+                .spawn(move || read_file(&path, &name, batch, &choice, &tx))
                 .map_err(|e| format!("{shown}: {e}"))?;
         }
-        let stopped = || format!("{shown}: reading stopped");
+        let stopped = || OpenError::Failed(format!("{shown}: reading stopped"));
         let (meta, settings) = match rx.recv() {
             Ok(LoadMsg::Head(h)) => *h?,
             _ => return Err(stopped()),
@@ -442,44 +505,50 @@ impl Recording {
     /// Open `path`, one of our MCAP recordings (builds without the other formats), as
     /// [`Recording::open_bytes`] opens its bytes.
     #[cfg(not(all(native_recordings, feature = "cli")))]
-    pub fn open(path: &Path, head: usize) -> Result<(Self, Option<Loading>), String> {
+    pub fn open(
+        path: &Path,
+        head: usize,
+        choice: &TopicChoice,
+    ) -> Result<(Self, Option<Loading>), OpenError> {
         let shown = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
-        Self::open_bytes(&shown, bytes, head)
+        Self::open_bytes(&shown, bytes, head, choice)
     }
 
     /// Read one of our MCAP recordings from its bytes whole (a file dropped on the web page,
     /// a `?rec=` download, the web's own recording), `name` naming it in messages, as
     /// [`Recording::open_bytes`] with no limit.
-    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
-        Self::open_bytes(name, bytes.to_vec(), usize::MAX).map(|(r, _)| r)
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, OpenError> {
+        Self::open_bytes(name, bytes.to_vec(), usize::MAX, &TopicChoice::default()).map(|(r, _)| r)
     }
 
     /// Open a recording from its bytes (one of ours, or a rosbag2 MCAP file): the metadata,
     /// the settings and the first `head` items now, the rest decoded by the returned
     /// [`Loading`] as the app runs. A file that is not an MCAP, or whose first record is
     /// already unreadable, is an error (a `.db3` says that only the native app reads it);
-    /// one cut short opens its readable prefix; one without master samples is refused.
+    /// one cut short opens its readable prefix; one without master samples is refused. A
+    /// rosbag2 MCAP file's topics are `choice`'s (see [`Recording::open`]).
     pub fn open_bytes(
         name: &str,
         bytes: Vec<u8>,
         head: usize,
-    ) -> Result<(Self, Option<Loading>), String> {
+        choice: &TopicChoice,
+    ) -> Result<(Self, Option<Loading>), OpenError> {
         if bytes.starts_with(b"SQLite format 3\0") {
-            return Err(format!(
+            return Err(OpenError::Failed(format!(
                 "{name}: a ROS 2 bag in SQLite storage (.db3), which only the native app reads \
                  (`iom-viz replay {name} --out X.mcap` rewrites it as MCAP)"
-            ));
+            )));
         }
         if crate::formats::ros2::is_ros2_mcap_bytes(&bytes) {
-            return Self::open_ros2_bytes(name, bytes, head);
+            return Self::open_ros2_bytes(name, bytes, head, choice);
         }
         let mut reader = NativeReader::new(Path::new(name), std::io::Cursor::new(bytes));
         // The metadata record comes before the first message.
         let first = reader.next_message();
         let meta = reader.meta().cloned();
         let first = match first {
-            Some(Err(e)) => return Err(e.to_string()),
+            Some(Err(e)) => return Err(OpenError::Failed(e.to_string())),
             f => f,
         };
         let settings = settings_of(meta.as_ref()).map_err(|e| format!("{name}: {e}"))?;
@@ -492,20 +561,27 @@ impl Recording {
         Self::from_stream(name, meta, settings, stream, head, topics::MASTER_POSE)
     }
 
-    /// A rosbag2 MCAP file's bytes: master poses from its only pose topic, joint states from
-    /// its only JointState topic (as `iom-viz replay` picks them without `--topic`), the
-    /// settings of a recording without metadata.
+    /// A rosbag2 MCAP file's bytes: master poses and joint states from the topics of
+    /// `choice`, else from its only pose topic and its only JointState topic (as `iom-viz
+    /// replay` picks them without `--topic`); the settings of a recording without metadata.
     fn open_ros2_bytes(
         name: &str,
         bytes: Vec<u8>,
         head: usize,
-    ) -> Result<(Self, Option<Loading>), String> {
-        use crate::formats::ros2::{Ros2Bag, listing};
+        choice: &TopicChoice,
+    ) -> Result<(Self, Option<Loading>), OpenError> {
+        use crate::formats::ros2::{Ros2Bag, TopicError, listing};
         let bag =
             Ros2Bag::from_mcap_bytes(Path::new(name), bytes.into()).map_err(|e| e.to_string())?;
         let (master, joints) = bag
-            .choose_topics(None, None)
-            .map_err(|e| format!("{name}: {e}; topics:\n{}", listing(bag.topics())))?;
+            .choose_topics(choice.master.as_deref(), choice.joints.as_deref())
+            .map_err(|e| match e {
+                TopicError::SeveralPoseTopics => OpenError::ChooseTopics {
+                    name: name.to_string(),
+                    topics: bag.topics().to_vec(),
+                },
+                e => OpenError::Failed(format!("{name}: {e}; topics:\n{}", listing(bag.topics()))),
+            })?;
         let settings = settings_of(None).map_err(|e| format!("{name}: {e}"))?;
         let stream: ItemStream = Box::new(
             bag.into_messages(&master, joints.as_deref())
@@ -524,13 +600,13 @@ impl Recording {
         mut stream: ItemStream,
         head: usize,
         master_topic: &str,
-    ) -> Result<(Self, Option<Loading>), String> {
+    ) -> Result<(Self, Option<Loading>), OpenError> {
         let (items, end) = read_head(name, &mut stream, head, true);
         if !items.iter().any(|i| matches!(i.event, Event::Master(_))) {
-            return Err(match end.flatten() {
+            return Err(OpenError::Failed(match end.flatten() {
                 Some(t) => t,
                 None => format!("{name}: no master samples on {master_topic}"),
-            });
+            }));
         }
         let mut rec = Self::new(PathBuf::from(name), items, meta, settings, None);
         let loading = match end {

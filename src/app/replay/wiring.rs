@@ -7,8 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use super::markers;
-use super::model::{Loading, Player, Recording};
+use super::model::{Loading, OpenError, Player, Recording, TopicChoice};
 use super::record::{Finished, Recorder};
+use super::topics::{PickerAction, Source, TopicPicker};
 use crate::app::{IomApp, Mode};
 use crate::geometry::Method;
 use crate::robot::Joints;
@@ -124,18 +125,64 @@ impl IomApp {
     /// meanwhile, for a time budget each frame ([`IomApp::replay_background`]).
     ///
     /// [`ReplayMode::open_head_items`]: super::ReplayMode::open_head_items
+    ///
+    /// A ROS 2 bag with several pose topics does not open yet: the topic picker asks which
+    /// to read ([`IomApp::topics_picked`] opens it then).
     pub fn open_recording(&mut self, path: &Path) -> bool {
-        self.open_loaded(Recording::open(path, self.replay.open_head_items))
+        self.open_recording_with(path, &TopicChoice::default())
+    }
+
+    fn open_recording_with(&mut self, path: &Path, choice: &TopicChoice) -> bool {
+        let opened = Recording::open(path, self.replay.open_head_items, choice);
+        self.open_or_pick(opened, || Source::Path(path.to_path_buf()))
     }
 
     /// Open one of our MCAP recordings from its bytes (`name` names it), as
     /// [`IomApp::open_recording`] opens a file.
     pub fn open_recording_bytes(&mut self, name: &str, bytes: &[u8]) -> bool {
-        self.open_loaded(Recording::open_bytes(
-            name,
-            bytes.to_vec(),
-            self.replay.open_head_items,
-        ))
+        self.open_recording_bytes_with(name, bytes, &TopicChoice::default())
+    }
+
+    fn open_recording_bytes_with(
+        &mut self,
+        name: &str,
+        bytes: &[u8],
+        choice: &TopicChoice,
+    ) -> bool {
+        let opened =
+            Recording::open_bytes(name, bytes.to_vec(), self.replay.open_head_items, choice);
+        self.open_or_pick(opened, || Source::Bytes(name.to_string(), bytes.to_vec()))
+    }
+
+    /// [`IomApp::open_loaded`], or the topic picker for a bag whose topics are the user's
+    /// to choose (`source` says where to open it from again).
+    fn open_or_pick(
+        &mut self,
+        opened: Result<(Recording, Option<Loading>), OpenError>,
+        source: impl FnOnce() -> Source,
+    ) -> bool {
+        match opened {
+            Err(OpenError::ChooseTopics { name, topics }) => {
+                self.replay.topic_picker = Some(TopicPicker::new(source(), name, &topics));
+                false
+            }
+            opened => self.open_loaded(opened),
+        }
+    }
+
+    /// What the topic picker's buttons asked for: the bag opened with the topics chosen, or
+    /// nothing.
+    pub fn topics_picked(&mut self, action: PickerAction) -> bool {
+        let Some(picker) = self.replay.topic_picker.take() else {
+            return false;
+        };
+        let PickerAction::Open(choice) = action else {
+            return false;
+        };
+        match &picker.source {
+            Source::Path(p) => self.open_recording_with(p, &choice),
+            Source::Bytes(name, bytes) => self.open_recording_bytes_with(name, bytes, &choice),
+        }
     }
 
     /// Read and scan a little more of a recording that is still loading, or still being
@@ -166,7 +213,7 @@ impl IomApp {
         }
     }
 
-    fn open_loaded(&mut self, opened: Result<(Recording, Option<Loading>), String>) -> bool {
+    fn open_loaded(&mut self, opened: Result<(Recording, Option<Loading>), OpenError>) -> bool {
         if let Some(r) = self.replay.recorder.take() {
             let _ = r.finish();
         }

@@ -48,6 +48,27 @@ pub struct TopicInfo {
     pub count: Option<u64>,
 }
 
+/// Whether a topic's type is one that master poses are read from ([`POSE_TYPES`]).
+pub fn is_pose(t: &TopicInfo) -> bool {
+    POSE_TYPES.contains(&t.type_name.as_str())
+}
+
+/// Whether a topic's type is `sensor_msgs/msg/JointState`.
+pub fn is_joint_state(t: &TopicInfo) -> bool {
+    t.type_name == JOINT_STATE
+}
+
+/// Why [`Ros2Bag::choose_topics`] chose no master topic.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TopicError {
+    /// None was given and the bag has several pose topics: the choice is the user's.
+    #[error("several pose topics: choose the master's with --topic")]
+    SeveralPoseTopics,
+    /// The topic given is not there or not a pose, or the bag has no pose topic.
+    #[error("{0}")]
+    Other(String),
+}
+
 /// The listing of a bag's topics, one per line.
 pub fn listing(topics: &[TopicInfo]) -> String {
     topics
@@ -386,44 +407,39 @@ impl Ros2Bag {
         &self,
         master: Option<&str>,
         joints: Option<&str>,
-    ) -> Result<(String, Option<String>), String> {
+    ) -> Result<(String, Option<String>), TopicError> {
         let master_topic = match master {
             Some(t) => {
                 let Some(info) = self.topics.iter().find(|i| i.name == t) else {
-                    return Err(format!("no topic {t}"));
+                    return Err(TopicError::Other(format!("no topic {t}")));
                 };
-                if !POSE_TYPES.contains(&info.type_name.as_str()) {
-                    return Err(format!(
+                if !is_pose(info) {
+                    return Err(TopicError::Other(format!(
                         "{t} is a {}, not a pose ({})",
                         info.type_name,
                         POSE_TYPES.join(", ")
-                    ));
+                    )));
                 }
                 t.to_string()
             }
             None => {
-                let poses: Vec<&TopicInfo> = self
-                    .topics
-                    .iter()
-                    .filter(|i| POSE_TYPES.contains(&i.type_name.as_str()))
-                    .collect();
+                let poses: Vec<&TopicInfo> = self.topics.iter().filter(|i| is_pose(i)).collect();
                 match poses.as_slice() {
                     [one] => one.name.clone(),
-                    [] => return Err("no pose topic to read master poses from".into()),
-                    _ => {
-                        return Err("several pose topics: choose the master's with --topic".into());
+                    [] => {
+                        return Err(TopicError::Other(
+                            "no pose topic to read master poses from".into(),
+                        ));
                     }
+                    _ => return Err(TopicError::SeveralPoseTopics),
                 }
             }
         };
         let joints_topic = match joints {
             Some(t) => Some(t.to_string()),
             None => {
-                let js: Vec<&TopicInfo> = self
-                    .topics
-                    .iter()
-                    .filter(|i| i.type_name == JOINT_STATE)
-                    .collect();
+                let js: Vec<&TopicInfo> =
+                    self.topics.iter().filter(|i| is_joint_state(i)).collect();
                 match js.as_slice() {
                     [one] => Some(one.name.clone()),
                     _ => None,

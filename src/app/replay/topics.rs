@@ -1,0 +1,127 @@
+//! The topic picker: a ROS 2 bag with several pose topics opens once the user has said
+//! which one holds the master poses, and which topic (if any) the joint states, as
+//! `iom-viz replay --topic T --joints T` says it on the command line.
+
+use std::path::PathBuf;
+
+use eframe::egui;
+
+use super::model::TopicChoice;
+use crate::formats::ros2::{TopicInfo, is_joint_state, is_pose};
+
+/// Where the bag comes from, to open it again with the choice.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// A file or bag folder (native).
+    Path(PathBuf),
+    /// Bytes: a file dropped on the web page, a `?rec=` download.
+    Bytes(String, Vec<u8>),
+}
+
+/// What the picker's buttons asked for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PickerAction {
+    /// Open the bag with these topics.
+    Open(TopicChoice),
+    /// Open nothing.
+    Cancel,
+}
+
+/// A bag waiting for its topics to be chosen.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicPicker {
+    /// The bag.
+    pub source: Source,
+    /// The bag's name in messages.
+    pub name: String,
+    /// Its pose topics, the master's candidates.
+    pub poses: Vec<TopicInfo>,
+    /// Its JointState topics.
+    pub joints: Vec<TopicInfo>,
+    /// The pose topic chosen (an index into `poses`).
+    pub master: usize,
+    /// The JointState topic chosen (an index into `joints`), `None` for none.
+    pub joint: Option<usize>,
+}
+
+/// A topic's line: its name, its type's last part and its count where the bag records one.
+fn label(t: &TopicInfo) -> String {
+    let kind = t.type_name.rsplit('/').next().unwrap_or(&t.type_name);
+    match t.count {
+        Some(n) => format!("{}  ({kind}, {n} messages)", t.name),
+        None => format!("{}  ({kind})", t.name),
+    }
+}
+
+impl TopicPicker {
+    /// The picker for a bag with these topics: the first pose topic chosen, and the only
+    /// JointState topic if it has one (the command line's rule), else none.
+    pub fn new(source: Source, name: String, topics: &[TopicInfo]) -> Self {
+        let poses: Vec<TopicInfo> = topics.iter().filter(|t| is_pose(t)).cloned().collect();
+        let joints: Vec<TopicInfo> = topics
+            .iter()
+            .filter(|t| is_joint_state(t))
+            .cloned()
+            .collect();
+        let joint = (joints.len() == 1).then_some(0);
+        Self {
+            source,
+            name,
+            poses,
+            joints,
+            master: 0,
+            joint,
+        }
+    }
+
+    /// The topics chosen.
+    pub fn choice(&self) -> TopicChoice {
+        TopicChoice {
+            master: self.poses.get(self.master).map(|t| t.name.clone()),
+            joints: self
+                .joint
+                .and_then(|j| self.joints.get(j))
+                .map(|t| t.name.clone()),
+        }
+    }
+
+    /// The picker's window; `Some` when a button was pressed (or the window closed).
+    pub fn ui(&mut self, ctx: &egui::Context) -> Option<PickerAction> {
+        let mut action = None;
+        let mut open = true;
+        egui::Window::new("Choose the bag's topics")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "{} has {} pose topics. Which one holds the master poses?",
+                    self.name,
+                    self.poses.len()
+                ));
+                for (i, t) in self.poses.iter().enumerate() {
+                    ui.radio_value(&mut self.master, i, label(t));
+                }
+                ui.separator();
+                ui.label("Joint states of the slave (optional):");
+                ui.radio_value(&mut self.joint, None, "none");
+                for (i, t) in self.joints.iter().enumerate() {
+                    ui.radio_value(&mut self.joint, Some(i), label(t));
+                }
+                ui.separator();
+                ui.horizontal(|ui| {
+                    if ui.button("Open with these topics").clicked() {
+                        action = Some(PickerAction::Open(self.choice()));
+                    }
+                    if ui.button("Cancel").clicked() {
+                        action = Some(PickerAction::Cancel);
+                    }
+                });
+            });
+        if !open {
+            action = Some(PickerAction::Cancel);
+        }
+        action
+    }
+}
