@@ -523,7 +523,8 @@ fn record_cost(runs: usize, secs: f64) {
                 &dir.join(format!("run{run}.mcap")),
                 &iom_viz::recording::RecordingMeta::default(),
                 "iom",
-                None,
+                // As `serve --record` writes by default.
+                Some(iom_viz::formats::mcap_native::OUTPUTS_HZ),
             )
             .expect("recorder");
             (Box::new(tap) as Box<dyn iom_viz::net::node::NodeTap>, rec)

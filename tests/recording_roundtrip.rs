@@ -129,7 +129,15 @@ fn same_pose_bits(a: &[f64; 7], b: &[f64; 7]) -> bool {
 fn a_recorded_live_session_replays_bit_for_bit() {
     let _one = one_at_a_time();
     let rec = tmp("live.mcap");
-    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--method", "iom"]);
+    // Every step's outputs, to compare each with the replay's.
+    let (mut serve, url) = spawn_serve(&[
+        "--record",
+        rec.to_str().unwrap(),
+        "--record-outputs-hz",
+        "all",
+        "--method",
+        "iom",
+    ]);
     master_sim(&url, "smooth", 1500);
     terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
@@ -224,7 +232,14 @@ const SO100: &str = concat!(
 fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
     let _one = one_at_a_time();
     let rec = tmp("so100.mcap");
-    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap(), "--robot", SO100]);
+    let (mut serve, url) = spawn_serve(&[
+        "--record",
+        rec.to_str().unwrap(),
+        "--record-outputs-hz",
+        "all",
+        "--robot",
+        SO100,
+    ]);
     master_sim(&url, "smooth", 600);
     terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
@@ -289,12 +304,8 @@ fn a_urdf_arm_node_records_its_arm_and_replays_on_it() {
 fn outputs_recorded_at_100_hz_are_the_replay_s_steps_of_their_stamps() {
     let _one = one_at_a_time();
     let rec = tmp("outputs_100hz.mcap");
-    let (mut serve, url) = spawn_serve(&[
-        "--record",
-        rec.to_str().unwrap(),
-        "--record-outputs-hz",
-        "100",
-    ]);
+    // `serve --record`'s default rate.
+    let (mut serve, url) = spawn_serve(&["--record", rec.to_str().unwrap()]);
     master_sim(&url, "smooth", 600);
     terminate(&mut serve);
     let recorded = recorded_outputs(&rec);
