@@ -438,3 +438,27 @@ fn light_palette_keeps_hue_contrast_and_dims() {
         assert!(hsl_l(d) > 0.7);
     }
 }
+
+/// A narrow window (a browser beside a slide deck): the side panels leave the views room.
+#[test]
+fn a_narrow_window_keeps_room_for_the_views() {
+    use iom_viz::app::testing::{Mode, shown_labels};
+    let width = |h: &egui_kittest::Harness<'static, IomApp>, name: &str| {
+        let id = eframe::egui::Id::new(("iom_view", name));
+        shown_labels(&h.ctx, id).map_or(0.0, |s| s.view.width())
+    };
+    let mut results = SnapshotResults::new();
+    let mut h = app_harness([800.0, 600.0]);
+    h.run_steps(3);
+    // Each side panel takes at most 27 % of the 800 points: the views get the rest.
+    for view in ["ball", "frames"] {
+        let w = width(&h, view);
+        assert!(w >= 300.0, "{view} view {w} points wide");
+    }
+    results.add(h.try_snapshot("app_narrow"));
+    h.state_mut().mode = Mode::Robot;
+    h.run_steps(3);
+    let w = width(&h, "robot");
+    assert!(w >= 300.0, "robot view {w} points wide");
+    results.add(h.try_snapshot("app_narrow_robot"));
+}

@@ -222,11 +222,10 @@ impl IomApp {
         self.follow_lesson_robot();
         self.plots_and_tuning(ui);
         let mut lanes = None;
-        egui::Panel::left("iom_inputs")
-            .resizable(true)
-            .default_size(250.0)
+        let side = SidePanels::for_width(ui.available_width());
+        side.limit(egui::Panel::left("iom_inputs").default_size(250.0))
             .show_inside(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| match self.mode {
+                side.scroll().show(ui, |ui| match self.mode {
                     Mode::Robot if self.replay.active() => {
                         lanes = self.replay.panel_ui(&mut self.robot, ui);
                     }
@@ -256,10 +255,10 @@ impl IomApp {
         }
         let mut drawn = geometry_mode::lesson::Drawn::default();
         let emphasis = self.geometry.emphasis(ui);
-        egui::Panel::right("iom_readouts")
-            .resizable(true)
-            .default_size(290.0)
+        side.limit(egui::Panel::right("iom_readouts").default_size(290.0))
             .show_inside(ui, |ui| {
+                // Its wide lines scroll on their own (see `Readouts::narrow`), so that the
+                // plot below them fits the panel.
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let g = &self.geometry;
                     drawn = Readouts {
@@ -272,6 +271,7 @@ impl IomApp {
                         right_angle: g
                             .lesson_step()
                             .is_some_and(|s| s.shows(geometry_mode::lesson::Extra::RightAngle)),
+                        narrow: side.max.is_some(),
                     }
                     .ui(ui)
                 });
@@ -478,4 +478,41 @@ pub fn run_native_with(start: NativeStart) -> Result<(), String> {
 #[cfg(target_arch = "wasm32")]
 pub fn start_web() {
     shell::web::start();
+}
+
+/// How wide the two side panels may be. In a wide window they take their content's width
+/// (a matrix line, a legend row); below [`SidePanels::NARROW_BELOW`] points each is held
+/// to [`SidePanels::NARROW_SHARE`] of the window and its rows that cannot wrap scroll
+/// sideways, so that the views in the middle keep room.
+#[derive(Debug, Clone, Copy)]
+struct SidePanels {
+    /// The widest a side panel may be, in points; `None`: as wide as its content.
+    max: Option<f32>,
+}
+
+impl SidePanels {
+    /// Windows narrower than this hold the side panels.
+    const NARROW_BELOW: f32 = 1000.0;
+    /// A held side panel's share of the window's width.
+    const NARROW_SHARE: f32 = 0.27;
+
+    fn for_width(width: f32) -> Self {
+        Self {
+            max: (width < Self::NARROW_BELOW).then_some(width * Self::NARROW_SHARE),
+        }
+    }
+
+    /// The panel, resizable, within the limit.
+    fn limit(self, panel: egui::Panel) -> egui::Panel {
+        let panel = panel.resizable(true);
+        match self.max {
+            Some(max) => panel.max_size(max),
+            None => panel,
+        }
+    }
+
+    /// The panel's scroll area: vertical, and sideways too where the panel is held.
+    fn scroll(self) -> egui::ScrollArea {
+        egui::ScrollArea::new([self.max.is_some(), true])
+    }
 }

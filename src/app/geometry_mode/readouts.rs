@@ -61,6 +61,9 @@ pub struct Readouts<'a> {
     pub compact: bool,
     /// The views' emphasis (the insets dim what the views dim).
     pub emphasis: Emphasis,
+    /// The panel is held narrower than the rotations' lines (a narrow window): they
+    /// scroll sideways, each on its own, instead of widening the panel.
+    pub narrow: bool,
 }
 
 impl Readouts<'_> {
@@ -75,42 +78,60 @@ impl Readouts<'_> {
     }
 }
 
+/// `add` in a sideways scroll area of its own where the panel is narrow, else as it is.
+fn sideways(
+    narrow: bool,
+    ui: &mut egui::Ui,
+    id: impl std::hash::Hash,
+    add: impl FnOnce(&mut egui::Ui),
+) {
+    if narrow {
+        egui::ScrollArea::horizontal().id_salt(id).show(ui, add);
+    } else {
+        add(ui);
+    }
+}
+
 fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
     let (inputs, d) = (r.inputs, r.derived);
+    // The panel's own width, before a row wider than a narrow panel widens the Ui.
+    let panel_width = ui.available_width();
     ui.heading("Readouts");
     ui.label(format!("method: {}", inputs.method.name()));
-    egui::Grid::new("readouts")
-        .num_columns(2)
-        .striped(true)
-        .show(ui, |ui| {
-            ui.colored_label(palette::themed(ui, Layer::Fop.color()), "θ_min (eq 11)");
-            ui.label(deg(d.fop.theta_min));
-            ui.end_row();
-            ui.label("d(R_s, R_sd)");
-            ui.label(deg(d.out.distance));
-            ui.end_row();
-            ui.label("d(R_m, R_sd)");
-            ui.label(deg(d.master_to_desired));
-            ui.end_row();
-            ui.label("d(R_s, γ) (eq 9)");
-            ui.label(deg(d.fop.distance));
-            ui.end_row();
-            ui.colored_label(
-                palette::themed(ui, Layer::Degenerate.color()),
-                "degenerate margin",
-            );
-            ui.label(deg(d.fop.degenerate_margin));
-            ui.end_row();
-            if r.right_angle {
-                ui.colored_label(
-                    palette::themed(ui, Layer::Perpendicular.color()),
-                    "log(R_s^T R_perp)·κ",
-                )
-                .on_hover_text("zero at the foot of perpendicular: the right angle at R_perp");
-                ui.label(format!("{:+.2e}", d.foot_check));
+    sideways(r.narrow, ui, "readouts_numbers", |ui| {
+        egui::Grid::new("readouts")
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                ui.colored_label(palette::themed(ui, Layer::Fop.color()), "θ_min (eq 11)");
+                ui.label(deg(d.fop.theta_min));
                 ui.end_row();
-            }
-        });
+                ui.label("d(R_s, R_sd)");
+                ui.label(deg(d.out.distance));
+                ui.end_row();
+                ui.label("d(R_m, R_sd)");
+                ui.label(deg(d.master_to_desired));
+                ui.end_row();
+                ui.label("d(R_s, γ) (eq 9)");
+                ui.label(deg(d.fop.distance));
+                ui.end_row();
+                ui.colored_label(
+                    palette::themed(ui, Layer::Degenerate.color()),
+                    "degenerate margin",
+                );
+                ui.label(deg(d.fop.degenerate_margin));
+                ui.end_row();
+                if r.right_angle {
+                    ui.colored_label(
+                        palette::themed(ui, Layer::Perpendicular.color()),
+                        "log(R_s^T R_perp)·κ",
+                    )
+                    .on_hover_text("zero at the foot of perpendicular: the right angle at R_perp");
+                    ui.label(format!("{:+.2e}", d.foot_check));
+                    ui.end_row();
+                }
+            });
+    });
     match d.fop.status {
         Degeneracy::Regular => {
             ui.label("FOP unique and well conditioned.");
@@ -154,10 +175,12 @@ fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
         .id_salt((name, r.compact))
         .default_open(name == "R_sd" && !r.compact)
         .show(ui, |ui| {
-            ui.add(
-                egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
-                    .wrap_mode(egui::TextWrapMode::Extend),
-            );
+            sideways(r.narrow, ui, ("rotation_text", name), |ui| {
+                ui.add(
+                    egui::Label::new(egui::RichText::new(&text).monospace().size(10.5))
+                        .wrap_mode(egui::TextWrapMode::Extend),
+                );
+            });
             if ui.small_button(format!("Copy {name}")).clicked() {
                 ui.ctx().copy_text(text.clone());
             }
@@ -170,8 +193,13 @@ fn readouts_ui(r: &Readouts<'_>, ui: &mut egui::Ui) {
         palette::themed(ui, Layer::Curve.color()),
         palette::themed(ui, Layer::Fop.color()),
     );
-    Plot::new("distance_profile")
-        .height(150.0)
+    let plot = Plot::new("distance_profile");
+    let plot = if r.narrow {
+        plot.width(panel_width)
+    } else {
+        plot
+    };
+    plot.height(150.0)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
