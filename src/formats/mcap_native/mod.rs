@@ -28,6 +28,37 @@ pub mod messages;
 pub mod pure_lz4;
 pub mod pure_zstd;
 
+/// A reader of mcap's that takes chunk decompressors (its readers each have their own
+/// `add_decompressor`, with the same signature).
+pub(crate) trait TakesDecompressors {
+    /// Register `d` for the chunks of its compression; only an empty name is refused.
+    fn take(&mut self, d: impl mcap::sans_io::decompressor::Decompressor + 'static);
+}
+
+impl TakesDecompressors for mcap::sans_io::LinearReader {
+    fn take(&mut self, d: impl mcap::sans_io::decompressor::Decompressor + 'static) {
+        let _ = self.add_decompressor(d);
+    }
+}
+
+impl<R: Read> TakesDecompressors for mcap::io::MessageReader<R> {
+    fn take(&mut self, d: impl mcap::sans_io::decompressor::Decompressor + 'static) {
+        let _ = self.add_decompressor(d);
+    }
+}
+
+/// Register [`pure_zstd`] and [`pure_lz4`] where mcap's C zstd and lz4 are not built in
+/// (the browser); natively the C ones decode.
+pub(crate) fn add_pure_decompressors(reader: &mut impl TakesDecompressors) {
+    #[cfg(not(native_recordings))]
+    {
+        reader.take(pure_zstd::PureZstd::new());
+        reader.take(pure_lz4::PureLz4::new());
+    }
+    #[cfg(native_recordings)]
+    let _ = reader;
+}
+
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Read, Seek, Write};
@@ -697,16 +728,14 @@ impl NativeReader<std::io::BufReader<File>> {
 }
 
 impl<R: Read> NativeReader<R> {
-    /// A reader over any source; `path` is only used in messages. zstd chunks are decoded
-    /// by the C zstd where it is built in, else by [`pure_zstd`].
+    /// A reader over any source; `path` is only used in messages. Chunks are decoded by
+    /// the C zstd and lz4 where they are built in, else by [`pure_zstd`] and [`pure_lz4`].
     pub fn new(path: &Path, source: R) -> Self {
-        #[allow(unused_mut)]
         let mut reader = mcap::sans_io::LinearReader::new_with_options(
             mcap::sans_io::LinearReaderOptions::default()
                 .with_record_length_limit(RECORD_LENGTH_LIMIT),
         );
-        #[cfg(not(native_recordings))]
-        let _ = reader.add_decompressor(pure_zstd::PureZstd::new());
+        add_pure_decompressors(&mut reader);
         Self {
             source,
             reader,
@@ -728,8 +757,7 @@ impl<R: Read> NativeReader<R> {
     /// Decode zstd chunks with [`pure_zstd`] (ruzstd) instead of the C zstd, as the web
     /// build does: for comparing the two on the same file. Call before the first read.
     pub fn with_pure_zstd(mut self) -> Self {
-        // Registering only fails for an empty name.
-        let _ = self.reader.add_decompressor(pure_zstd::PureZstd::new());
+        self.reader.take(pure_zstd::PureZstd::new());
         self
     }
 

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
 
+use crate::formats::mcap_native::add_pure_decompressors;
 use mcap::records::Record;
 use mcap::sans_io::{
     LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader,
@@ -73,18 +74,6 @@ fn open_source(path: &Path, source: &Source) -> Result<Box<dyn ReadSeek>, BagErr
 /// A byte source the readers can also seek in (the summary is at the end).
 trait ReadSeek: Read + Seek {}
 impl<T: Read + Seek> ReadSeek for T {}
-
-/// Register the pure-Rust chunk decompressors where mcap's C zstd and lz4 are not built in.
-fn add_pure_decompressors(reader: &mut LinearReader) {
-    #[cfg(not(native_recordings))]
-    {
-        // Registering only fails for an empty name.
-        let _ = reader.add_decompressor(crate::formats::mcap_native::pure_zstd::PureZstd::new());
-        let _ = reader.add_decompressor(crate::formats::mcap_native::pure_lz4::PureLz4::new());
-    }
-    #[cfg(native_recordings)]
-    let _ = reader;
-}
 
 /// Whether `bytes` are a ROS 2 MCAP file (as [`is_ros2_mcap`] decides for a file).
 pub(crate) fn is_ros2_mcap_bytes(bytes: &[u8]) -> bool {
@@ -279,13 +268,7 @@ impl McapFile {
             .with_record_length_limit(record_limit(self.size))
             .with_prevalidate_chunk_crcs(true);
         let mut reader = mcap::io::MessageReader::new_with_options(source, options);
-        #[cfg(not(native_recordings))]
-        {
-            // Registering only fails for an empty name.
-            let _ =
-                reader.add_decompressor(crate::formats::mcap_native::pure_zstd::PureZstd::new());
-            let _ = reader.add_decompressor(crate::formats::mcap_native::pure_lz4::PureLz4::new());
-        }
+        add_pure_decompressors(&mut reader);
         let mut channels: HashMap<u16, Names> = HashMap::new();
         let mut count = 0u64;
         let mut done = false;
