@@ -136,7 +136,29 @@ impl Scan {
     /// The markers found so far, in sample order, then each lane's worst tracking error so
     /// far.
     pub fn entries(&self) -> Vec<Entry> {
-        let mut out = self.collect.entries.clone();
+        let mut out = Vec::new();
+        self.update(&mut out);
+        out
+    }
+
+    /// Bring `shown` (this scan's [`Scan::entries`] of an earlier call, or empty) up to
+    /// date, copying only the markers found since: a long recording's list grows every
+    /// frame while it is scanned, and copying all of it each time costs more the longer it
+    /// gets.
+    pub fn update(&self, shown: &mut Vec<Entry>) {
+        // The markers come first, then the worst tracking errors, which change as the scan
+        // goes on: keep the markers already copied, and write the rest again.
+        let kept = shown
+            .iter()
+            .take_while(|e| e.kind != EntryKind::WorstTracking)
+            .count()
+            .min(self.collect.entries.len());
+        shown.truncate(kept);
+        shown.extend_from_slice(&self.collect.entries[kept..]);
+        self.push_worst(shown);
+    }
+
+    fn push_worst(&self, out: &mut Vec<Entry>) {
         for (i, w) in self.replay.summary().worst_tracking.iter().enumerate() {
             if let Some((err, at)) = w {
                 out.push(Entry {
@@ -149,6 +171,62 @@ impl Scan {
                 });
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::so3;
+    use crate::recording::{Event, MasterPose};
+    use nalgebra::Vector3;
+
+    /// 3 s at 1 kHz with a clutch every 0.7 s and a 0.4 s gap every 0.5 s.
+    fn items() -> Vec<Item> {
+        let mut out = Vec::new();
+        let mut t: i64 = 1_000_000_000;
+        for i in 0..3_000 {
+            t += if i % 500 == 499 {
+                400_000_000
+            } else {
+                1_000_000
+            };
+            if i % 700 == 0 {
+                out.push(Item {
+                    log_time_ns: t as u64,
+                    event: Event::Clutch { stamp_ns: t },
+                });
+            }
+            let s = i as f64 * 1e-3;
+            let r = so3::exp(&Vector3::new(0.4 * s.sin(), 0.2, 0.3 * (2.0 * s).cos()));
+            out.push(Item {
+                log_time_ns: t as u64,
+                event: Event::Master(MasterPose::new(t, &Vector3::new(0.3, 0.0, 0.5), &r)),
+            });
+        }
         out
+    }
+
+    #[test]
+    fn the_list_kept_up_to_date_equals_the_list_made_anew() {
+        let items = items();
+        let mut scan = Scan::new(ReplaySettings::default()).unwrap();
+        let mut shown = Vec::new();
+        // The recording arrives 97 items at a time and is scanned as it comes.
+        for upto in (97..items.len() + 97).step_by(97) {
+            scan.advance(&items[..upto.min(items.len())], None);
+            scan.update(&mut shown);
+            assert_eq!(shown, scan.entries(), "after {upto} items");
+        }
+        for kind in [
+            EntryKind::Clutch,
+            EntryKind::Stale,
+            EntryKind::WorstTracking,
+        ] {
+            assert!(
+                shown.iter().any(|e| e.kind == kind),
+                "{kind:?} in {shown:?}"
+            );
+        }
     }
 }

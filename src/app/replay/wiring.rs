@@ -202,7 +202,7 @@ impl IomApp {
             let before = scan.fed();
             let all = scan.advance(&p.rec.items, Some(budget));
             if scan.fed() != before || all {
-                self.replay.markers = scan.entries();
+                scan.update(&mut self.replay.markers);
             }
             if all && p.rec.complete {
                 self.replay.marker_scan = None;
