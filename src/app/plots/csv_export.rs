@@ -25,36 +25,15 @@ impl PlotsPanel {
         let csv = self.visible_csv(history);
         let rows = csv.lines().count().saturating_sub(1);
         ctx.copy_text(csv.clone());
-        self.message = Some(match download_csv("iom-plots.csv", &csv) {
+        // UTF-8 bytes, as a Blob stores a string part.
+        let downloaded = crate::app::shell::web::download_bytes(
+            "iom-plots.csv",
+            csv.as_bytes(),
+            "text/csv;charset=utf-8",
+        );
+        self.message = Some(match downloaded {
             Ok(()) => format!("downloaded {rows} rows"),
             Err(e) => format!("download failed: {e}"),
         });
     }
-}
-
-/// Offer `text` as a file download (Blob + a temporary `<a download>`).
-#[cfg(target_arch = "wasm32")]
-fn download_csv(file_name: &str, text: &str) -> Result<(), String> {
-    use eframe::wasm_bindgen::{JsCast, JsValue};
-    use web_sys::js_sys;
-    let err = |e: JsValue| format!("{e:?}");
-    let parts = js_sys::Array::new();
-    parts.push(&JsValue::from_str(text));
-    let opts = web_sys::BlobPropertyBag::new();
-    opts.set_type("text/csv;charset=utf-8");
-    let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts).map_err(err)?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
-    let document = web_sys::window()
-        .and_then(|w| w.document())
-        .ok_or("no document")?;
-    let a: web_sys::HtmlAnchorElement = document
-        .create_element("a")
-        .map_err(err)?
-        .dyn_into()
-        .map_err(|_| "not an anchor".to_string())?;
-    a.set_href(&url);
-    a.set_download(file_name);
-    a.click();
-    web_sys::Url::revoke_object_url(&url).map_err(err)?;
-    Ok(())
 }

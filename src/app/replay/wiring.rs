@@ -392,7 +392,11 @@ impl IomApp {
             }
             Ok(Finished::Memory(name, bytes)) => {
                 #[cfg(target_arch = "wasm32")]
-                if let Err(e) = crate::app::shell::web::download_bytes(&name, &bytes) {
+                if let Err(e) = crate::app::shell::web::download_bytes(
+                    &name,
+                    &bytes,
+                    "application/octet-stream",
+                ) {
                     self.shell
                         .messages
                         .push(format!("Record: the download of {name} failed: {e}"));

@@ -97,15 +97,16 @@ pub async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
     Ok(js_sys::Uint8Array::new(&buf).to_vec())
 }
 
-/// Offer `bytes` as the download `file_name` (a Blob and a temporary `<a download>`).
-pub fn download_bytes(file_name: &str, bytes: &[u8]) -> Result<(), String> {
+/// Offer `bytes` as the download `file_name` of type `mime` (a Blob and a temporary
+/// `<a download>`).
+pub fn download_bytes(file_name: &str, bytes: &[u8], mime: &str) -> Result<(), String> {
     use eframe::wasm_bindgen::JsValue;
     use web_sys::js_sys;
     let err = |e: JsValue| format!("{e:?}");
     let parts = js_sys::Array::new();
     parts.push(&js_sys::Uint8Array::from(bytes));
     let opts = web_sys::BlobPropertyBag::new();
-    opts.set_type("application/octet-stream");
+    opts.set_type(mime);
     let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &opts).map_err(err)?;
     let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
     let a: web_sys::HtmlAnchorElement = document()
