@@ -589,35 +589,7 @@ fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
     assert_eq!(pf.rec.items, pb.rec.items);
     assert_eq!(pf.rec.settings, pb.rec.settings);
     // The master samples are the writer's, to the bit.
-    let want: Vec<&serde_json::Value> = expected["messages"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|m| m["topic"] == "/master/pose")
-        .collect();
-    let got: Vec<&iom_viz::recording::MasterPose> = pb
-        .rec
-        .items
-        .iter()
-        .filter_map(|i| match &i.event {
-            iom_viz::recording::Event::Master(m) => Some(m),
-            _ => None,
-        })
-        .collect();
-    assert!(want.len() >= 5);
-    assert_eq!(got.len(), want.len());
-    let bits = |v: &serde_json::Value| -> Vec<u64> {
-        v.as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_u64().unwrap())
-            .collect()
-    };
-    for (g, w) in got.iter().zip(&want) {
-        assert_eq!(g.stamp_ns, w["stamp_ns"].as_i64().unwrap());
-        assert_eq!(g.p.map(f64::to_bits).to_vec(), bits(&w["p"]));
-        assert_eq!(g.r_wxyz.map(f64::to_bits).to_vec(), bits(&w["r_wxyz"]));
-    }
+    assert_writers_masters(&pb.rec.items, &expected, "/master/pose", 5);
     assert!(
         pb.rec
             .items
@@ -629,12 +601,6 @@ fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
     // it, from the bytes and from the path, with the writer's /master/tf samples.
     let several_path = dir.join("ros2.mcap");
     let several = std::fs::read(&several_path).unwrap();
-    let want_tf: Vec<&serde_json::Value> = expected["messages"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|m| m["topic"] == "/master/tf")
-        .collect();
     for (h, from_path) in [(&mut hb, false), (&mut hf, true)] {
         h.state_mut().shell.messages.clear();
         let opened = if from_path {
@@ -669,29 +635,7 @@ fn a_rosbag2_mcap_file_opens_from_its_bytes_as_from_its_path() {
             h.state().replay.player.as_ref().unwrap_or_else(|| {
                 panic!("opened with the choice: {:?}", h.state().shell.messages)
             });
-        let got: Vec<&iom_viz::recording::MasterPose> = p
-            .rec
-            .items
-            .iter()
-            .filter_map(|i| match &i.event {
-                iom_viz::recording::Event::Master(m) => Some(m),
-                _ => None,
-            })
-            .collect();
-        assert!(want_tf.len() >= 3);
-        assert_eq!(
-            got.iter().map(|g| g.stamp_ns).collect::<Vec<_>>(),
-            want_tf
-                .iter()
-                .map(|w| w["stamp_ns"].as_i64().unwrap())
-                .collect::<Vec<_>>(),
-            "from the path: {from_path}"
-        );
-        for (g, w) in got.iter().zip(&want_tf) {
-            assert_eq!(g.stamp_ns, w["stamp_ns"].as_i64().unwrap());
-            assert_eq!(g.p.map(f64::to_bits).to_vec(), bits(&w["p"]));
-            assert_eq!(g.r_wxyz.map(f64::to_bits).to_vec(), bits(&w["r_wxyz"]));
-        }
+        assert_writers_masters(&p.rec.items, &expected, "/master/tf", 3);
     }
     // Cancel opens nothing and keeps the recording open.
     assert!(!hb.state_mut().open_recording_bytes("ros2.mcap", &several));
@@ -782,4 +726,51 @@ fn topic_picker_snapshot() {
     assert_eq!(c.master.as_deref(), Some("/haption/tool_tf"));
     assert_eq!(c.joints.as_deref(), Some("/slave/joint_states_filtered"));
     h.snapshot("topic_picker");
+}
+
+/// The master samples of `items` are the Python writer's messages on `topic` (at least
+/// `at_least` of them), stamps and bits.
+fn assert_writers_masters(
+    items: &[iom_viz::recording::Item],
+    expected: &serde_json::Value,
+    topic: &str,
+    at_least: usize,
+) {
+    let want: Vec<&serde_json::Value> = expected["messages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["topic"] == topic)
+        .collect();
+    let got: Vec<&iom_viz::recording::MasterPose> = items
+        .iter()
+        .filter_map(|i| match &i.event {
+            iom_viz::recording::Event::Master(m) => Some(m),
+            _ => None,
+        })
+        .collect();
+    assert!(want.len() >= at_least, "{topic}: {} messages", want.len());
+    let stamps = |v: &[&serde_json::Value]| -> Vec<i64> {
+        v.iter().map(|w| w["stamp_ns"].as_i64().unwrap()).collect()
+    };
+    assert_eq!(
+        got.iter().map(|g| g.stamp_ns).collect::<Vec<_>>(),
+        stamps(&want),
+        "{topic}"
+    );
+    let bits = |v: &serde_json::Value| -> Vec<u64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect()
+    };
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!(g.p.map(f64::to_bits).to_vec(), bits(&w["p"]), "{topic}");
+        assert_eq!(
+            g.r_wxyz.map(f64::to_bits).to_vec(),
+            bits(&w["r_wxyz"]),
+            "{topic}"
+        );
+    }
 }

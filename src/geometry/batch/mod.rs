@@ -67,6 +67,19 @@ pub struct BatchLengthError {
     pub got: usize,
 }
 
+/// `out` and `previous_theta` (if given) against the `n` cases.
+fn check_outputs(
+    n: usize,
+    out: usize,
+    previous_theta: Option<&[f64]>,
+) -> Result<(), BatchLengthError> {
+    check_len("out", n, out)?;
+    match previous_theta {
+        Some(p) => check_len("previous_theta", n, p.len()),
+        None => Ok(()),
+    }
+}
+
 fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), BatchLengthError> {
     if expected == got {
         Ok(())
@@ -491,10 +504,7 @@ pub fn fop_twist_batch(
     let n = r_m.len();
     check_len("r_s", n, r_s.len())?;
     check_len("kappa", n, kappa.len())?;
-    check_len("out", n, out.len())?;
-    if let Some(p) = previous_theta {
-        check_len("previous_theta", n, p.len())?;
-    }
+    check_outputs(n, out.len(), previous_theta)?;
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX, checked just above.
@@ -522,10 +532,7 @@ pub fn map_batch(
     out: &mut [MapOutput],
 ) -> Result<(), BatchLengthError> {
     let n = inputs.len();
-    check_len("out", n, out.len())?;
-    if let Some(p) = previous_theta {
-        check_len("previous_theta", n, p.len())?;
-    }
+    check_outputs(n, out.len(), previous_theta)?;
     if method != Method::Iom {
         for (i, (input, o)) in inputs.iter().zip(out.iter_mut()).enumerate() {
             *o = map(method, input, opts, previous_theta.map(|p| p[i]));
@@ -586,10 +593,7 @@ pub fn iom_batch(
     out: &mut [IomCommand],
 ) -> Result<(), BatchLengthError> {
     let n = inputs.len();
-    check_len("out", n, out.len())?;
-    if let Some(p) = previous_theta {
-        check_len("previous_theta", n, p.len())?;
-    }
+    check_outputs(n, out.len(), previous_theta)?;
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX, checked just above.
@@ -608,17 +612,12 @@ fn command_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [IomCommand],
 ) {
-    let n = inputs.len();
     let bounds = Bounds::new(opts);
-    for start in (0..n).step_by(V::LANES) {
-        let ix = lanes(start, n);
-        let c = In::<V>::gather(
-            |l| &inputs[ix[l]].r_m,
-            |l| &inputs[ix[l]].r_s,
-            |l| &inputs[ix[l]].kappa,
-        );
-        let o = command(&c, &bounds);
-        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
+    each_block(
+        inputs.len(),
+        |ix| gather_inputs::<V>(inputs, ix),
+        |c| command(c, &bounds),
+        |o, lane, i| {
             let input = &inputs[i];
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
@@ -635,8 +634,37 @@ fn command_blocks<V: Block>(
                     Degeneracy::NearDegenerate
                 };
             }
+        },
+    );
+}
+
+/// The blocks of `n` cases, `V::LANES` at a time (the last one padded): `gather` builds a
+/// block from its slice indices, `kernel` computes it, and `lane(o, l, i)` takes lane `l`
+/// of its result `o` for case `i`, for the lanes that are real cases.
+#[inline(always)]
+fn each_block<V: Block, O>(
+    n: usize,
+    gather: impl Fn(&[usize; MAX_LANES]) -> In<V>,
+    kernel: impl Fn(&In<V>) -> O,
+    mut lane: impl FnMut(&O, usize, usize),
+) {
+    for start in (0..n).step_by(V::LANES) {
+        let ix = lanes(start, n);
+        let o = kernel(&gather(&ix));
+        for (l, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
+            lane(&o, l, i);
         }
     }
+}
+
+/// A block of `inputs` (see [`each_block`]).
+#[inline(always)]
+fn gather_inputs<V: Block>(inputs: &[MapInput], ix: &[usize; MAX_LANES]) -> In<V> {
+    In::gather(
+        |l| &inputs[ix[l]].r_m,
+        |l| &inputs[ix[l]].r_s,
+        |l| &inputs[ix[l]].kappa,
+    )
 }
 
 /// IOM of every case, four at a time in `V`; the lengths are checked by the caller.
@@ -647,16 +675,11 @@ fn iom_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [MapOutput],
 ) {
-    let n = inputs.len();
-    for start in (0..n).step_by(V::LANES) {
-        let ix = lanes(start, n);
-        let c = In::<V>::gather(
-            |l| &inputs[ix[l]].r_m,
-            |l| &inputs[ix[l]].r_s,
-            |l| &inputs[ix[l]].kappa,
-        );
-        let o = twist(&c, opts);
-        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
+    each_block(
+        inputs.len(),
+        |ix| gather_inputs::<V>(inputs, ix),
+        |c| twist(c, opts),
+        |o, lane, i| {
             let input = &inputs[i];
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
@@ -671,8 +694,8 @@ fn iom_blocks<V: Block>(
                 slot.degenerate_margin = Some(o.margin[lane]);
                 slot.status = opts.classify(o.margin[lane]);
             }
-        }
-    }
+        },
+    );
 }
 
 /// Lane `lane` of (w, x, y, z) lanes as a rotation (already unit: it is the scalar
@@ -695,12 +718,11 @@ fn fop_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [Fop],
 ) {
-    let n = r_m.len();
-    for start in (0..n).step_by(V::LANES) {
-        let ix = lanes(start, n);
-        let c = In::<V>::gather(|l| &r_m[ix[l]], |l| &r_s[ix[l]], |l| &kappa[ix[l]]);
-        let o = twist(&c, opts);
-        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
+    each_block(
+        r_m.len(),
+        |ix| In::<V>::gather(|l| &r_m[ix[l]], |l| &r_s[ix[l]], |l| &kappa[ix[l]]),
+        |c| twist(c, opts),
+        |o, lane, i| {
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
                 let prev = previous_theta.map(|p| p[i]);
@@ -713,8 +735,8 @@ fn fop_blocks<V: Block>(
                 slot.degenerate_margin = o.margin[lane];
                 slot.status = opts.classify(o.margin[lane]);
             }
-        }
-    }
+        },
+    );
 }
 
 /// The kernel in 256-bit AVX registers, for CPUs that have them (the binary itself
