@@ -612,12 +612,17 @@ fn command_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [IomCommand],
 ) {
+    let n = inputs.len();
     let bounds = Bounds::new(opts);
-    each_block(
-        inputs.len(),
-        |ix| gather_inputs::<V>(inputs, ix),
-        |c| command(c, &bounds),
-        |o, lane, i| {
+    for start in (0..n).step_by(V::LANES) {
+        let ix = lanes(start, n);
+        let c = In::<V>::gather(
+            |l| &inputs[ix[l]].r_m,
+            |l| &inputs[ix[l]].r_s,
+            |l| &inputs[ix[l]].kappa,
+        );
+        let o = command(&c, &bounds);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let input = &inputs[i];
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
@@ -634,40 +639,16 @@ fn command_blocks<V: Block>(
                     Degeneracy::NearDegenerate
                 };
             }
-        },
-    );
-}
-
-/// The blocks of `n` cases, `V::LANES` at a time (the last one padded): `gather` builds a
-/// block from its slice indices, `kernel` computes it, and `lane(o, l, i)` takes lane `l`
-/// of its result `o` for case `i`, for the lanes that are real cases.
-#[inline(always)]
-fn each_block<V: Block, O>(
-    n: usize,
-    gather: impl Fn(&[usize; MAX_LANES]) -> In<V>,
-    kernel: impl Fn(&In<V>) -> O,
-    mut lane: impl FnMut(&O, usize, usize),
-) {
-    for start in (0..n).step_by(V::LANES) {
-        let ix = lanes(start, n);
-        let o = kernel(&gather(&ix));
-        for (l, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
-            lane(&o, l, i);
         }
     }
 }
 
-/// A block of `inputs` (see [`each_block`]).
-#[inline(always)]
-fn gather_inputs<V: Block>(inputs: &[MapInput], ix: &[usize; MAX_LANES]) -> In<V> {
-    In::gather(
-        |l| &inputs[ix[l]].r_m,
-        |l| &inputs[ix[l]].r_s,
-        |l| &inputs[ix[l]].kappa,
-    )
-}
-
 /// IOM of every case, four at a time in `V`; the lengths are checked by the caller.
+///
+/// This loop and those of [`command_blocks`] and [`fop_blocks`] are written out rather
+/// than shared through closures: a closure does not take the AVX target feature of the
+/// function it is written in, so the kernel in it stops being inlined there (measured:
+/// 20× slower).
 #[inline(always)]
 fn iom_blocks<V: Block>(
     inputs: &[MapInput],
@@ -675,11 +656,16 @@ fn iom_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [MapOutput],
 ) {
-    each_block(
-        inputs.len(),
-        |ix| gather_inputs::<V>(inputs, ix),
-        |c| twist(c, opts),
-        |o, lane, i| {
+    let n = inputs.len();
+    for start in (0..n).step_by(V::LANES) {
+        let ix = lanes(start, n);
+        let c = In::<V>::gather(
+            |l| &inputs[ix[l]].r_m,
+            |l| &inputs[ix[l]].r_s,
+            |l| &inputs[ix[l]].kappa,
+        );
+        let o = twist(&c, opts);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let input = &inputs[i];
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
@@ -694,8 +680,8 @@ fn iom_blocks<V: Block>(
                 slot.degenerate_margin = Some(o.margin[lane]);
                 slot.status = opts.classify(o.margin[lane]);
             }
-        },
-    );
+        }
+    }
 }
 
 /// Lane `lane` of (w, x, y, z) lanes as a rotation (already unit: it is the scalar
@@ -718,11 +704,12 @@ fn fop_blocks<V: Block>(
     previous_theta: Option<&[f64]>,
     out: &mut [Fop],
 ) {
-    each_block(
-        r_m.len(),
-        |ix| In::<V>::gather(|l| &r_m[ix[l]], |l| &r_s[ix[l]], |l| &kappa[ix[l]]),
-        |c| twist(c, opts),
-        |o, lane, i| {
+    let n = r_m.len();
+    for start in (0..n).step_by(V::LANES) {
+        let ix = lanes(start, n);
+        let c = In::<V>::gather(|l| &r_m[ix[l]], |l| &r_s[ix[l]], |l| &kappa[ix[l]]);
+        let o = twist(&c, opts);
+        for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let slot = &mut out[i];
             if o.scalar & (1 << lane) != 0 {
                 let prev = previous_theta.map(|p| p[i]);
@@ -735,8 +722,8 @@ fn fop_blocks<V: Block>(
                 slot.degenerate_margin = o.margin[lane];
                 slot.status = opts.classify(o.margin[lane]);
             }
-        },
-    );
+        }
+    }
 }
 
 /// The kernel in 256-bit AVX registers, for CPUs that have them (the binary itself
