@@ -698,7 +698,7 @@ fn topic_picker_snapshot() {
         t("/rosout", "rcl_interfaces/msg/Log", Some(12)),
     ];
     let picker = TopicPicker::new(
-        Source::Bytes("session.mcap".into(), Vec::new()),
+        Source::Bytes("session.mcap".into(), Vec::new().into()),
         "session.mcap".into(),
         &topics,
     );

@@ -2,6 +2,7 @@
 //! controller), as a clap group that `iom-viz serve` and `iom-viz bridge` flatten, so both
 //! take them with the same names, defaults and meanings; and the signals both stop on.
 
+use super::robot::start_joints;
 use crate::geometry::Method;
 use crate::net::engine::{NodeEngine, SessionEngine, SimEngine, SimEngineConfig, SimKappaSource};
 use crate::net::node::{Node, NodeConfig};
@@ -195,5 +196,3 @@ pub async fn stop_signal() -> &'static str {
         "Ctrl-C"
     }
 }
-
-pub use super::robot::start_joints;

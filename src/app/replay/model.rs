@@ -16,6 +16,7 @@
 //! timeline grows as it reads.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use crate::formats::mcap_native::{NativeMessage, NativeReader, topics};
 use crate::formats::ros2::TopicInfo;
@@ -512,14 +513,7 @@ impl Recording {
     ) -> Result<(Self, Option<Loading>), OpenError> {
         let shown = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
-        Self::open_bytes(&shown, bytes, head, choice)
-    }
-
-    /// Read one of our MCAP recordings from its bytes whole (a file dropped on the web page,
-    /// a `?rec=` download, the web's own recording), `name` naming it in messages, as
-    /// [`Recording::open_bytes`] with no limit.
-    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, OpenError> {
-        Self::open_bytes(name, bytes.to_vec(), usize::MAX, &TopicChoice::default()).map(|(r, _)| r)
+        Self::open_bytes(&shown, bytes.into(), head, choice)
     }
 
     /// Open a recording from its bytes (one of ours, or a rosbag2 MCAP file): the metadata,
@@ -527,10 +521,12 @@ impl Recording {
     /// [`Loading`] as the app runs. A file that is not an MCAP, or whose first record is
     /// already unreadable, is an error (a `.db3` says that only the native app reads it);
     /// one cut short opens its readable prefix; one without master samples is refused. A
-    /// rosbag2 MCAP file's topics are `choice`'s (see [`Recording::open`]).
+    /// rosbag2 MCAP file's topics are `choice`'s (see [`Recording::open`]). The bytes are
+    /// shared, not copied: a bag waiting for its topics to be chosen keeps them for the
+    /// second try.
     pub fn open_bytes(
         name: &str,
-        bytes: Vec<u8>,
+        bytes: Arc<[u8]>,
         head: usize,
         choice: &TopicChoice,
     ) -> Result<(Self, Option<Loading>), OpenError> {
@@ -566,13 +562,12 @@ impl Recording {
     /// replay` picks them without `--topic`); the settings of a recording without metadata.
     fn open_ros2_bytes(
         name: &str,
-        bytes: Vec<u8>,
+        bytes: Arc<[u8]>,
         head: usize,
         choice: &TopicChoice,
     ) -> Result<(Self, Option<Loading>), OpenError> {
         use crate::formats::ros2::{Ros2Bag, TopicError, listing};
-        let bag =
-            Ros2Bag::from_mcap_bytes(Path::new(name), bytes.into()).map_err(|e| e.to_string())?;
+        let bag = Ros2Bag::from_mcap_bytes(Path::new(name), bytes).map_err(|e| e.to_string())?;
         let (master, joints) = bag
             .choose_topics(choice.master.as_deref(), choice.joints.as_deref())
             .map_err(|e| match e {

@@ -3,6 +3,7 @@
 //! `iom-viz replay --topic T --joints T` says it on the command line.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use eframe::egui;
 
@@ -14,8 +15,9 @@ use crate::formats::ros2::{TopicInfo, is_joint_state, is_pose};
 pub enum Source {
     /// A file or bag folder (native).
     Path(PathBuf),
-    /// Bytes: a file dropped on the web page, a `?rec=` download.
-    Bytes(String, Vec<u8>),
+    /// Bytes (a file dropped on the web page, a `?rec=` download), shared with the first
+    /// try to open them.
+    Bytes(String, Arc<[u8]>),
 }
 
 /// What the picker's buttons asked for.

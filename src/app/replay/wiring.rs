@@ -5,6 +5,7 @@
 //! dropped on the web page, a `?rec=` download, the web's own recording), or as a URL.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use super::markers;
 use super::model::{Loading, OpenError, Player, Recording, TopicChoice};
@@ -134,24 +135,24 @@ impl IomApp {
 
     fn open_recording_with(&mut self, path: &Path, choice: &TopicChoice) -> bool {
         let opened = Recording::open(path, self.replay.open_head_items, choice);
-        self.open_or_pick(opened, || Source::Path(path.to_path_buf()))
+        self.open_or_pick(opened, Source::Path(path.to_path_buf()))
     }
 
     /// Open one of our MCAP recordings from its bytes (`name` names it), as
     /// [`IomApp::open_recording`] opens a file.
     pub fn open_recording_bytes(&mut self, name: &str, bytes: &[u8]) -> bool {
-        self.open_recording_bytes_with(name, bytes, &TopicChoice::default())
+        self.open_recording_bytes_with(name, bytes.into(), &TopicChoice::default())
     }
 
     fn open_recording_bytes_with(
         &mut self,
         name: &str,
-        bytes: &[u8],
+        bytes: Arc<[u8]>,
         choice: &TopicChoice,
     ) -> bool {
         let opened =
-            Recording::open_bytes(name, bytes.to_vec(), self.replay.open_head_items, choice);
-        self.open_or_pick(opened, || Source::Bytes(name.to_string(), bytes.to_vec()))
+            Recording::open_bytes(name, bytes.clone(), self.replay.open_head_items, choice);
+        self.open_or_pick(opened, Source::Bytes(name.to_string(), bytes))
     }
 
     /// [`IomApp::open_loaded`], or the topic picker for a bag whose topics are the user's
@@ -159,11 +160,11 @@ impl IomApp {
     fn open_or_pick(
         &mut self,
         opened: Result<(Recording, Option<Loading>), OpenError>,
-        source: impl FnOnce() -> Source,
+        source: Source,
     ) -> bool {
         match opened {
             Err(OpenError::ChooseTopics { name, topics }) => {
-                self.replay.topic_picker = Some(TopicPicker::new(source(), name, &topics));
+                self.replay.topic_picker = Some(TopicPicker::new(source, name, &topics));
                 false
             }
             opened => self.open_loaded(opened),
@@ -179,9 +180,9 @@ impl IomApp {
         let PickerAction::Open(choice) = action else {
             return false;
         };
-        match &picker.source {
-            Source::Path(p) => self.open_recording_with(p, &choice),
-            Source::Bytes(name, bytes) => self.open_recording_bytes_with(name, bytes, &choice),
+        match picker.source {
+            Source::Path(p) => self.open_recording_with(&p, &choice),
+            Source::Bytes(name, bytes) => self.open_recording_bytes_with(&name, bytes, &choice),
         }
     }
 
