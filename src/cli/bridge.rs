@@ -70,7 +70,7 @@ pub struct BridgeArgs {
     /// With --record: the output topics at this rate, Hz, or `all` for every step (as
     /// `serve --record-outputs-hz`).
     #[cfg(feature = "recordings")]
-    #[arg(long, requires = "record", value_name = "HZ|all", default_value = "100",
+    #[arg(long, requires = "record", value_name = "HZ|all", default_value_t,
           value_parser = super::parse_outputs_rate)]
     pub record_outputs_hz: super::OutputsRate,
 }

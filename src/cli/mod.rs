@@ -108,6 +108,24 @@ pub fn parse_hz(text: &str) -> Result<f64, String> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OutputsRate(pub Option<f64>);
 
+/// The recorder's own rate ([`crate::formats::mcap_native::OUTPUTS_HZ`]).
+#[cfg(feature = "recordings")]
+impl Default for OutputsRate {
+    fn default() -> Self {
+        OutputsRate(Some(crate::formats::mcap_native::OUTPUTS_HZ))
+    }
+}
+
+/// As [`parse_outputs_rate`] reads it (clap shows the default so).
+impl std::fmt::Display for OutputsRate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(hz) => write!(f, "{hz}"),
+            None => f.write_str("all"),
+        }
+    }
+}
+
 /// clap value parser for [`OutputsRate`]: a positive finite number of Hz, or `all` for
 /// every step.
 pub fn parse_outputs_rate(text: &str) -> Result<OutputsRate, String> {
@@ -253,6 +271,9 @@ mod tests {
         assert_eq!(parse_outputs_rate(" 12.5 "), Ok(OutputsRate(Some(12.5))));
         assert_eq!(parse_outputs_rate("all"), Ok(OutputsRate(None)));
         assert_eq!(parse_outputs_rate("ALL"), Ok(OutputsRate(None)));
+        for rate in [OutputsRate(Some(12.5)), OutputsRate(None)] {
+            assert_eq!(parse_outputs_rate(&rate.to_string()), Ok(rate));
+        }
         for bad in ["0", "-3", "inf", "NaN", "every", ""] {
             let e = parse_outputs_rate(bad).unwrap_err();
             assert!(e.contains("`all`"), "{bad}: {e}");

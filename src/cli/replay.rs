@@ -285,7 +285,7 @@ pub struct ReplayArgs {
     pub quiet: bool,
     /// With an .mcap output: write the output topics at this rate, Hz, or `all` for every
     /// step (as `serve --record-outputs-hz`; the inputs are written whole).
-    #[arg(long, value_name = "HZ|all", default_value = "100",
+    #[arg(long, value_name = "HZ|all", default_value_t,
           value_parser = super::parse_outputs_rate)]
     pub outputs_hz: super::OutputsRate,
     /// Also log the replay to this Rerun recording (.rrd): one lane per method, entity

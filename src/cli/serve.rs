@@ -98,7 +98,7 @@ pub struct ServeArgs {
     /// reproduces every step. Fig. 6's run: 105 B per master sample at 100 Hz against
     /// 263 B with `all`.
     #[cfg(feature = "recordings")]
-    #[arg(long, requires = "record", value_name = "HZ|all", default_value = "100",
+    #[arg(long, requires = "record", value_name = "HZ|all", default_value_t,
           value_parser = super::parse_outputs_rate)]
     pub record_outputs_hz: super::OutputsRate,
     /// Stream the node's steps to Rerun while it maps: `spawn` (start a viewer), `connect`
