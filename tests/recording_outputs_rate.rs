@@ -36,9 +36,16 @@ fn items() -> Vec<Item> {
 }
 
 fn record(items: &[Item], outputs_hz: Option<f64>) -> Vec<u8> {
-    let mut rec =
-        McapRecorder::new(Cursor::new(Vec::new()), &RecordingMeta::default(), &["iom"]).unwrap();
-    rec.outputs_hz(outputs_hz);
+    record_with(items, &RecordingMeta::default(), Some(outputs_hz))
+}
+
+/// `items` replayed through IOM into a recorder with `meta`, its output rate set to
+/// `outputs_hz` (`None`: left at the recorder's default).
+fn record_with(items: &[Item], meta: &RecordingMeta, outputs_hz: Option<Option<f64>>) -> Vec<u8> {
+    let mut rec = McapRecorder::new(Cursor::new(Vec::new()), meta, &["iom"]).unwrap();
+    if let Some(hz) = outputs_hz {
+        rec.outputs_hz(hz);
+    }
     let mut sink = McapSink::new(rec);
     let mut replay = Replay::new(ReplaySettings::default()).unwrap();
     for it in items {
@@ -133,16 +140,7 @@ fn the_metadata_says_the_output_rate() {
         (Some(Some(30.0)), from_input, Some("30")),
         (Some(Some(f64::NAN)), RecordingMeta::default(), None),
     ] {
-        let mut rec = McapRecorder::new(Cursor::new(Vec::new()), &meta, &["iom"]).unwrap();
-        if let Some(hz) = set {
-            rec.outputs_hz(hz);
-        }
-        let mut sink = McapSink::new(rec);
-        let mut replay = Replay::new(ReplaySettings::default()).unwrap();
-        for it in items {
-            replay.feed(it, &mut sink);
-        }
-        let bytes = sink.finish().unwrap().into_inner();
+        let bytes = record_with(items, &meta, set);
         let mut reader = NativeReader::new(Path::new("t.mcap"), Cursor::new(&bytes[..]));
         assert!(reader.next().is_some());
         let got = reader.meta().expect("metadata before the first message");

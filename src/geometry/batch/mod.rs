@@ -257,6 +257,18 @@ impl<V: Block> In<V> {
     }
 }
 
+impl<V: Block> In<V> {
+    /// The block of `inputs` at the slice indices `ix`.
+    #[inline(always)]
+    fn of_inputs(inputs: &[MapInput], ix: &[usize; MAX_LANES]) -> Self {
+        Self::gather(
+            |l| &inputs[ix[l]].r_m,
+            |l| &inputs[ix[l]].r_s,
+            |l| &inputs[ix[l]].kappa,
+        )
+    }
+}
+
 /// The results of a block, lane by lane, and which lanes the scalar path must redo.
 struct Out {
     theta: [f64; MAX_LANES],
@@ -616,11 +628,7 @@ fn command_blocks<V: Block>(
     let bounds = Bounds::new(opts);
     for start in (0..n).step_by(V::LANES) {
         let ix = lanes(start, n);
-        let c = In::<V>::gather(
-            |l| &inputs[ix[l]].r_m,
-            |l| &inputs[ix[l]].r_s,
-            |l| &inputs[ix[l]].kappa,
-        );
+        let c = In::<V>::of_inputs(inputs, &ix);
         let o = command(&c, &bounds);
         for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let input = &inputs[i];
@@ -659,11 +667,7 @@ fn iom_blocks<V: Block>(
     let n = inputs.len();
     for start in (0..n).step_by(V::LANES) {
         let ix = lanes(start, n);
-        let c = In::<V>::gather(
-            |l| &inputs[ix[l]].r_m,
-            |l| &inputs[ix[l]].r_s,
-            |l| &inputs[ix[l]].kappa,
-        );
+        let c = In::<V>::of_inputs(inputs, &ix);
         let o = twist(&c, opts);
         for (lane, &i) in ix.iter().enumerate().take((n - start).min(V::LANES)) {
             let input = &inputs[i];
